@@ -1,0 +1,11 @@
+"""detect: one Detector interface over statistical tests and learned classifiers,
+online monitoring of a flight, and decision metrics.
+
+It never draws.
+"""
+
+from flightdata._errors import DetectionError, NotFittedError
+
+from ._base import Decision, Detector
+
+__all__ = ["Decision", "DetectionError", "Detector", "NotFittedError"]

@@ -1,0 +1,40 @@
+"""flightdata: the Flight record, log readers, resampling, windows and the simulator.
+
+The bottom layer of multirotor-fdi: it never fits models.
+"""
+
+from ._errors import (
+    CalibrationWarning,
+    ClassificationError,
+    ConfigError,
+    ConvergenceWarning,
+    CRCMismatchWarning,
+    DetectionError,
+    FDIError,
+    FDIWarning,
+    FlightDataError,
+    IdentificationError,
+    ModelFileError,
+    NotFittedError,
+    SimulationError,
+)
+from ._flight import HEALTHY, Flight, Windows
+
+__all__ = [
+    "HEALTHY",
+    "CalibrationWarning",
+    "ClassificationError",
+    "ConfigError",
+    "ConvergenceWarning",
+    "CRCMismatchWarning",
+    "DetectionError",
+    "FDIError",
+    "FDIWarning",
+    "Flight",
+    "FlightDataError",
+    "IdentificationError",
+    "ModelFileError",
+    "NotFittedError",
+    "SimulationError",
+    "Windows",
+]

@@ -1,0 +1,701 @@
+"""The :class:`Flight` record: one flight's outputs ``y`` and inputs ``u`` on one time base.
+
+A flight holds the model outputs ``y`` (body angular rates, ``N x m``) and the model
+inputs ``u`` (motor or rotor commands, ``N x n``) sampled at the same time stamps ``t``.
+Readers pair the log messages onto one time base; :meth:`Flight.resample` puts them on a
+uniform grid; :meth:`Flight.airborne` trims the ground and transition phases;
+:meth:`Flight.windows` and :meth:`Flight.window_array` cut fixed-length windows.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from numpy.lib.stride_tricks import sliding_window_view
+
+from ._errors import FlightDataError
+from ._validation import check_2d, check_names, check_positive
+
+__all__ = ["Flight", "Windows", "HEALTHY"]
+
+#: The label of a healthy flight. Every other label names a fault class.
+HEALTHY = "healthy"
+
+# Relative jitter of the sample interval above which a flight counts as non-uniform.
+_UNIFORM_RTOL = 0.25
+
+
+def _fmt_list(names: Sequence[str]) -> str:
+    return "[" + ", ".join(repr(n) for n in sorted(names)) + "]"
+
+
+class Flight:
+    """One flight: outputs ``y`` and inputs ``u`` sampled at times ``t``.
+
+    Parameters
+    ----------
+    t : array_like of shape (N,)
+        Sample times in seconds, strictly increasing (the log's own clock).
+    y : array_like of shape (N, m)
+        Model outputs, usually body angular rates (roll, pitch, yaw).
+    u : array_like of shape (N, n), optional
+        Model inputs, usually motor or rotor commands. ``None`` means no inputs (n = 0).
+    y_names, u_names : sequence of str, optional
+        Channel names; default ``y0..``, ``u0..``.
+    y_units, u_units : sequence of str, optional
+        Units per channel (e.g. ``"rad/s"``, ``"us"``); default ``""``.
+    label : str, optional
+        Health class of the whole flight: ``"healthy"`` or a fault label; ``None`` if unknown.
+    meta : mapping, optional
+        Free-form, JSON-serialisable description: ``source`` (file), ``format``,
+        ``airframe``, ``fault``, ``split``, ``fault_onset_s``, ``motor_channels``,
+        ``airborne_threshold``, ``airborne_trim_s``, ...
+    fs : float, optional
+        Nominal sample rate in Hz. Default: ``1 / median(diff(t))``.
+
+    Attributes
+    ----------
+    t, y, u : ndarray
+        Float64 arrays, read-only.
+    fs : float
+        Sample rate in Hz (nominal; exact after :meth:`resample`).
+    m, n : int
+        Number of outputs and inputs.
+
+    Raises
+    ------
+    FlightDataError
+        If shapes disagree, a sample is not finite (the message names channel and sample
+        index) or time is not strictly increasing (the message names the index).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from flightdata import Flight
+    >>> t = np.arange(0, 2, 0.01)
+    >>> f = Flight(t, np.zeros((200, 3)), np.ones((200, 4)), label="healthy")
+    >>> f.m, f.n, round(f.fs, 6), f.duration_s
+    (3, 4, 100.0, 1.99)
+    """
+
+    def __init__(
+        self,
+        t: Any,
+        y: Any,
+        u: Any = None,
+        *,
+        y_names: Sequence[str] | None = None,
+        u_names: Sequence[str] | None = None,
+        y_units: Sequence[str] | None = None,
+        u_units: Sequence[str] | None = None,
+        label: str | None = None,
+        meta: Mapping[str, Any] | None = None,
+        fs: float | None = None,
+    ) -> None:
+        meta = dict(meta or {})
+        where = f" in {meta['source']!r}" if "source" in meta else ""
+        t = np.asarray(t, dtype=np.float64).ravel()
+        N = t.shape[0]
+        if N < 1:
+            raise FlightDataError(f"flight{where} has no samples; t is empty")
+        y = check_2d(y, "y", N)
+        u = np.zeros((N, 0)) if u is None else check_2d(u, "u", N)
+        y_names = check_names(y_names, y.shape[1], "y_names", "y")
+        u_names = check_names(u_names, u.shape[1], "u_names", "u")
+        clash = set(y_names) & set(u_names)
+        if clash:
+            raise FlightDataError(f"channel names {_fmt_list(clash)} are used for both y and u")
+        for arr, names, what in ((y, y_names, "y"), (u, u_names, "u")):
+            bad = ~np.isfinite(arr)
+            if bad.any():
+                i, j = np.argwhere(bad)[0]
+                raise FlightDataError(
+                    f"{what} channel {names[j]!r}{where} has a non-finite value ({arr[i, j]}) "
+                    f"at sample {i} (t = {t[i]:.6g} s); drop or interpolate such samples first"
+                )
+        if not np.isfinite(t).all():
+            i = int(np.flatnonzero(~np.isfinite(t))[0])
+            raise FlightDataError(f"t{where} has a non-finite value at sample {i}")
+        dt = np.diff(t)
+        if (dt <= 0).any():
+            i = int(np.flatnonzero(dt <= 0)[0]) + 1
+            raise FlightDataError(
+                f"t{where} must be strictly increasing, but t[{i}] = {t[i]:.9g} s follows "
+                f"t[{i - 1}] = {t[i - 1]:.9g} s; sort the samples or drop duplicates"
+            )
+        if fs is None:
+            if N < 2:
+                raise FlightDataError(f"flight{where} has one sample; pass fs explicitly")
+            fs = 1.0 / float(np.median(dt))
+        fs = check_positive(fs, "fs", owner="Flight")
+        self._units = {
+            "y": _units(y_units, len(y_names), "y_units"),
+            "u": _units(u_units, len(u_names), "u_units"),
+        }
+        for a in (t, y, u):
+            a.flags.writeable = False
+        self.t, self.y, self.u = t, y, u
+        self.y_names, self.u_names = list(y_names), list(u_names)
+        self.fs = fs
+        self.label = None if label is None else str(label)
+        self.meta = meta
+
+    # ------------------------------------------------------------------ basics
+    @property
+    def y_units(self) -> list[str]:
+        """Units of the outputs, one string per channel."""
+        return list(self._units["y"])
+
+    @property
+    def u_units(self) -> list[str]:
+        """Units of the inputs, one string per channel."""
+        return list(self._units["u"])
+
+    @property
+    def m(self) -> int:
+        """Number of outputs."""
+        return self.y.shape[1]
+
+    @property
+    def n(self) -> int:
+        """Number of inputs."""
+        return self.u.shape[1]
+
+    @property
+    def n_samples(self) -> int:
+        """Number of samples N."""
+        return self.t.shape[0]
+
+    def __len__(self) -> int:
+        return self.n_samples
+
+    @property
+    def duration_s(self) -> float:
+        """Last minus first time stamp, in seconds."""
+        return float(self.t[-1] - self.t[0])
+
+    @property
+    def name(self) -> str:
+        """A short name: ``meta['name']``, else the source file, else ``"flight"``."""
+        return str(self.meta.get("name") or self.meta.get("source") or "flight")
+
+    @property
+    def is_uniform(self) -> bool:
+        """True when every sample interval is within 25 % of ``1 / fs``."""
+        if self.n_samples < 2:
+            return True
+        dt = np.diff(self.t)
+        return bool(np.max(np.abs(dt * self.fs - 1.0)) <= _UNIFORM_RTOL)
+
+    def __repr__(self) -> str:
+        return (
+            f"Flight({self.name!r}, N={self.n_samples}, fs={self.fs:.4g} Hz, "
+            f"duration={self.duration_s:.3g} s, y={self.y_names}, u={self.u_names}, "
+            f"label={self.label!r})"
+        )
+
+    def replace(self, **changes: Any) -> Flight:
+        """Return a copy with some fields replaced (``t, y, u, label, meta, fs, ...``)."""
+        kw: dict[str, Any] = dict(
+            t=self.t,
+            y=self.y,
+            u=self.u,
+            y_names=self.y_names,
+            u_names=self.u_names,
+            y_units=self.y_units,
+            u_units=self.u_units,
+            label=self.label,
+            meta=copy.deepcopy(self.meta),
+            fs=self.fs,
+        )
+        kw.update(changes)
+        return Flight(kw.pop("t"), kw.pop("y"), kw.pop("u"), **kw)
+
+    # ------------------------------------------------------------------ slicing
+    def slice_time(self, t_start: float | None = None, t_end: float | None = None) -> Flight:
+        """Samples with ``t_start <= t <= t_end`` (seconds on the flight's clock)."""
+        lo = -np.inf if t_start is None else t_start
+        hi = np.inf if t_end is None else t_end
+        i0 = int(np.searchsorted(self.t, lo, side="left"))
+        i1 = int(np.searchsorted(self.t, hi, side="right"))
+        if i1 - i0 < 1:
+            raise FlightDataError(
+                f"flight {self.name!r} has no samples between {lo} s and {hi} s "
+                f"(it spans {self.t[0]:.6g}..{self.t[-1]:.6g} s)"
+            )
+        return self._take(slice(i0, i1))
+
+    def _take(self, idx: slice) -> Flight:
+        return self.replace(t=self.t[idx], y=self.y[idx], u=self.u[idx])
+
+    def select(self, y: Sequence[str] | None = None, u: Sequence[str] | None = None) -> Flight:
+        """Keep only the named output and input channels, in the order given.
+
+        Raises
+        ------
+        FlightDataError
+            If a name does not exist; the message lists the channels that do.
+        """
+        yi = self._indices(y, self.y_names, "y") if y is not None else list(range(self.m))
+        ui = self._indices(u, self.u_names, "u") if u is not None else list(range(self.n))
+        return self.replace(
+            y=self.y[:, yi],
+            u=self.u[:, ui],
+            y_names=[self.y_names[i] for i in yi],
+            u_names=[self.u_names[i] for i in ui],
+            y_units=[self.y_units[i] for i in yi],
+            u_units=[self.u_units[i] for i in ui],
+        )
+
+    def _indices(self, wanted: Sequence[str], names: list[str], what: str) -> list[int]:
+        if isinstance(wanted, str):
+            wanted = [wanted]
+        missing = [w for w in wanted if w not in names]
+        if missing:
+            raise FlightDataError(
+                f"flight {self.name!r} has no {what} channel(s) {missing}; "
+                f"its {what} channels are {_fmt_list(names)}"
+            )
+        return [names.index(w) for w in wanted]
+
+    # ------------------------------------------------------------------ resampling
+    def resample(
+        self,
+        fs: float,
+        *,
+        y_method: str = "linear",
+        u_method: str = "linear",
+        t_start: float | None = None,
+    ) -> Flight:
+        """Put outputs and inputs on one uniform time base at ``fs`` Hz.
+
+        Parameters
+        ----------
+        fs : float
+            New sample rate in Hz.
+        y_method : {"linear", "nearest", "previous"}, default="linear"
+            Interpolation for the outputs. Body rates are continuous signals sampled
+            with jitter, so linear interpolation between neighbours is the default.
+        u_method : {"linear", "nearest", "previous"}, default="linear"
+            Interpolation for the inputs. Motor commands are held between controller
+            ticks; ``"previous"`` (zero-order hold) reproduces that exactly when the log
+            rate is the controller rate; ``"linear"`` is the default because the logs here
+            are decimated snapshots of a faster loop.
+        t_start : float, optional
+            First grid time; default the flight's first time stamp.
+
+        Returns
+        -------
+        Flight
+            A new flight with ``t = t_start + k / fs`` for every grid point inside the
+            original span, ``meta["resampled_from_hz"]`` set.
+
+        Notes
+        -----
+        Choice: no anti-alias filter is applied when down-sampling; pass a rate at or
+        below the log rate, or filter first. Gaps in the log are interpolated across;
+        use :meth:`split_at_gaps` first when a log has long dropouts.
+        """
+        fs = check_positive(fs, "fs", owner="Flight.resample")
+        t0 = self.t[0] if t_start is None else float(t_start)
+        k = int(np.floor((self.t[-1] - t0) * fs + 1e-9)) + 1
+        if k < 2:
+            raise FlightDataError(
+                f"flight {self.name!r} spans {self.duration_s:.6g} s, too short for one "
+                f"step at fs = {fs} Hz"
+            )
+        grid = t0 + np.arange(k) / fs
+        grid = grid[(grid >= self.t[0] - 1e-12) & (grid <= self.t[-1] + 1e-12)]
+        y = _interp(self.t, self.y, grid, y_method, "y_method")
+        u = _interp(self.t, self.u, grid, u_method, "u_method")
+        meta = copy.deepcopy(self.meta)
+        meta["resampled_from_hz"] = float(self.fs)
+        return self.replace(t=grid, y=y, u=u, fs=fs, meta=meta)
+
+    def split_at_gaps(self, max_gap_s: float) -> list[Flight]:
+        """Split the flight wherever consecutive samples are more than ``max_gap_s`` apart."""
+        max_gap_s = check_positive(max_gap_s, "max_gap_s", owner="Flight.split_at_gaps")
+        cuts = np.flatnonzero(np.diff(self.t) > max_gap_s) + 1
+        bounds = np.concatenate([[0], cuts, [self.n_samples]])
+        return [self._take(slice(a, b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+
+    # ------------------------------------------------------------------ airborne
+    def airborne_segments(
+        self,
+        *,
+        threshold: float | None = None,
+        channels: Sequence[str] | None = None,
+        trim_s: tuple[float, float] | None = None,
+        min_duration_s: float = 1.0,
+    ) -> list[Flight]:
+        """All airborne segments, in time order, each trimmed at both ends.
+
+        A sample is airborne when the mean of the motor channels exceeds ``threshold``.
+
+        Parameters
+        ----------
+        threshold : float, optional
+            Airborne threshold on the mean motor command, in the channels' units.
+            Default ``meta["airborne_threshold"]`` (set by each reader: ArduPilot
+            1400 us on mean RCOU C1..C4; Crazyflie ``cmd_thrust > 0``; PX4 on the
+            normalised motor output), else 0.
+        channels : sequence of str, optional
+            Motor channels among ``u_names``; default ``meta["motor_channels"]``, else all
+            inputs.
+        trim_s : (float, float), optional
+            Seconds dropped after each take-off and before each touchdown to keep the
+            steady part. Default ``meta["airborne_trim_s"]``, else ``(0, 0)``.
+        min_duration_s : float, default=1.0
+            Segments shorter than this after trimming are dropped.
+
+        Raises
+        ------
+        FlightDataError
+            If no segment remains (the flight never leaves the ground).
+        """
+        if self.n == 0:
+            raise FlightDataError(
+                f"flight {self.name!r} has no inputs, so its airborne part cannot be found "
+                "from motor outputs; slice it with slice_time() instead"
+            )
+        if channels is None:
+            channels = self.meta.get("motor_channels") or self.u_names
+        idx = self._indices(list(channels), self.u_names, "u")
+        if threshold is None:
+            threshold = float(self.meta.get("airborne_threshold", 0.0))
+        lead, tail = trim_s if trim_s is not None else self.meta.get("airborne_trim_s", (0, 0))
+        on = self.u[:, idx].mean(axis=1) > threshold
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(np.int8), [0]])))
+        segments = []
+        for a, b in zip(edges[0::2], edges[1::2]):
+            t0, t1 = self.t[a] + lead, self.t[b - 1] - tail
+            if t1 - t0 >= min_duration_s:
+                seg = self.slice_time(t0, t1)
+                seg.meta["airborne"] = [float(self.t[a]), float(self.t[b - 1])]
+                segments.append(seg)
+        if not segments:
+            chan = ", ".join(channels)
+            raise FlightDataError(
+                f"flight {self.name!r} never stays airborne for {min_duration_s} s: the mean of "
+                f"[{chan}] exceeds {threshold} for at most "
+                f"{_longest_run(on) / self.fs:.3g} s (after trimming {lead} s + {tail} s); "
+                "pass a lower threshold or check that this log contains a flight"
+            )
+        return segments
+
+    def airborne(self, **kwargs: Any) -> Flight:
+        """The longest airborne segment, trimmed to its steady part.
+
+        Takes the same keyword arguments as :meth:`airborne_segments`.
+        """
+        segments = self.airborne_segments(**kwargs)
+        return max(segments, key=lambda s: s.duration_s)
+
+    # ------------------------------------------------------------------ windows
+    def _window_geometry(self, length_s: float, step_s: float | None) -> tuple[int, int]:
+        length_s = check_positive(length_s, "length_s", owner="Flight.windows")
+        step_s = length_s if step_s is None else check_positive(step_s, "step_s")
+        L = int(round(length_s * self.fs))
+        S = int(round(step_s * self.fs))
+        if L < 1 or S < 1:
+            raise FlightDataError(
+                f"a window of {length_s} s stepped {step_s} s has fewer than one sample at "
+                f"{self.fs:.4g} Hz; use longer windows"
+            )
+        if not self.is_uniform:
+            raise FlightDataError(
+                f"flight {self.name!r} is not uniformly sampled (sample intervals vary by more "
+                f"than {_UNIFORM_RTOL:.0%} around 1/fs); call resample(fs) or "
+                "split_at_gaps() before cutting windows"
+            )
+        return L, S
+
+    def window_array(self, length_s: float, step_s: float | None = None) -> Windows:
+        """All full windows at once, as arrays (no copy of the samples).
+
+        Parameters
+        ----------
+        length_s : float
+            Window length in seconds; ``L = round(length_s * fs)`` samples.
+        step_s : float, optional
+            Step between window starts in seconds; default ``length_s`` (no overlap).
+
+        Returns
+        -------
+        Windows
+            ``y`` of shape (W, L, m), ``u`` of shape (W, L, n), ``t_start``, ``t_end``.
+            W is 0 when the flight is shorter than one window.
+        """
+        L, S = self._window_geometry(length_s, step_s)
+        W = 0 if self.n_samples < L else (self.n_samples - L) // S + 1
+        starts = np.arange(W) * S
+        if W:
+            y = sliding_window_view(self.y, L, axis=0)[::S].transpose(0, 2, 1)
+            u = sliding_window_view(self.u, L, axis=0)[::S].transpose(0, 2, 1)
+        else:
+            y, u = np.zeros((0, L, self.m)), np.zeros((0, L, self.n))
+        return Windows(
+            y=y,
+            u=u,
+            t_start=self.t[starts] if W else np.zeros(0),
+            t_end=self.t[starts + L - 1] if W else np.zeros(0),
+            fs=self.fs,
+            y_names=self.y_names,
+            u_names=self.u_names,
+            labels=[self.label] * W,
+            flight=self,
+        )
+
+    def windows(self, length_s: float = 1.0, step_s: float | None = None) -> Iterator[Flight]:
+        """Iterate over full windows as :class:`Flight` objects (see :meth:`window_array`)."""
+        L, S = self._window_geometry(length_s, step_s)
+        for i0 in range(0, self.n_samples - L + 1, S):
+            yield self._take(slice(i0, i0 + L))
+
+    # ------------------------------------------------------------------ pandas
+    def to_pandas(self) -> pd.DataFrame:
+        """A DataFrame with column ``t`` then the y and u channels; names, units, label and
+        meta are kept in ``DataFrame.attrs`` so :meth:`from_pandas` restores them."""
+        data = {"t": self.t}
+        data.update({k: self.y[:, i] for i, k in enumerate(self.y_names)})
+        data.update({k: self.u[:, i] for i, k in enumerate(self.u_names)})
+        df = pd.DataFrame(data)
+        df.attrs.update(self._attrs())
+        return df
+
+    def _attrs(self) -> dict[str, Any]:
+        return {
+            "y_names": self.y_names,
+            "u_names": self.u_names,
+            "y_units": self.y_units,
+            "u_units": self.u_units,
+            "label": self.label,
+            "fs": self.fs,
+            "meta": json.loads(json.dumps(self.meta, default=_json_default)),
+        }
+
+    @classmethod
+    def from_pandas(
+        cls,
+        df: pd.DataFrame,
+        *,
+        y: Sequence[str] | None = None,
+        u: Sequence[str] | None = None,
+        t: str = "t",
+        label: str | None = None,
+        meta: Mapping[str, Any] | None = None,
+    ) -> Flight:
+        """Build a flight from a DataFrame.
+
+        Parameters
+        ----------
+        df : DataFrame
+            One row per sample. Column ``t`` (seconds) and the channels.
+        y, u : sequence of str, optional
+            Output and input columns. Default: ``df.attrs["y_names"]`` / ``["u_names"]``
+            (as written by :meth:`to_pandas`).
+        t : str, default="t"
+            Name of the time column.
+        label, meta : optional
+            Override the label and meta stored in ``df.attrs``.
+        """
+        attrs = df.attrs or {}
+        y = list(y) if y is not None else attrs.get("y_names")
+        u = list(u) if u is not None else attrs.get("u_names", [])
+        if y is None:
+            raise FlightDataError(
+                "from_pandas needs the output columns: pass y=[...] (columns are "
+                f"{_fmt_list(map(str, df.columns))})"
+            )
+        cols = [t, *y, *u]
+        missing = [c for c in cols if c not in df.columns]
+        if missing:
+            raise FlightDataError(
+                f"DataFrame has no column(s) {missing}; its columns are "
+                f"{_fmt_list(map(str, df.columns))}"
+            )
+        same = attrs.get("y_names") == list(y) and attrs.get("u_names", []) == list(u)
+        kw: dict[str, Any] = {}
+        if same:
+            kw.update(y_units=attrs.get("y_units"), u_units=attrs.get("u_units"))
+            kw["fs"] = attrs.get("fs")
+        return cls(
+            df[t].to_numpy(np.float64),
+            df[list(y)].to_numpy(np.float64),
+            df[list(u)].to_numpy(np.float64) if u else None,
+            y_names=y,
+            u_names=u,
+            label=label if label is not None else attrs.get("label"),
+            meta=dict(meta) if meta is not None else dict(attrs.get("meta") or {}),
+            **kw,
+        )
+
+
+@dataclass(frozen=True, eq=False)
+class Windows:
+    """A batch of equal-length windows, as arrays, for vectorised feature extraction.
+
+    Attributes
+    ----------
+    y : ndarray of shape (W, L, m)
+        Outputs per window.
+    u : ndarray of shape (W, L, n)
+        Inputs per window.
+    t_start, t_end : ndarray of shape (W,)
+        First and last time stamp of each window, in seconds.
+    fs : float
+        Sample rate in Hz.
+    y_names, u_names : list of str
+        Channel names.
+    labels : list of (str or None)
+        The label of the flight each window comes from.
+    flight : Flight or None
+        The source flight, when all windows come from one.
+    """
+
+    y: np.ndarray
+    u: np.ndarray
+    t_start: np.ndarray
+    t_end: np.ndarray
+    fs: float
+    y_names: list[str]
+    u_names: list[str]
+    labels: list[str | None] = field(default_factory=list)
+    flight: Flight | None = None
+
+    def __len__(self) -> int:
+        return self.y.shape[0]
+
+    @property
+    def length(self) -> int:
+        """Samples per window, L."""
+        return self.y.shape[1]
+
+    def __iter__(self) -> Iterator[Flight]:
+        for i in range(len(self)):
+            yield self[i]
+
+    def __getitem__(self, i: int) -> Flight:
+        L = self.length
+        t = self.t_start[i] + np.arange(L) / self.fs
+        return Flight(
+            t,
+            self.y[i],
+            self.u[i],
+            y_names=self.y_names,
+            u_names=self.u_names,
+            label=self.labels[i] if self.labels else None,
+            meta={} if self.flight is None else copy.deepcopy(self.flight.meta),
+            fs=self.fs,
+        )
+
+    @classmethod
+    def stack(cls, items: Sequence[Flight | Windows]) -> Windows:
+        """Concatenate windows given as :class:`Flight` objects or :class:`Windows` batches.
+
+        Raises
+        ------
+        FlightDataError
+            If the windows differ in length, channel names or sample rate.
+        """
+        items = list(items)
+        if not items:
+            raise FlightDataError("no windows to stack; pass at least one window")
+        batches = [it if isinstance(it, Windows) else _one_window(it) for it in items]
+        ref = batches[0]
+        for k, b in enumerate(batches[1:], start=1):
+            if b.length != ref.length:
+                raise FlightDataError(
+                    f"windows differ in length: window 0 has {ref.length} samples, "
+                    f"window {k} has {b.length}; cut all windows with the same length_s"
+                )
+            if b.y_names != ref.y_names or b.u_names != ref.u_names:
+                raise FlightDataError(
+                    f"window {k} has channels y={b.y_names}, u={b.u_names} but window 0 has "
+                    f"y={ref.y_names}, u={ref.u_names}"
+                )
+            if abs(b.fs - ref.fs) > 1e-6 * ref.fs:
+                raise FlightDataError(
+                    f"window {k} is sampled at {b.fs:.6g} Hz but window 0 at {ref.fs:.6g} Hz; "
+                    "resample the flights to one rate"
+                )
+        if len(batches) == 1:
+            return ref
+        flights = {id(b.flight) for b in batches}
+        return cls(
+            y=np.concatenate([b.y for b in batches]),
+            u=np.concatenate([b.u for b in batches]),
+            t_start=np.concatenate([b.t_start for b in batches]),
+            t_end=np.concatenate([b.t_end for b in batches]),
+            fs=ref.fs,
+            y_names=ref.y_names,
+            u_names=ref.u_names,
+            labels=[lab for b in batches for lab in b.labels],
+            flight=ref.flight if len(flights) == 1 else None,
+        )
+
+
+def _one_window(f: Flight) -> Windows:
+    return Windows(
+        y=f.y[None],
+        u=f.u[None],
+        t_start=f.t[:1],
+        t_end=f.t[-1:],
+        fs=f.fs,
+        y_names=f.y_names,
+        u_names=f.u_names,
+        labels=[f.label],
+        flight=f,
+    )
+
+
+_INTERP = ("linear", "nearest", "previous")
+
+
+def _interp(t: np.ndarray, x: np.ndarray, grid: np.ndarray, method: str, name: str) -> np.ndarray:
+    if method not in _INTERP:
+        raise FlightDataError(
+            f"parameter {name!r} of Flight.resample must be one of {_fmt_list(_INTERP)}, "
+            f"got {method!r}"
+        )
+    if x.shape[1] == 0:
+        return np.zeros((grid.shape[0], 0))
+    if method == "linear":
+        return np.column_stack([np.interp(grid, t, x[:, j]) for j in range(x.shape[1])])
+    if method == "previous":
+        idx = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 1)
+    else:
+        right = np.clip(np.searchsorted(t, grid), 1, len(t) - 1)
+        left = right - 1
+        idx = np.where(np.abs(grid - t[left]) <= np.abs(t[right] - grid), left, right)
+    return x[idx]
+
+
+def _units(units: Sequence[str] | None, count: int, name: str) -> list[str]:
+    if units is None:
+        return [""] * count
+    units = [str(v) for v in units]
+    if len(units) != count:
+        raise FlightDataError(f"{name} has {len(units)} entries for {count} channels")
+    return units
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    if not mask.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return int(np.max(edges[1::2] - edges[0::2]))
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.generic):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    return str(obj)
