@@ -27,8 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
         prog="fdi",
         description="Rotor fault detection and identification for multicopters from flight logs.",
         epilog=(
-            "example:\n  fdi demo --quick\n"
-            "  fdi info ../shared/data/crazypad/normal/E8_log00.bin"
+            "example:\n  fdi demo --quick\n  fdi info ../shared/data/crazypad/normal/E8_log00.bin"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
