@@ -429,8 +429,14 @@ class Flight:
         Returns
         -------
         Windows
-            ``y`` of shape (W, L, m), ``u`` of shape (W, L, n), ``t_start``, ``t_end``.
-            W is 0 when the flight is shorter than one window.
+            ``y`` of shape (W, L, m), ``u`` of shape (W, L, n), ``t_start``, ``t_end``,
+            ``labels`` (per-window truth). W is 0 when the flight is shorter than one window.
+
+        Notes
+        -----
+        Choice: when ``meta["fault_onset_s"]`` is set, a window's truth is the flight's
+        fault label if the window ends at or after the onset (it holds faulty samples),
+        else ``"healthy"``.
         """
         L, S = self._window_geometry(length_s, step_s)
         W = 0 if self.n_samples < L else (self.n_samples - L) // S + 1
@@ -448,9 +454,17 @@ class Flight:
             fs=self.fs,
             y_names=self.y_names,
             u_names=self.u_names,
-            labels=[self.label] * W,
+            labels=self._window_truth(self.t[starts + L - 1] if W else np.zeros(0)),
             flight=self,
         )
+
+    def _window_truth(self, t_end: np.ndarray) -> list[str | None]:
+        """Per-window ground truth: the flight's label, except that windows ending before
+        ``meta["fault_onset_s"]`` are healthy (a window with any faulty sample is faulty)."""
+        onset = self.meta.get("fault_onset_s")
+        if onset is None or self.label in (None, HEALTHY):
+            return [self.label] * len(t_end)
+        return [self.label if te >= onset else HEALTHY for te in t_end]
 
     def windows(self, length_s: float = 1.0, step_s: float | None = None) -> Iterator[Flight]:
         """Iterate over full windows as :class:`Flight` objects (see :meth:`window_array`)."""
@@ -650,7 +664,7 @@ def _one_window(f: Flight) -> Windows:
         fs=f.fs,
         y_names=f.y_names,
         u_names=f.u_names,
-        labels=[f.label],
+        labels=f._window_truth(f.t[-1:]),
         flight=f,
     )
 
