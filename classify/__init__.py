@@ -5,4 +5,6 @@ It never reads files.
 
 from flightdata._errors import ClassificationError, NotFittedError
 
-__all__ = ["ClassificationError", "NotFittedError"]
+from ._wpd import wpd_features
+
+__all__ = ["ClassificationError", "NotFittedError", "wpd_features"]
