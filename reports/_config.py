@@ -1,0 +1,696 @@
+"""Assessment configuration: load a TOML file or a dict and validate it before any heavy work.
+
+A configuration names one or more *datasets*; each has a data source (a built-in simulated
+scenario, the user's logs by glob with a label per glob, or ready :class:`~flightdata.Flight`
+objects when called from Python), a train/test split, the window geometry, the healthy-model
+identification settings and the detectors to run. Everything that can be checked without
+reading a log or simulating a flight is checked here, and the first problem raises one
+:class:`~flightdata.ConfigError` naming the key::
+
+    seed = 0
+    title = "Hover: healthy vs cut propeller"
+
+    [datasets.hover]
+    source = "logs"
+    split = "loo"                       # leave-one-flight-out
+    resample_hz = 10.0
+    logs = [
+      { glob = "../shared/data/ardupilot-quad-props/hover/good_*.bin", label = "healthy" },
+      { glob = "../shared/data/ardupilot-quad-props/hover/cut*.bin", label = "cut" },
+    ]
+    windows = { length_s = 10.0, step_s = 1.0 }
+    model = { na = [1, 2, 3, 4], nb = [1, 2, 3], nk = 0 }
+
+    [datasets.hover.detectors]
+    chi2 = { alpha = 0.01 }
+    tsnn = { hidden = 2, max_lag = 5 }
+
+Relative globs are resolved against the configuration file's folder (the current folder for
+a dict), and shown relative to it in reports, so reports never contain absolute paths.
+"""
+
+from __future__ import annotations
+
+import glob as _glob
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import tomllib
+
+from flightdata import HEALTHY, Flight
+from flightdata._errors import ConfigError
+
+__all__ = [
+    "AssessConfig",
+    "DatasetSpec",
+    "DetectorSpec",
+    "LogSpec",
+    "ModelSpec",
+    "WindowSpec",
+    "DETECTOR_TYPES",
+    "SCENARIOS",
+    "load_config",
+]
+
+
+@dataclass(frozen=True)
+class DetectorType:
+    """One entry of the detector registry.
+
+    Attributes
+    ----------
+    class_name : str
+        Name of the class in :mod:`detect`.
+    kind : {"baseline", "statistical", "learned"}
+        Statistical detectors take the healthy model first; learned ones are trained on
+        labelled windows; the baseline needs neither.
+    description : str
+        One line for the report.
+    fixed : dict
+        Parameters this registry entry always passes (e.g. the ablation's feature set).
+    """
+
+    class_name: str
+    kind: str
+    description: str
+    fixed: Mapping[str, Any] = field(default_factory=dict)
+
+
+#: Config names of the detectors, mapped to the class in :mod:`detect` that implements them.
+DETECTOR_TYPES: dict[str, DetectorType] = {
+    "window_stats": DetectorType(
+        "WindowStatsDetector", "baseline", "plain window statistics (mean, std) baseline"
+    ),
+    "chi2": DetectorType("ChiSquareDetector", "statistical", "chi-square test on residuals"),
+    "sprt": DetectorType("SPRTDetector", "statistical", "sequential probability ratio test"),
+    "cusum": DetectorType("CUSUMDetector", "statistical", "CUSUM on residual statistic"),
+    "kalman": DetectorType(
+        "KalmanInnovationDetector", "statistical", "Kalman-filter innovation test"
+    ),
+    "multiple_model": DetectorType(
+        "MultipleModelDetector", "statistical", "multiple-model identification"
+    ),
+    "tsnn": DetectorType(
+        "TSNNDetector", "learned", "time-series assisted neural network (residual CCF)"
+    ),
+    "tsnn_signal": DetectorType(
+        "TSNNDetector",
+        "learned",
+        "ablation: the same network on cross-correlations of the measured signals",
+        {"features": "signal"},
+    ),
+    "wavelet_lstm": DetectorType(
+        "WaveletLSTMDetector", "learned", "wavelet-packet std features + LSTM"
+    ),
+    "bp": DetectorType("BPDetector", "learned", "wavelet-packet std features + BP network"),
+}
+
+#: The baseline that every dataset runs, whether listed or not.
+BASELINE = "window_stats"
+
+#: Built-in scenarios (functions of :mod:`flightdata.scenarios`) with default windows.
+SCENARIOS: dict[str, dict[str, Any]] = {
+    "mambo": {"windows": {"length_s": 1.0, "step_s": 1.0}, "paper": "TSNN quad"},
+    "hexacopter": {"windows": {"length_s": 10.0, "step_s": 1.0}, "paper": "TSNN hexa"},
+    "ardrone": {"windows": {"length_s": 1.0, "step_s": 1.0}, "paper": "wavelet LSTM"},
+}
+
+_SPLITS = ("assigned", "auto", "loo", "meta")
+_LOG_SPLITS = ("test", "train")
+_CRITERIA = ("aic", "bic", "bic_det")
+_SOURCES = ("flights", "logs", "scenario")
+_TOP_KEYS = ("datasets", "detectors", "model", "seed", "title", "windows")
+_DATASET_KEYS = (
+    "airborne",
+    "detectors",
+    "flights",
+    "logs",
+    "model",
+    "options",
+    "resample_hz",
+    "scenario",
+    "source",
+    "split",
+    "u",
+    "windows",
+    "y",
+)
+_LOG_KEYS = ("glob", "label", "split")
+_WINDOW_KEYS = ("length_s", "step_s")
+_MODEL_KEYS = ("alpha", "criterion", "max_lag", "method", "na", "nb", "nk")
+_GLOB_CHARS = set("*?[")
+
+
+@dataclass(frozen=True)
+class LogSpec:
+    """One glob of user logs with its label.
+
+    Attributes
+    ----------
+    key : str
+        The config key, e.g. ``"datasets.hover.logs[0]"``.
+    glob : str
+        The pattern as written in the configuration.
+    label : str
+        Health class of every matching file (``"healthy"`` or a fault label).
+    split : {"train", "test"} or None
+        Assignment for ``split = "assigned"``; None otherwise.
+    paths : tuple of str
+        Matching files, sorted, as absolute paths (never shown in reports).
+    shown : tuple of str
+        The same files relative to the configuration folder, for reports.
+    """
+
+    key: str
+    glob: str
+    label: str
+    split: str | None
+    paths: tuple[str, ...]
+    shown: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class WindowSpec:
+    """Window geometry: ``length_s`` and ``step_s``, in seconds."""
+
+    length_s: float
+    step_s: float
+
+
+@dataclass(frozen=True)
+class ModelSpec:
+    """Healthy-model identification settings.
+
+    Attributes
+    ----------
+    na, nb, nk : tuple of int
+        Candidate orders; a single value each means no order search.
+    criterion : {"aic", "bic", "bic_det"}
+        Column of the order-selection table to minimise (``bic`` is the paper's
+        ``ln(trace(Sigma)) + d ln(N) / N``).
+    max_lag : int
+        Lags of the residual correlation functions used in validation.
+    alpha : float
+        Significance level of the validation bands and tests.
+    method : {"ols", "wls"}
+        Estimation method passed to ``VARX.fit``.
+    """
+
+    na: tuple[int, ...]
+    nb: tuple[int, ...]
+    nk: tuple[int, ...]
+    criterion: str = "bic"
+    max_lag: int = 20
+    alpha: float = 0.05
+    method: str = "ols"
+
+    @property
+    def searches(self) -> bool:
+        """True when more than one order combination is a candidate."""
+        return len(self.na) * len(self.nb) * len(self.nk) > 1
+
+
+@dataclass(frozen=True)
+class DetectorSpec:
+    """One detector to run: its config name, registry type and parameters."""
+
+    name: str
+    type: str
+    params: Mapping[str, Any]
+    key: str
+
+    @property
+    def entry(self) -> DetectorType:
+        """The registry entry."""
+        return DETECTOR_TYPES[self.type]
+
+
+@dataclass(frozen=True)
+class DatasetSpec:
+    """One dataset of an assessment (see the module docstring for the keys)."""
+
+    name: str
+    source: str
+    split: str
+    windows: WindowSpec
+    model: ModelSpec
+    detectors: tuple[DetectorSpec, ...]
+    scenario: str | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+    logs: tuple[LogSpec, ...] = ()
+    flights: tuple[Flight, ...] = ()
+    resample_hz: float | None = None
+    airborne: bool = True
+    y: tuple[str, ...] | None = None
+    u: tuple[str, ...] | None = None
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-ready description without absolute paths (for the report)."""
+        out: dict[str, Any] = {"source": self.source, "split": self.split}
+        if self.scenario:
+            out["scenario"] = self.scenario
+        if self.options:
+            out["options"] = dict(self.options)
+        if self.logs:
+            out["logs"] = [
+                {"glob": s.glob, "label": s.label, "split": s.split, "files": list(s.shown)}
+                for s in self.logs
+            ]
+        if self.flights:
+            out["flights"] = [f.name for f in self.flights]
+        if self.resample_hz:
+            out["resample_hz"] = self.resample_hz
+        if self.source == "logs":
+            out["airborne"] = self.airborne
+        if self.y:
+            out["y"] = list(self.y)
+        if self.u:
+            out["u"] = list(self.u)
+        out["windows"] = {"length_s": self.windows.length_s, "step_s": self.windows.step_s}
+        m = self.model
+        out["model"] = {
+            "na": list(m.na),
+            "nb": list(m.nb),
+            "nk": list(m.nk),
+            "criterion": m.criterion,
+            "max_lag": m.max_lag,
+            "alpha": m.alpha,
+            "method": m.method,
+        }
+        out["detectors"] = {d.name: {"type": d.type, **dict(d.params)} for d in self.detectors}
+        return out
+
+
+@dataclass(frozen=True)
+class AssessConfig:
+    """A validated assessment configuration.
+
+    Attributes
+    ----------
+    title : str
+        Report title.
+    seed : int
+        Seed of every random step (simulation, network initialisation, shuffling).
+    datasets : tuple of DatasetSpec
+        The datasets, in configuration order.
+    source : str
+        Where the configuration came from: the file name (no folder), or ``"<dict>"``.
+    """
+
+    title: str
+    seed: int
+    datasets: tuple[DatasetSpec, ...]
+    source: str = "<dict>"
+
+    def describe(self) -> dict[str, Any]:
+        """A JSON-ready description (no absolute paths, no clock times)."""
+        return {
+            "title": self.title,
+            "seed": self.seed,
+            "source": self.source,
+            "datasets": {d.name: d.describe() for d in self.datasets},
+        }
+
+
+# ---------------------------------------------------------------------- helpers
+def _fmt(options: Sequence[str]) -> str:
+    return "[" + ", ".join(repr(o) for o in sorted(options)) + "]"
+
+
+def _check_keys(table: Mapping[str, Any], allowed: Sequence[str], key: str) -> None:
+    unknown = sorted(k for k in table if k not in allowed)
+    if unknown:
+        where = f"{key}.{unknown[0]}" if key else unknown[0]
+        raise ConfigError(
+            f"configuration key {where!r} is not known; the keys allowed "
+            f"{'in ' + repr(key) if key else 'at the top level'} are {_fmt(allowed)}; "
+            "check the spelling"
+        )
+
+
+def _table(value: Any, key: str) -> Mapping[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ConfigError(
+            f"configuration key {key!r} must be a table (TOML [section] or inline "
+            f"{{...}}), got {type(value).__name__} {value!r}"
+        )
+    return value
+
+
+def _int(value: Any, key: str, *, minimum: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(
+            f"configuration key {key!r} must be an integer >= {minimum}, got {value!r}"
+        )
+    if float(value) != int(value) or int(value) < minimum:
+        raise ConfigError(
+            f"configuration key {key!r} must be an integer >= {minimum}, got {value!r}"
+        )
+    return int(value)
+
+
+def _positive(value: Any, key: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise ConfigError(f"configuration key {key!r} must be a positive number, got {value!r}")
+    v = float(value)
+    if not math.isfinite(v) or v <= 0:
+        raise ConfigError(f"configuration key {key!r} must be a positive number, got {value!r}")
+    return v
+
+
+def _choice(value: Any, options: Sequence[str], key: str) -> str:
+    if value not in options:
+        raise ConfigError(
+            f"configuration key {key!r} must be one of {_fmt(options)}, got {value!r}"
+        )
+    return str(value)
+
+
+def _orders(value: Any, key: str, minimum: int) -> tuple[int, ...]:
+    if isinstance(value, list | tuple | range):
+        if not value:
+            raise ConfigError(f"configuration key {key!r} is an empty list; give at least one")
+        vals = tuple(_int(v, f"{key}[{i}]", minimum=minimum) for i, v in enumerate(value))
+        return tuple(sorted(set(vals)))
+    return (_int(value, key, minimum=minimum),)
+
+
+def _names(value: Any, key: str) -> tuple[str, ...] | None:
+    if value is None:
+        return None
+    if isinstance(value, str) or not isinstance(value, Sequence) or not value:
+        raise ConfigError(
+            f"configuration key {key!r} must be a non-empty list of channel names, got {value!r}"
+        )
+    return tuple(str(v) for v in value)
+
+
+# ---------------------------------------------------------------------- sections
+def _windows(raw: Mapping[str, Any], key: str, default: Mapping[str, Any]) -> WindowSpec:
+    raw = {**default, **_table(raw, key)}
+    _check_keys(raw, _WINDOW_KEYS, key)
+    if "length_s" not in raw:
+        raise ConfigError(f"configuration key '{key}.length_s' is missing; give the window s")
+    length = _positive(raw["length_s"], f"{key}.length_s")
+    step = _positive(raw.get("step_s", length), f"{key}.step_s")
+    return WindowSpec(length, step)
+
+
+def _model(raw: Mapping[str, Any], key: str) -> ModelSpec:
+    _check_keys(raw, _MODEL_KEYS, key)
+    alpha = raw.get("alpha", 0.05)
+    if isinstance(alpha, bool) or not isinstance(alpha, int | float) or not 0 < alpha < 1:
+        raise ConfigError(f"configuration key '{key}.alpha' must lie in (0, 1), got {alpha!r}")
+    return ModelSpec(
+        na=_orders(raw.get("na", [1, 2, 3, 4]), f"{key}.na", 1),
+        nb=_orders(raw.get("nb", [1, 2, 3]), f"{key}.nb", 0),
+        nk=_orders(raw.get("nk", 0), f"{key}.nk", 0),
+        criterion=_choice(raw.get("criterion", "bic"), _CRITERIA, f"{key}.criterion"),
+        max_lag=_int(raw.get("max_lag", 20), f"{key}.max_lag", minimum=1),
+        alpha=float(alpha),
+        method=_choice(raw.get("method", "ols"), ("ols", "wls"), f"{key}.method"),
+    )
+
+
+def _detectors(raw: Mapping[str, Any], key: str) -> tuple[DetectorSpec, ...]:
+    if isinstance(raw, list | tuple):
+        raw = {str(name): {} for name in raw}
+    raw = _table(raw, key)
+    specs = []
+    for name, params in raw.items():
+        dkey = f"{key}.{name}"
+        params = dict(_table(params, dkey))
+        dtype = params.pop("type", name)
+        if dtype not in DETECTOR_TYPES:
+            raise ConfigError(
+                f"configuration key {dkey!r} names an unknown detector {dtype!r}; the "
+                f"detectors are {_fmt(DETECTOR_TYPES)} (set type = ... to run one under "
+                "another name)"
+            )
+        specs.append(DetectorSpec(str(name), str(dtype), params, dkey))
+    if not any(s.type == BASELINE for s in specs):
+        specs.insert(0, DetectorSpec(BASELINE, BASELINE, {}, f"{key}.{BASELINE}"))
+    return tuple(specs)
+
+
+def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
+    if not isinstance(raw, list | tuple) or not raw:
+        raise ConfigError(
+            f"configuration key {key!r} must be a non-empty list of "
+            "{ glob = ..., label = ... } tables for source = 'logs'"
+        )
+    specs = []
+    for i, item in enumerate(raw):
+        ikey = f"{key}[{i}]"
+        item = _table(item, ikey)
+        _check_keys(item, _LOG_KEYS, ikey)
+        for need in ("glob", "label"):
+            if not item.get(need) or not isinstance(item[need], str):
+                raise ConfigError(
+                    f"configuration key '{ikey}.{need}' is missing or not a string; every "
+                    "log entry needs a glob and a label"
+                )
+        pattern = item["glob"]
+        full = Path(pattern).expanduser()
+        if not full.is_absolute():
+            full = base / full
+        if _GLOB_CHARS & set(pattern):
+            paths = sorted(p for p in _glob.glob(str(full), recursive=True) if Path(p).is_file())
+            if not paths:
+                raise ConfigError(
+                    f"configuration key '{ikey}.glob' = {pattern!r} matches no file "
+                    f"(searched relative to {_shown_base(base)}); check the pattern"
+                )
+        else:
+            if not full.is_file():
+                raise ConfigError(
+                    f"configuration key '{ikey}.glob' names the file {pattern!r}, which does "
+                    f"not exist (relative to {_shown_base(base)}); check the path"
+                )
+            paths = [str(full)]
+        lsplit = item.get("split")
+        if split == "assigned":
+            lsplit = _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
+        elif lsplit is not None:
+            _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
+        shown = tuple(_relative(p, base) for p in paths)
+        specs.append(LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), shown))
+    return tuple(specs)
+
+
+def _shown_base(base: Path) -> str:
+    return "the configuration's folder"
+
+
+def _relative(path: str, base: Path) -> str:
+    p = Path(path).resolve()
+    try:
+        return p.relative_to(base.resolve()).as_posix()
+    except ValueError:
+        pass
+    try:
+        import os
+
+        return Path(os.path.relpath(p, base.resolve())).as_posix()
+    except ValueError:
+        return p.name
+
+
+def _check_training(ds_key: str, split: str, by_label: dict[str, dict[str, int]]) -> None:
+    """Every class needs training flights; healthy must be one of the classes."""
+    if HEALTHY not in by_label:
+        raise ConfigError(
+            f"configuration key '{ds_key}' has no {HEALTHY!r} flights (labels found: "
+            f"{_fmt(by_label)}); the healthy model needs at least one healthy flight"
+        )
+    for label in sorted(by_label):
+        counts = by_label[label]
+        if split == "loo" and counts["all"] < 2:
+            raise ConfigError(
+                f"configuration key '{ds_key}' class {label!r} has one flight, so "
+                "leave-one-flight-out leaves it no training flight when that flight is "
+                "held out; add a flight of this class or use split = 'assigned'"
+            )
+        if split == "assigned" and counts["train"] < 1:
+            raise ConfigError(
+                f"configuration key '{ds_key}' class {label!r} has no training flights "
+                f"({counts['test']} test flight(s)); mark at least one of its logs "
+                "split = 'train'"
+            )
+        if split == "assigned" and label == HEALTHY and counts["test"] < 1:
+            raise ConfigError(
+                f"configuration key '{ds_key}' class {label!r} has no test flights, so "
+                "false alarms cannot be measured; mark one of its logs split = 'test'"
+            )
+
+
+def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Path) -> DatasetSpec:
+    key = f"datasets.{name}"
+    raw = _table(raw, key)
+    _check_keys(raw, _DATASET_KEYS, key)
+    source = raw.get("source")
+    if source is None:
+        source = "scenario" if "scenario" in raw else "logs" if "logs" in raw else None
+        source = source or ("flights" if "flights" in raw else None)
+    source = _choice(source, _SOURCES, f"{key}.source")
+    split = _choice(raw.get("split", "auto"), _SPLITS, f"{key}.split")
+    scenario = None
+    options = dict(_table(raw.get("options"), f"{key}.options"))
+    default_windows: Mapping[str, Any] = {"length_s": 10.0, "step_s": 1.0}
+    logs: tuple[LogSpec, ...] = ()
+    flights: tuple[Flight, ...] = ()
+    if source == "scenario":
+        scenario = _choice(raw.get("scenario"), SCENARIOS, f"{key}.scenario")
+        default_windows = SCENARIOS[scenario]["windows"]
+        if split == "assigned":
+            raise ConfigError(
+                f"configuration key '{key}.split' = 'assigned' needs user logs; for a "
+                "scenario use 'meta' (the scenario's own split), 'loo' or 'auto'"
+            )
+    elif source == "logs":
+        if split in ("auto", "meta"):
+            raise ConfigError(
+                f"configuration key '{key}.split' must be 'loo' (leave-one-flight-out) or "
+                f"'assigned' (split = 'train'/'test' per log) for user logs, got {split!r}"
+            )
+        logs = _logs(raw.get("logs"), f"{key}.logs", base, split)
+        by_label: dict[str, dict[str, int]] = {}
+        for spec in logs:
+            c = by_label.setdefault(spec.label, {"all": 0, "train": 0, "test": 0})
+            c["all"] += len(spec.paths)
+            if spec.split:
+                c[spec.split] += len(spec.paths)
+        _check_training(f"{key}.logs", split, by_label)
+    else:
+        items = raw.get("flights")
+        if not isinstance(items, list | tuple) or not items:
+            raise ConfigError(f"configuration key '{key}.flights' must be a non-empty list")
+        bad = [type(f).__name__ for f in items if not isinstance(f, Flight)]
+        if bad:
+            raise ConfigError(
+                f"configuration key '{key}.flights' must hold Flight objects, got {_fmt(set(bad))}"
+            )
+        flights = tuple(items)
+        unlabeled = [f.name for f in flights if f.label is None]
+        if unlabeled:
+            raise ConfigError(
+                f"configuration key '{key}.flights' has flights without a label: "
+                f"{_fmt(unlabeled)}; set Flight.label"
+            )
+        if split == "assigned":
+            raise ConfigError(
+                f"configuration key '{key}.split' = 'assigned' is for logs; for Flight "
+                "objects set meta['split'] and use 'meta'"
+            )
+        if split in ("auto", "meta") and all("split" in f.meta for f in flights):
+            split = "meta"
+        elif split == "meta":
+            raise ConfigError(
+                f"configuration key '{key}.split' = 'meta' needs meta['split'] on every "
+                "flight; set it or use 'loo'"
+            )
+        else:
+            split = "loo"
+        by_label = {}
+        for f in flights:
+            c = by_label.setdefault(f.label, {"all": 0, "train": 0, "test": 0})
+            c["all"] += 1
+            s = f.meta.get("split")
+            if s in ("train", "test"):
+                c[s] += 1
+        _check_training(f"{key}.flights", "assigned" if split == "meta" else split, by_label)
+    resample = raw.get("resample_hz")
+    resample_hz = None if resample is None else _positive(resample, f"{key}.resample_hz")
+    airborne = raw.get("airborne", True)
+    if not isinstance(airborne, bool):
+        raise ConfigError(f"configuration key '{key}.airborne' must be true or false")
+    win_raw = {**_table(top.get("windows"), "windows"), **_table(raw.get("windows"), key)}
+    model_raw = {**_table(top.get("model"), "model"), **_table(raw.get("model"), f"{key}.model")}
+    det_raw = raw.get("detectors", top.get("detectors", {}))
+    return DatasetSpec(
+        name=name,
+        source=source,
+        split=split,
+        windows=_windows(win_raw, f"{key}.windows", default_windows),
+        model=_model(model_raw, f"{key}.model"),
+        detectors=_detectors(det_raw, f"{key}.detectors"),
+        scenario=scenario,
+        options=options,
+        logs=logs,
+        flights=flights,
+        resample_hz=resample_hz,
+        airborne=airborne,
+        y=_names(raw.get("y"), f"{key}.y"),
+        u=_names(raw.get("u"), f"{key}.u"),
+    )
+
+
+def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> AssessConfig:
+    """Load and validate an assessment configuration, without reading any log.
+
+    Parameters
+    ----------
+    config : str, Path, mapping or AssessConfig
+        A TOML file, or the same structure as a dict (a dict may also give ready
+        :class:`~flightdata.Flight` objects with ``source = "flights"``). An
+        ``AssessConfig`` is returned unchanged.
+
+    Returns
+    -------
+    AssessConfig
+        The validated configuration; globs are expanded and every file is known to exist.
+
+    Raises
+    ------
+    ConfigError
+        On the first problem, naming the key: an unknown key or detector, a missing file,
+        a glob that matches nothing, a class with no training flights, a value of the
+        wrong type or range, or a file that is not valid TOML.
+
+    Examples
+    --------
+    >>> from reports._config import load_config
+    >>> cfg = load_config({"datasets": {"q": {"scenario": "mambo"}}})
+    >>> [d.name for d in cfg.datasets[0].detectors]
+    ['window_stats']
+    """
+    if isinstance(config, AssessConfig):
+        return config
+    if isinstance(config, str | Path):
+        path = Path(config)
+        if not path.is_file():
+            raise ConfigError(
+                f"configuration file {str(config)!r} does not exist; pass the path of a "
+                "TOML file (see docs/examples/assess_quick.toml)"
+            )
+        try:
+            raw: Mapping[str, Any] = tomllib.loads(path.read_text(encoding="utf-8"))
+        except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+            raise ConfigError(
+                f"configuration file {path.name!r} is not valid TOML: {exc}; fix the syntax"
+            ) from None
+        base, source = path.resolve().parent, path.name
+    elif isinstance(config, Mapping):
+        raw, base, source = config, Path.cwd(), "<dict>"
+    else:
+        raise ConfigError(
+            f"config must be a TOML path, a dict or an AssessConfig, got {type(config).__name__}"
+        )
+    _check_keys(raw, _TOP_KEYS, "")
+    seed = _int(raw.get("seed", 0), "seed", minimum=0)
+    title = raw.get("title", "Rotor fault detection assessment")
+    if not isinstance(title, str):
+        raise ConfigError(f"configuration key 'title' must be a string, got {title!r}")
+    datasets_raw = _table(raw.get("datasets"), "datasets")
+    if not datasets_raw:
+        raise ConfigError(
+            "configuration key 'datasets' is missing or empty; add at least one "
+            "[datasets.<name>] table with a scenario or logs"
+        )
+    datasets = tuple(_dataset(str(name), ds, raw, base) for name, ds in datasets_raw.items())
+    return AssessConfig(title=title, seed=seed, datasets=datasets, source=source)
