@@ -7,5 +7,6 @@ It never draws.
 from flightdata._errors import DetectionError, NotFittedError
 
 from ._base import Decision, Detector
+from ._chi2 import ChiSquareDetector
 
-__all__ = ["Decision", "DetectionError", "Detector", "NotFittedError"]
+__all__ = ["ChiSquareDetector", "Decision", "DetectionError", "Detector", "NotFittedError"]

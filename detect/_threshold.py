@@ -1,0 +1,218 @@
+"""Thresholds shared by the statistical detectors, and their common residual plumbing.
+
+Every statistical detector offers two thresholds:
+
+* ``threshold="theoretical"``: the quantile of the statistic's distribution under the
+  healthy hypothesis (e.g. chi-square with ``N m`` degrees of freedom), exact when the
+  healthy VARX is the true model and its residuals are white Gaussian;
+* ``threshold="empirical"``: the ``1 - alpha`` quantile of the statistic on healthy
+  calibration windows, which stays valid under model mismatch (coloured or heavy-tailed
+  residuals, a model fitted on other flights).
+
+The gap between the two on real healthy flights is a finding in itself: it measures how
+far the healthy model is from the truth.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from flightdata import Flight, Windows
+from flightdata._errors import DetectionError
+
+from ._base import Detector, check_flights
+from ._validation import check_model, check_positive, check_windows_for_model
+
+__all__ = [
+    "THRESHOLD_KINDS",
+    "empirical_threshold",
+    "empirical_p_value",
+    "calibration_windows",
+    "ResidualDetector",
+]
+
+#: The threshold kinds every statistical detector accepts.
+THRESHOLD_KINDS = ("empirical", "theoretical")
+
+
+def empirical_threshold(statistics: Any, alpha: float, *, owner: str = "") -> float:
+    r"""The ``1 - alpha`` quantile of healthy calibration statistics.
+
+    .. math:: T = s_{(k)}, \qquad k = \lceil (n + 1)(1 - \alpha) \rceil
+
+    where :math:`s_{(1)} \le \dots \le s_{(n)}` are the sorted statistics of ``n``
+    healthy calibration windows.
+
+    Parameters
+    ----------
+    statistics : array_like of shape (n,)
+        The detector's statistic on healthy calibration windows.
+    alpha : float
+        Target false-alarm probability per window, in (0, 1).
+    owner : str, default=""
+        Name of the calling detector, for messages.
+
+    Returns
+    -------
+    float
+        The threshold; a window is declared faulty when its statistic exceeds it.
+
+    Raises
+    ------
+    DetectionError
+        If there are fewer than ``ceil(1 / alpha) - 1`` calibration windows (the
+        quantile does not exist) or a statistic is not finite.
+
+    Notes
+    -----
+    Choice: the order statistic :math:`k = \lceil (n+1)(1-\alpha) \rceil` (the split-conformal
+    quantile) rather than an interpolated quantile. For exchangeable healthy windows it
+    guarantees a false-alarm probability of at most ``alpha`` on a new healthy window,
+    and at least ``alpha - 1 / (n + 1)``.
+    """
+    s = np.sort(np.asarray(statistics, dtype=np.float64).ravel())
+    n = s.size
+    where = f"{owner}: " if owner else ""
+    if n == 0 or not np.isfinite(s).all():
+        raise DetectionError(
+            f"{where}the empirical threshold needs finite statistics on healthy calibration "
+            f"windows, got {n} value(s) with {int((~np.isfinite(s)).sum())} non-finite"
+        )
+    k = math.ceil((n + 1) * (1.0 - alpha))
+    if k > n:
+        need = math.ceil(1.0 / alpha) - 1
+        raise DetectionError(
+            f"{where}threshold='empirical' at alpha = {alpha} needs at least {need} healthy "
+            f"calibration windows, got {n}; pass more or longer healthy flights, a shorter "
+            "step_s, or a larger alpha"
+        )
+    return float(s[k - 1])
+
+
+def empirical_p_value(statistic: Any, sorted_calibration: np.ndarray) -> np.ndarray:
+    r"""Conformal p-value of statistics against sorted healthy calibration statistics.
+
+    .. math:: p = \frac{1 + \#\{i : s_i \ge s\}}{n + 1}
+
+    Parameters
+    ----------
+    statistic : array_like
+        Statistics of new windows.
+    sorted_calibration : ndarray of shape (n,)
+        Healthy calibration statistics, sorted ascending.
+
+    Returns
+    -------
+    ndarray
+        One p-value per statistic, in ``[1 / (n + 1), 1]``.
+    """
+    s = np.asarray(statistic, dtype=np.float64)
+    n = sorted_calibration.size
+    above = n - np.searchsorted(sorted_calibration, s, side="left")
+    return (1.0 + above) / (n + 1.0)
+
+
+def calibration_windows(
+    flights: Sequence[Flight], window_s: float, step_s: float | None, *, owner: str
+) -> list[Windows]:
+    """Cut each healthy calibration flight into windows (one batch per flight).
+
+    Parameters
+    ----------
+    flights : sequence of Flight
+        Healthy flights; a flight with ``meta["fault_onset_s"]`` keeps only the
+        windows whose truth is healthy.
+    window_s : float
+        Window length in seconds.
+    step_s : float or None
+        Step between window starts in seconds; ``None`` means ``window_s``.
+    owner : str
+        Name of the calling detector, for messages.
+
+    Returns
+    -------
+    list of Windows
+        One non-empty batch per flight that holds at least one window.
+
+    Raises
+    ------
+    DetectionError
+        If no flight holds a full window.
+    """
+    out = []
+    for f in flights:
+        w = f.window_array(window_s, step_s)
+        keep = np.array([lab in (None, "healthy") for lab in w.labels], dtype=bool)
+        if len(w) and not keep.all():
+            w = _subset(w, keep)
+        if len(w):
+            out.append(w)
+    if not out:
+        raise DetectionError(
+            f"{owner}: none of the {len(flights)} healthy flight(s) holds a full window of "
+            f"{window_s} s; pass longer flights or a shorter window_s"
+        )
+    return out
+
+
+def _subset(w: Windows, keep: np.ndarray) -> Windows:
+    return Windows(
+        y=w.y[keep],
+        u=w.u[keep],
+        t_start=w.t_start[keep],
+        t_end=w.t_end[keep],
+        fs=w.fs,
+        y_names=w.y_names,
+        u_names=w.u_names,
+        labels=[lab for lab, k in zip(w.labels, keep) if k],
+        flight=w.flight,
+    )
+
+
+class ResidualDetector(Detector):
+    """Shared plumbing of the detectors that test the residuals of a healthy VARX.
+
+    Subclasses store ``model``, ``window_s`` and ``step_s`` in their constructor and call
+    :meth:`_setup_model` at the start of ``fit``. Cloning keeps the (already fitted)
+    healthy model by reference instead of re-creating it unfitted.
+    """
+
+    def __sklearn_clone__(self) -> ResidualDetector:
+        return type(self)(**self.get_params(deep=False))
+
+    # ------------------------------------------------------------------ set-up
+    def _setup_model(self) -> None:
+        owner = type(self).__name__
+        check_model(self.model, owner)
+        check_positive(self.window_s, "window_s", owner=owner)
+        if self.step_s is not None:
+            check_positive(self.step_s, "step_s", owner=owner)
+        sigma = np.asarray(self.model.sigma_, dtype=np.float64)
+        sigma = 0.5 * (sigma + sigma.T)
+        chol = np.linalg.cholesky(sigma)
+        self.sigma0_ = sigma
+        # z_t = L^{-1} e_t with Sigma0 = L L', so z_t' z_t = e_t' Sigma0^{-1} e_t
+        self.whitener_ = np.linalg.inv(chol)
+        self.n_outputs_ = int(self.model.n_outputs_)
+        self.n_inputs_ = int(self.model.n_inputs_)
+        self.max_lag_ = int(self.model.max_lag_)
+
+    def _residuals(self, windows: Windows) -> np.ndarray:
+        """Healthy-model residuals of a batch, shape (W, L - p, m)."""
+        check_windows_for_model(windows, self.model, type(self).__name__)
+        E = self.model.residuals_batch(
+            np.asarray(windows.y, dtype=np.float64), np.asarray(windows.u, dtype=np.float64)
+        )
+        return np.asarray(E, dtype=np.float64)
+
+    def _whitened(self, windows: Windows) -> np.ndarray:
+        """Whitened residuals ``z = L^{-1} e``, shape (W, L - p, m)."""
+        return self._residuals(windows) @ self.whitener_.T
+
+    def _calibration(self, flights: Any) -> list[Windows]:
+        flights = check_flights(flights, "healthy_flights")
+        return calibration_windows(flights, self.window_s, self.step_s, owner=type(self).__name__)

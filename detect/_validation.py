@@ -1,0 +1,183 @@
+"""Argument checks shared by the detect package.
+
+Each ``check_*`` helper takes the argument's name (and its owner) so that the
+:class:`~flightdata.DetectionError` it raises names the culprit, what was allowed,
+what arrived and what to do.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from flightdata import Windows
+from flightdata._errors import DetectionError, NotFittedError
+
+__all__ = [
+    "check_alpha",
+    "check_option",
+    "check_positive",
+    "check_model",
+    "check_windows_for_model",
+    "check_vector",
+]
+
+#: Fitted attributes a healthy VARX must expose to drive a residual test.
+MODEL_ATTRIBUTES = ("sigma_", "max_lag_", "n_outputs_", "n_inputs_")
+
+
+def check_alpha(value: Any, name: str = "alpha", *, owner: str = "") -> float:
+    """Return ``float(value)`` if it lies strictly inside (0, 1), else raise.
+
+    Parameters
+    ----------
+    value : float
+        A probability such as a significance level or a missed-detection rate.
+    name : str, default="alpha"
+        The parameter's name, for the message.
+    owner : str, default=""
+        The class or function the parameter belongs to.
+
+    Raises
+    ------
+    DetectionError
+        If ``value`` is not a number in (0, 1).
+    """
+    where = f" of {owner}" if owner else ""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise DetectionError(
+            f"parameter {name!r}{where} must be a probability in (0, 1), got {value!r}"
+        ) from None
+    if not (0.0 < v < 1.0):
+        raise DetectionError(
+            f"parameter {name!r}{where} must lie strictly between 0 and 1, got {value!r}; "
+            "pass e.g. 0.05"
+        )
+    return v
+
+
+def check_positive(value: Any, name: str, *, owner: str = "", minimum: float = 0.0) -> float:
+    """Return ``float(value)`` if it is finite and greater than ``minimum``, else raise.
+
+    Raises
+    ------
+    DetectionError
+        If ``value`` is not a finite number above ``minimum``.
+    """
+    where = f" of {owner}" if owner else ""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = float("nan")
+    if not np.isfinite(v) or v <= minimum:
+        raise DetectionError(
+            f"parameter {name!r}{where} must be a finite number greater than {minimum}, "
+            f"got {value!r}"
+        )
+    return v
+
+
+def check_option(value: Any, name: str, options: Sequence[str], *, owner: str = "") -> str:
+    """Return ``value`` if it is one of ``options`` (listed sorted in the message).
+
+    Raises
+    ------
+    DetectionError
+        If ``value`` is not among ``options``.
+    """
+    if not isinstance(value, str) or value not in options:
+        where = f" of {owner}" if owner else ""
+        listed = ", ".join(repr(o) for o in sorted(options))
+        raise DetectionError(f"parameter {name!r}{where} must be one of [{listed}], got {value!r}")
+    return value
+
+
+def check_vector(value: Any, name: str, size: int, *, owner: str = "") -> np.ndarray:
+    """Return ``value`` as a finite float64 vector of ``size`` entries, else raise.
+
+    Raises
+    ------
+    DetectionError
+        If ``value`` has another size or a non-finite entry.
+    """
+    where = f" of {owner}" if owner else ""
+    try:
+        v = np.asarray(value, dtype=np.float64).ravel()
+    except (TypeError, ValueError):
+        raise DetectionError(
+            f"parameter {name!r}{where} must be numeric with {size} entries, got {value!r}"
+        ) from None
+    if v.size != size or not np.isfinite(v).all():
+        raise DetectionError(
+            f"parameter {name!r}{where} must be {size} finite numbers (one per residual "
+            f"channel), got {v.size} value(s): {np.array2string(v, precision=4)}"
+        )
+    return v
+
+
+def check_model(model: Any, owner: str) -> None:
+    """Check that ``model`` is a fitted healthy VARX usable by a residual test.
+
+    Raises
+    ------
+    NotFittedError
+        If the model lacks its fitted attributes (``sigma_``, ``max_lag_``, ...).
+    DetectionError
+        If it is not a model at all (no ``residuals_batch``), or its residual
+        covariance is not symmetric positive definite.
+    """
+    if not callable(getattr(model, "residuals_batch", None)):
+        raise DetectionError(
+            f"parameter 'model' of {owner} must be a fitted sysid.VARX (an object with "
+            f"residuals_batch), got {type(model).__name__}"
+        )
+    missing = [a for a in MODEL_ATTRIBUTES if not hasattr(model, a)]
+    if missing:
+        raise NotFittedError(
+            f"the healthy model given to {owner} is not fitted (it has no {missing}); "
+            "call model.fit(healthy_flights) first"
+        )
+    sigma = np.asarray(model.sigma_, dtype=np.float64)
+    m = int(model.n_outputs_)
+    if sigma.shape != (m, m) or not np.isfinite(sigma).all():
+        raise DetectionError(
+            f"the healthy model given to {owner} has sigma_ of shape {sigma.shape}, "
+            f"expected ({m}, {m}) with finite entries"
+        )
+    try:
+        np.linalg.cholesky(0.5 * (sigma + sigma.T))
+    except np.linalg.LinAlgError:
+        raise DetectionError(
+            f"the residual covariance sigma_ of the healthy model given to {owner} is not "
+            "positive definite, so Mahalanobis statistics are undefined; refit the model "
+            "on data that excites every output channel"
+        ) from None
+
+
+def check_windows_for_model(windows: Windows, model: Any, owner: str) -> None:
+    """Check that a window batch fits the model's channel counts and lag.
+
+    Raises
+    ------
+    DetectionError
+        If the numbers of outputs or inputs differ from the model's, or the windows
+        hold no more samples than the model's start-up lag ``max_lag_``.
+    """
+    m, n, p = int(model.n_outputs_), int(model.n_inputs_), int(model.max_lag_)
+    got_m, got_n = windows.y.shape[2], windows.u.shape[2]
+    if got_m != m or got_n != n:
+        raise DetectionError(
+            f"{owner}: the windows have {got_m} outputs {windows.y_names} and {got_n} inputs "
+            f"{windows.u_names}, but the healthy model was fitted with m = {m} outputs and "
+            f"n = {n} inputs; select the model's channels with Flight.select() first"
+        )
+    if windows.length <= p:
+        raise DetectionError(
+            f"{owner}: windows of {windows.length} samples ({windows.length / windows.fs:.3g} s "
+            f"at {windows.fs:.4g} Hz) are not longer than the model's lag max_lag_ = {p}, so "
+            "they hold no residual; use longer windows or a model of lower order"
+        )
