@@ -1,0 +1,403 @@
+"""The BP-network baseline of method B: one hidden layer trained by back-propagation.
+
+Plain full-batch gradient descent with momentum on a feed-forward network with one
+sigmoid (or tanh) hidden layer and a softmax output layer, in NumPy.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+
+from flightdata._errors import ClassificationError, ConvergenceWarning, ModelFileError
+
+from ._validation import (
+    check_features_2d,
+    check_int,
+    check_labels,
+    check_option,
+    check_positive_float,
+)
+
+__all__ = ["BPNet"]
+
+_SCHEMA = 1
+_ACTIVATIONS = ("sigmoid", "tanh")
+
+
+def _sigmoid(z: np.ndarray) -> np.ndarray:
+    return 0.5 * (1.0 + np.tanh(0.5 * z))
+
+
+def _softmax(z: np.ndarray) -> np.ndarray:
+    z = z - z.max(axis=1, keepdims=True)
+    e = np.exp(z)
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def _check_is_fitted(est: Any, attr: str = "classes_") -> None:
+    from flightdata._errors import NotFittedError
+
+    if not hasattr(est, attr):
+        raise NotFittedError(
+            f"this {type(est).__name__} is not fitted yet; call fit(X, y) before using it"
+        )
+
+
+def _write_atomic(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _read_model_json(path: Any, kind: str) -> dict[str, Any]:
+    """Read a model JSON file, checking the class name and schema version."""
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ModelFileError(
+            f"model file {str(path)!r} does not exist; pass the path given to save()"
+        ) from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ModelFileError(
+            f"model file {str(path)!r} is not valid JSON ({exc}); it may be truncated or not "
+            f"a {kind} file"
+        ) from None
+    if not isinstance(doc, dict) or doc.get("model") != kind:
+        got = doc.get("model") if isinstance(doc, dict) else type(doc).__name__
+        raise ModelFileError(
+            f"model file {str(path)!r} holds a {got!r} model, expected {kind!r}; load it with "
+            "the class that saved it"
+        )
+    if doc.get("schema") != _SCHEMA:
+        raise ModelFileError(
+            f"model file {str(path)!r} has schema version {doc.get('schema')!r}, this version "
+            f"of multirotor-fdi reads schema {_SCHEMA}; re-fit and save the model again"
+        )
+    return doc
+
+
+def _labels_to_json(classes: np.ndarray) -> list[Any]:
+    return [c.item() if isinstance(c, np.generic) else c for c in classes.tolist()]
+
+
+def _sha256(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+class BPNet(ClassifierMixin, BaseEstimator):
+    r"""Back-propagation network: one hidden layer, softmax output, GD with momentum.
+
+    The baseline of the airframe-vibration paper, fed with the same wavelet-packet
+    features as :class:`WaveletLSTM`:
+
+    .. math::
+
+        p(x) = \mathrm{softmax}(W_2^\top g(W_1^\top z + b_1) + b_2),
+        \qquad z = (x - \mu) / s,
+
+    with :math:`g` the sigmoid or tanh, trained on the mean cross-entropy
+    :math:`J = -\frac{1}{N}\sum_i \log p_{y_i}(x_i)` by full-batch gradient descent with
+    momentum: :math:`v \leftarrow \beta v - \eta \nabla J`, :math:`\theta \leftarrow \theta + v`.
+
+    Parameters
+    ----------
+    hidden : int, default=10
+        Hidden units.
+    activation : {"sigmoid", "tanh"}, default="sigmoid"
+        Hidden-layer activation.
+    lr : float, default=0.5
+        Learning rate :math:`\eta`.
+    momentum : float, default=0.9
+        Momentum :math:`\beta`, in [0, 1).
+    max_epochs : int, default=2000
+        Full-batch gradient steps at most.
+    tol : float, default=1e-5
+        Stop when the loss improves by less than ``tol`` over 10 epochs.
+    standardize : bool, default=True
+        Scale each feature to zero mean and unit variance on the training data.
+    seed : int, default=0
+        Seed of the weight initialisation.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+        Class labels, sorted.
+    n_features_in_ : int
+        Number of features.
+    W1_, b1_, W2_, b2_ : ndarray
+        Weights and biases.
+    mean_, scale_ : ndarray
+        Feature standardisation.
+    history_ : dict
+        ``{"loss": [...], "accuracy": [...]}`` per epoch on the training data.
+    n_epochs_ : int
+        Epochs run.
+
+    Notes
+    -----
+    The paper names a BP network but not its training details.
+    Choice: a softmax output layer with cross-entropy (so ``predict_proba`` is a
+    distribution), full-batch steps, initial weights and biases uniform in
+    :math:`\pm 1/\sqrt{\text{fan-in}}`, and standardised inputs.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classify import BPNet
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.r_[rng.normal(0, 0.1, (20, 2)), rng.normal(1, 0.1, (20, 2))]
+    >>> y = np.r_[np.zeros(20), np.ones(20)]
+    >>> BPNet(hidden=3, max_epochs=300).fit(X, y).score(X, y)
+    1.0
+    """
+
+    def __init__(
+        self,
+        *,
+        hidden: int = 10,
+        activation: str = "sigmoid",
+        lr: float = 0.5,
+        momentum: float = 0.9,
+        max_epochs: int = 2000,
+        tol: float = 1e-5,
+        standardize: bool = True,
+        seed: int = 0,
+    ) -> None:
+        self.hidden = hidden
+        self.activation = activation
+        self.lr = lr
+        self.momentum = momentum
+        self.max_epochs = max_epochs
+        self.tol = tol
+        self.standardize = standardize
+        self.seed = seed
+
+    # ------------------------------------------------------------------ helpers
+    def _check_params(self) -> None:
+        owner = type(self).__name__
+        check_int(self.hidden, "hidden", owner=owner, minimum=1)
+        check_option(self.activation, "activation", _ACTIVATIONS, owner=owner)
+        check_positive_float(self.lr, "lr", owner=owner)
+        if not (0.0 <= float(self.momentum) < 1.0):
+            raise ClassificationError(
+                f"parameter 'momentum' of {owner} must lie in [0, 1), got {self.momentum!r}"
+            )
+        check_int(self.max_epochs, "max_epochs", owner=owner, minimum=1)
+        if not (float(self.tol) >= 0.0):
+            raise ClassificationError(
+                f"parameter 'tol' of {owner} must be a number >= 0, got {self.tol!r}"
+            )
+
+    def _g(self, z: np.ndarray) -> np.ndarray:
+        return _sigmoid(z) if self.activation == "sigmoid" else np.tanh(z)
+
+    def _forward(self, Z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        H = self._g(Z @ self.W1_ + self.b1_)
+        return H, _softmax(H @ self.W2_ + self.b2_)
+
+    def _loss_grads(
+        self, Z: np.ndarray, T: np.ndarray
+    ) -> tuple[float, float, tuple[np.ndarray, ...]]:
+        """Cross-entropy, accuracy and its gradients (W1, b1, W2, b2) by back-propagation."""
+        N = Z.shape[0]
+        H, P = self._forward(Z)
+        loss = -float(np.sum(T * np.log(P + 1e-300)) / N)
+        acc = float(np.mean(P.argmax(axis=1) == T.argmax(axis=1)))
+        # dJ/d(output logits) = (P - T) / N
+        dO = (P - T) / N
+        gW2 = H.T @ dO
+        gb2 = dO.sum(axis=0)
+        dH = dO @ self.W2_.T
+        # g'(a) = g (1 - g) for the sigmoid, 1 - g^2 for tanh
+        dA = dH * (H * (1.0 - H) if self.activation == "sigmoid" else 1.0 - H * H)
+        gW1 = Z.T @ dA
+        gb1 = dA.sum(axis=0)
+        return loss, acc, (gW1, gb1, gW2, gb2)
+
+    def _scale(self, X: np.ndarray) -> np.ndarray:
+        return (X - self.mean_) / self.scale_
+
+    # ------------------------------------------------------------------ API
+    def fit(self, X: Any, y: Any) -> BPNet:
+        """Train on features ``X`` (n_samples, n_features) and labels ``y``.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Features (e.g. :func:`wpd_features` output).
+        y : array_like of shape (n_samples,)
+            Class labels (at least two classes).
+
+        Returns
+        -------
+        BPNet
+            ``self``, fitted.
+        """
+        import warnings
+
+        self._check_params()
+        X = check_features_2d(X, "X")
+        y = check_labels(y, "y", n_samples=X.shape[0])
+        self.classes_, yi = np.unique(y, return_inverse=True)
+        N, p = X.shape
+        K = self.classes_.size
+        self.n_features_in_ = p
+        if self.standardize:
+            self.mean_ = X.mean(axis=0)
+            sd = X.std(axis=0)
+            self.scale_ = np.where(sd > 0, sd, 1.0)
+        else:
+            self.mean_, self.scale_ = np.zeros(p), np.ones(p)
+        Z = self._scale(X)
+        T = np.eye(K)[yi]
+        rng = np.random.default_rng(self.seed)
+        h = int(self.hidden)
+        self.W1_ = rng.uniform(-1, 1, (p, h)) / np.sqrt(p)
+        # random hidden biases break the odd symmetry of tanh on centred inputs
+        self.b1_ = rng.uniform(-1, 1, h) / np.sqrt(p)
+        self.W2_ = rng.uniform(-1, 1, (h, K)) / np.sqrt(h)
+        self.b2_ = rng.uniform(-1, 1, K) / np.sqrt(h)
+        params = [self.W1_, self.b1_, self.W2_, self.b2_]
+        vel = [np.zeros_like(a) for a in params]
+        lr, beta = float(self.lr), float(self.momentum)
+        hist: dict[str, list[float]] = {"loss": [], "accuracy": []}
+        converged = False
+        for _epoch in range(int(self.max_epochs)):
+            loss, acc, grads = self._loss_grads(Z, T)
+            hist["loss"].append(loss)
+            hist["accuracy"].append(acc)
+            for a, v, g in zip(params, vel, grads):
+                # v <- beta v - eta grad;  theta <- theta + v
+                v *= beta
+                v -= lr * g
+                a += v
+            if len(hist["loss"]) > 10 and hist["loss"][-11] - loss < float(self.tol):
+                converged = True
+                break
+        self.n_epochs_ = len(hist["loss"])
+        self.history_ = hist
+        if not converged and float(self.tol) > 0 and self.n_epochs_ == int(self.max_epochs):
+            warnings.warn(
+                f"BPNet stopped after max_epochs={self.max_epochs} with the loss still "
+                f"falling (last {hist['loss'][-1]:.4g}); raise max_epochs or lr",
+                ConvergenceWarning,
+                stacklevel=2,
+            )
+        return self
+
+    def predict_proba(self, X: Any) -> np.ndarray:
+        """Class probabilities, shape (n_samples, n_classes), columns as ``classes_``.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Features.
+
+        Returns
+        -------
+        ndarray of shape (n_samples, n_classes)
+            Rows sum to 1.
+        """
+        _check_is_fitted(self)
+        X = check_features_2d(X, "X", n_features=self.n_features_in_)
+        return self._forward(self._scale(X))[1]
+
+    def predict(self, X: Any) -> np.ndarray:
+        """Most probable class of each sample.
+
+        Parameters
+        ----------
+        X : array_like of shape (n_samples, n_features)
+            Features.
+
+        Returns
+        -------
+        ndarray of shape (n_samples,)
+            Labels from ``classes_``.
+        """
+        P = self.predict_proba(X)
+        return self.classes_[np.argmax(P, axis=1)]
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: Any) -> Path:
+        """Write the fitted network to one JSON file (no pickle), atomically.
+
+        Parameters
+        ----------
+        path : str or Path
+            Target file, conventionally ``*.json``.
+
+        Returns
+        -------
+        Path
+            The file written.
+        """
+        _check_is_fitted(self)
+        path = Path(path)
+        doc = {
+            "model": "BPNet",
+            "schema": _SCHEMA,
+            "params": self.get_params(),
+            "classes": _labels_to_json(self.classes_),
+            "n_features_in": int(self.n_features_in_),
+            "n_epochs": int(self.n_epochs_),
+            "arrays": {
+                k: getattr(self, k).tolist()
+                for k in ("W1_", "b1_", "W2_", "b2_", "mean_", "scale_")
+            },
+            "history": self.history_,
+        }
+        _write_atomic(path, json.dumps(doc, indent=1).encode("utf-8"))
+        return path
+
+    @classmethod
+    def load(cls, path: Any) -> BPNet:
+        """Read a network written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            If the file is missing, not a BPNet file, of another schema, or malformed.
+        """
+        doc = _read_model_json(path, "BPNet")
+        try:
+            est = cls(**doc["params"])
+            est.classes_ = np.asarray(doc["classes"])
+            est.n_features_in_ = int(doc["n_features_in"])
+            est.n_epochs_ = int(doc["n_epochs"])
+            for k, v in doc["arrays"].items():
+                setattr(est, k, np.asarray(v, dtype=np.float64))
+            est.history_ = doc["history"]
+            ok = (
+                est.W1_.shape == (est.n_features_in_, int(est.hidden))
+                and est.W2_.shape == (int(est.hidden), est.classes_.size)
+                and est.mean_.shape == (est.n_features_in_,)
+            )
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(
+                f"model file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
+                "re-fit and save the model again"
+            ) from None
+        if not ok:
+            raise ModelFileError(
+                f"model file {str(path)!r} has weight shapes that do not match its "
+                "parameters; it was edited or damaged, re-fit and save the model again"
+            )
+        return est
