@@ -19,6 +19,8 @@ from ._errors import (
     SimulationError,
 )
 from ._flight import HEALTHY, Flight, Windows
+from ._readers import read_log
+from ._tabular import write_csv, write_parquet
 
 __all__ = [
     "HEALTHY",
@@ -37,4 +39,7 @@ __all__ = [
     "NotFittedError",
     "SimulationError",
     "Windows",
+    "read_log",
+    "write_csv",
+    "write_parquet",
 ]

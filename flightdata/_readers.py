@@ -1,0 +1,193 @@
+"""``read_log``: one entry point for every flight-log format, chosen from the file's content.
+
+==============  ==========================  ==============================================
+format          recognised by               default y / u
+==============  ==========================  ==============================================
+``dataflash``   bytes ``A3 95`` (ArduPilot)  ``RATE.R/P/Y`` (deg/s) / ``RCOU.C1..Cn`` (us)
+``ulog``        ``ULog\\x01\\x12\\x35`` (PX4)  ``vehicle_angular_velocity.xyz`` / motors
+``crazyflie``   ``BC`` + version 1 or 2      ``controller.r_*`` (rad/s) / ``cmd_*``
+``parquet``     ``PAR1``                     as stored by :func:`write_parquet`
+``csv``         printable text              as stored by :func:`write_csv`
+==============  ==========================  ==============================================
+
+The file suffix is never used: a ``.bin`` may be an ArduPilot or a Crazyflie log.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from ._crazyflie import USD_MAGIC, read_crazyflie
+from ._dataflash import DATAFLASH_MAGIC, read_dataflash
+from ._errors import FlightDataError
+from ._flight import Flight
+from ._tabular import read_csv, read_parquet
+from ._ulog import ULOG_MAGIC, read_ulog
+
+__all__ = ["read_log", "sniff_format", "PRESETS", "FORMATS"]
+
+#: Formats :func:`read_log` recognises.
+FORMATS = ("crazyflie", "csv", "dataflash", "parquet", "ulog")
+
+#: Named presets: the format they apply to and the y/u/options they set.
+PRESETS: dict[str, dict[str, Any]] = {
+    "ardupilot": {"format": "dataflash"},
+    "ardupilot-imu": {"format": "dataflash", "y": "imu"},
+    "crazyflie": {"format": "crazyflie"},
+    "crazyflie-attitude": {
+        "format": "crazyflie",
+        "y": ["controller.roll", "controller.pitch", "controller.yaw"],
+    },
+    "px4": {"format": "ulog"},
+    "px4-sensor-gyro": {
+        "format": "ulog",
+        "y": [
+            "sensor_combined.gyro_rad[0]",
+            "sensor_combined.gyro_rad[1]",
+            "sensor_combined.gyro_rad[2]",
+        ],
+    },  # fmt: skip
+}
+
+_SNIFF_BYTES = 64
+
+
+def sniff_format(path: str | Path, head: bytes | None = None) -> str:
+    """The format of a log from its first bytes (see the module table).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    head : bytes, optional
+        Its first bytes, when already read.
+
+    Returns
+    -------
+    str
+        One of :data:`FORMATS`.
+
+    Raises
+    ------
+    FlightDataError
+        Missing or empty file, or content of no known format (the message shows the first
+        bytes seen).
+    """
+    path = Path(path)
+    if head is None:
+        if not path.is_file():
+            raise FlightDataError(
+                f"flight log {str(path)!r} does not exist or is not a file; check the path"
+            )
+        with open(path, "rb") as fh:
+            head = fh.read(_SNIFF_BYTES)
+    if not head:
+        raise FlightDataError(f"flight log {str(path)!r} is empty (0 bytes); nothing to read")
+    if head.startswith(DATAFLASH_MAGIC):
+        return "dataflash"
+    if head.startswith(ULOG_MAGIC[:4]) and head[4:7] == ULOG_MAGIC[4:7]:
+        return "ulog"
+    if head[0] == USD_MAGIC and len(head) >= 3 and int.from_bytes(head[1:3], "little") in (1, 2):
+        return "crazyflie"
+    if head.startswith(b"PAR1"):
+        return "parquet"
+    try:
+        text = head.decode("utf-8")
+    except UnicodeDecodeError:
+        text = None
+    if text is not None and all(c.isprintable() or c in "\r\n\t" for c in text):
+        return "csv"
+    raise FlightDataError(
+        f"flight log {str(path)!r} has no known format: its first bytes are "
+        f"{head[:16].hex(' ')}; expected ArduPilot DataFlash (a3 95), PX4 ULog "
+        "('ULog' 01 12 35), Crazyflie uSD (bc 01|02 00), Parquet ('PAR1') or CSV text"
+    )
+
+
+def read_log(
+    path: str | Path,
+    label: str | None = None,
+    preset: str | None = None,
+    y: Sequence[str] | Mapping[str, str] | str | None = None,
+    u: Sequence[str] | Mapping[str, str] | None = None,
+    **options: Any,
+) -> Flight:
+    """Read a flight log of any supported format into a :class:`Flight`.
+
+    Parameters
+    ----------
+    path : str or Path
+        The log. Its format is detected from the content (:func:`sniff_format`).
+    label : str, optional
+        Health class of the flight (``"healthy"`` or a fault label), sets ``Flight.label``.
+    preset : str, optional
+        A name from :data:`PRESETS` (e.g. ``"ardupilot-imu"``); it must match the detected
+        format. Explicit ``y``/``u`` override the preset's.
+    y, u : sequence of str, optional
+        Output and input channels, named as the format does (``"RATE.R"``,
+        ``"controller.r_roll"``, ``"vehicle_angular_velocity.xyz[0]"``, CSV column
+        names; for CSV/Parquet a dict renames columns). Default: the format's default
+        mapping (module table).
+    **options
+        Passed to the format's reader: ``pairing`` (DataFlash), ``strict`` (Crazyflie),
+        ``time``, ``time_unit``, ``y_units``, ``u_units``, ``sep`` (CSV/Parquet).
+
+    Returns
+    -------
+    Flight
+        ``y`` and ``u`` on one time base ``t`` (s on the log's clock); ``meta`` holds
+        ``source``, ``name`` (file stem), ``format``, ``rates_hz``, ``y_default``,
+        ``u_default`` and the reader's airborne settings.
+
+    Raises
+    ------
+    FlightDataError
+        Unknown format, empty, truncated or corrupt file, unknown channel (the message
+        lists the available ones), unknown preset or option.
+
+    Examples
+    --------
+    >>> from flightdata import read_log  # doctest: +SKIP
+    >>> f = read_log("../shared/data/crazypad/normal/E8_log00.bin", label="healthy")
+    """
+    path = Path(path)
+    fmt = sniff_format(path)
+    if preset is not None:
+        if preset not in PRESETS:
+            raise FlightDataError(
+                f"parameter 'preset' of read_log must be one of {sorted(PRESETS)}, got {preset!r}"
+            )
+        p = PRESETS[preset]
+        if p["format"] != fmt:
+            raise FlightDataError(
+                f"preset {preset!r} is for {p['format']} logs, but {str(path)!r} is a {fmt} "
+                "file; drop the preset or pick one of "
+                f"{sorted(k for k, v in PRESETS.items() if v['format'] == fmt)}"
+            )
+        y = p.get("y") if y is None else y
+        u = p.get("u") if u is None else u
+    allowed = {
+        "dataflash": {"pairing"},
+        "crazyflie": {"strict"},
+        "ulog": set(),
+        "csv": {"time", "time_unit", "y_units", "u_units", "sep"},
+        "parquet": {"time", "time_unit", "y_units", "u_units"},
+    }[fmt]
+    unknown = sorted(set(options) - allowed)
+    if unknown:
+        raise FlightDataError(
+            f"read_log got option(s) {unknown} that {fmt} logs do not take; the {fmt} reader "
+            f"takes {sorted(allowed)}"
+        )
+    data = path.read_bytes() if fmt in ("dataflash", "crazyflie", "ulog") else None
+    if fmt == "dataflash":
+        return read_dataflash(path, y=y, u=u, label=label, data=data, **options)
+    if fmt == "crazyflie":
+        return read_crazyflie(path, y=y, u=u, label=label, data=data, **options)
+    if fmt == "ulog":
+        return read_ulog(path, y=y, u=u, label=label, data=data, **options)
+    if fmt == "parquet":
+        return read_parquet(path, y=y, u=u, label=label, **options)
+    return read_csv(path, y=y, u=u, label=label, **options)
