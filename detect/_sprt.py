@@ -1,0 +1,357 @@
+"""Wald's sequential probability ratio test on the residuals of a healthy VARX.
+
+Also holds the machinery shared with :class:`CUSUMDetector`: the log-likelihood-ratio
+increments of the two fault hypotheses and the sample bookkeeping that lets a
+sequential test run over overlapping windows without counting a sample twice.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from flightdata import HEALTHY, Flight, Windows
+from flightdata._errors import DetectionError
+
+from ._base import Decision
+from ._chi2 import FAULT
+from ._threshold import THRESHOLD_KINDS, ResidualDetector, empirical_threshold
+from ._validation import check_alpha, check_option, check_positive, check_vector
+
+__all__ = ["SPRTDetector", "llr_increments", "scan_crossings"]
+
+_MODES = ("mean", "variance")
+
+
+def llr_increments(Z: np.ndarray, mode: str, k: float, delta: np.ndarray | None) -> np.ndarray:
+    r"""Per-sample log-likelihood ratios of a fault hypothesis against the healthy one.
+
+    On whitened residuals :math:`z_t = L^{-1} e_t` (:math:`\Sigma_0 = L L^\top`):
+
+    variance inflation, :math:`H_1: e_t \sim N(0, k \Sigma_0)`,
+
+    .. math:: s_t = -\frac{m}{2} \ln k + \frac{1}{2}\left(1 - \frac{1}{k}\right) z_t^\top z_t
+
+    mean shift, :math:`H_1: e_t \sim N(\mu, \Sigma_0)`, :math:`\delta = L^{-1} \mu`,
+
+    .. math:: s_t = \delta^\top z_t - \frac{1}{2} \delta^\top \delta
+
+    Parameters
+    ----------
+    Z : ndarray of shape (..., N, m)
+        Whitened residuals.
+    mode : {"mean", "variance"}
+        Fault hypothesis.
+    k : float
+        Covariance inflation factor (> 1), used when ``mode="variance"``.
+    delta : ndarray of shape (m,) or None
+        Whitened mean shift, used when ``mode="mean"``.
+
+    Returns
+    -------
+    ndarray of shape (..., N)
+    """
+    if mode == "variance":
+        m = Z.shape[-1]
+        q = np.einsum("...m,...m->...", Z, Z)
+        return -0.5 * m * math.log(k) + 0.5 * (1.0 - 1.0 / k) * q
+    return Z @ delta - 0.5 * float(delta @ delta)
+
+
+class SequentialResidualDetector(ResidualDetector):
+    """Shared parts of the SPRT and CUSUM detectors (hypotheses and sample bookkeeping).
+
+    The sequential state lives in private attributes cleared by :meth:`reset`. A window
+    whose residual samples were already seen (overlapping windows, ``step_s <
+    window_s``) contributes only its new samples; a window that starts before the
+    previous one starts a new flight and resets the state.
+    """
+
+    sequential = True
+
+    def reset(self) -> SequentialResidualDetector:
+        """Clear the sequential state (call at the start of each flight)."""
+        self._stat = 0.0
+        self._count = 0
+        self._last_t: float | None = None
+        self._last_start: float | None = None
+        return self
+
+    def _setup_hypotheses(self, faulty_flights: Any) -> None:
+        owner = type(self).__name__
+        check_option(self.mode, "mode", _MODES, owner=owner)
+        if self.mode == "variance":
+            check_positive(self.k, "k", owner=owner, minimum=1.0)
+            self.delta_ = np.zeros(self.n_outputs_)
+            self.shift_ = np.zeros(self.n_outputs_)
+            return
+        if self.shift is not None:
+            self.shift_ = check_vector(self.shift, "shift", self.n_outputs_, owner=owner)
+        else:
+            from ._base import check_flights
+
+            flights = check_flights(faulty_flights, "faulty_flights", allow_empty=True)
+            batches = []
+            for f in flights:
+                w = f.window_array(self.window_s, self.step_s)
+                keep = [lab not in (None, HEALTHY) for lab in w.labels]
+                if any(keep):
+                    batches.append(self._residuals(w)[np.asarray(keep)])
+            if not batches:
+                raise DetectionError(
+                    f"{owner}(mode='mean') needs the fault's residual mean: pass shift=[...] "
+                    "(one value per output, in the outputs' units) or faulty flights to fit()"
+                )
+            self.shift_ = np.concatenate([b.reshape(-1, self.n_outputs_) for b in batches]).mean(
+                axis=0
+            )
+        self.delta_ = self.whitener_ @ self.shift_
+        if float(self.delta_ @ self.delta_) <= 0.0:
+            raise DetectionError(f"parameter 'shift' of {owner} must not be all zeros")
+
+    def _increments(self, windows: Windows) -> np.ndarray:
+        return llr_increments(self._whitened(windows), self.mode, float(self.k), self.delta_)
+
+    def _new_samples(self, windows: Windows, i: int, s: np.ndarray) -> np.ndarray:
+        """The increments of window ``i`` not processed before; updates the bookkeeping."""
+        if not hasattr(self, "_last_t"):
+            self.reset()
+        ts = float(windows.t_start[i])
+        if self._last_start is not None and ts < self._last_start:
+            self.reset()
+        times = ts + (self.max_lag_ + np.arange(s.shape[0])) / windows.fs
+        if self._last_t is not None:
+            s = s[times > self._last_t + 0.5 / windows.fs]
+        self._last_t = float(times[-1])
+        self._last_start = ts
+        return s
+
+    def _stream(self, windows: Windows) -> list[np.ndarray]:
+        S = self._increments(windows)
+        return [self._new_samples(windows, i, S[i]) for i in range(S.shape[0])]
+
+
+class SPRTDetector(SequentialResidualDetector):
+    r"""Wald's sequential probability ratio test on healthy-model residuals.
+
+    The log-likelihood ratio :math:`S_n = \sum_{t \le n} s_t` (increments from
+    :func:`llr_increments`) is accumulated sample by sample; the test decides
+
+    .. math::
+
+        S_n \ge \ln A \Rightarrow \text{fault}, \qquad
+        S_n \le \ln B \Rightarrow \text{healthy}, \qquad
+        A = \frac{1 - \beta}{\alpha}, \quad B = \frac{\beta}{1 - \alpha}
+
+    and restarts from :math:`S = 0` after every decision, so it runs for the whole
+    flight. A window is labelled ``"fault"`` when a fault decision falls inside it.
+
+    Parameters
+    ----------
+    model : sysid.VARX
+        The fitted healthy model.
+    alpha : float, default=0.05
+        Probability of deciding fault under H0 (per test run), in (0, 1).
+    beta : float, default=0.05
+        Probability of deciding healthy under H1 (per test run), in (0, 1).
+    mode : {"mean", "variance"}, default="variance"
+        Fault hypothesis: covariance inflation ``Sigma1 = k Sigma0`` or a mean shift.
+    k : float, default=2.0
+        Covariance inflation factor under H1 (> 1, dimensionless).
+    shift : array_like of shape (m,), optional
+        Residual mean under H1, in the outputs' units. Default: the mean residual of
+        the faulty flights given to :meth:`fit` (``mode="mean"`` only).
+    threshold : {"empirical", "theoretical"}, default="theoretical"
+        ``"theoretical"``: Wald's ``ln A``. ``"empirical"``: ``ln A`` is the ``1 - alpha``
+        quantile of the largest LLR reached by each test run on the healthy flights
+        (runs stopped at ``ln B``), which fixes the run's false-decision rate at
+        ``alpha`` without the Gaussian model.
+    window_s : float, default=1.0
+        Window length in seconds used to cut the flights given to :meth:`fit`.
+    step_s : float, optional
+        Step between those windows in seconds; default ``window_s``.
+
+    Attributes
+    ----------
+    threshold_ : float
+        ``ln A``, the upper (fault) threshold on the LLR.
+    lower_threshold_ : float
+        ``ln B``, the lower (healthy) threshold.
+    threshold_kind_ : str
+        ``"theoretical"`` or ``"empirical"``.
+    shift_ : ndarray of shape (m,)
+        Mean shift under H1 (zeros for ``mode="variance"``).
+    delta_ : ndarray of shape (m,)
+        Whitened shift ``L^{-1} shift_``.
+    classes_ : list of str
+        ``["healthy", "fault"]``.
+
+    Notes
+    -----
+    Wald's inequalities bound the realised error rates by ``alpha / (1 - beta)`` and
+    ``beta / (1 - alpha)`` (overshoot makes them conservative in practice).
+
+    Choice: a window's ``statistic`` is the largest LLR reached inside it, so
+    ``statistic >= threshold`` exactly when a fault decision fell in the window;
+    ``extras`` holds every decision of the window (``decisions``), the samples each
+    took from its restart (``decision_samples``, a run may start in an earlier window),
+    and the LLR at the window's end (``llr``). Residuals restart at each window, so
+    the first ``p`` samples of every non-overlapping window are not tested.
+
+    References
+    ----------
+    A. Wald, "Sequential tests of statistical hypotheses", *Ann. Math. Statist.* 16(2),
+    117-186, 1945. M. Basseville, I. Nikiforov, *Detection of Abrupt Changes*,
+    Prentice Hall, 1993, sec. 4.3.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        alpha: float = 0.05,
+        beta: float = 0.05,
+        *,
+        mode: str = "variance",
+        k: float = 2.0,
+        shift: Any = None,
+        threshold: str = "theoretical",
+        window_s: float = 1.0,
+        step_s: float | None = None,
+    ) -> None:
+        self.model = model
+        self.alpha = alpha
+        self.beta = beta
+        self.mode = mode
+        self.k = k
+        self.shift = shift
+        self.threshold = threshold
+        self.window_s = window_s
+        self.step_s = step_s
+
+    def fit(
+        self,
+        healthy_flights: Sequence[Flight] | None = None,
+        faulty_flights: Sequence[Flight] | None = None,
+    ) -> SPRTDetector:
+        """Set the hypotheses and thresholds; returns ``self``.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight, optional
+            Needed for ``threshold="empirical"``.
+        faulty_flights : sequence of Flight, optional
+            Used to estimate ``shift`` when ``mode="mean"`` and ``shift`` is None.
+
+        Raises
+        ------
+        DetectionError
+            If a parameter is invalid or needed flights are missing.
+        """
+        owner = type(self).__name__
+        alpha = check_alpha(self.alpha, owner=owner)
+        beta = check_alpha(self.beta, "beta", owner=owner)
+        kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
+        self._setup_model()
+        self._setup_hypotheses(faulty_flights)
+        self.classes_ = [HEALTHY, FAULT]
+        self.threshold_kind_ = kind
+        # ln A = ln((1 - beta) / alpha), ln B = ln(beta / (1 - alpha))
+        self.lower_threshold_ = math.log(beta / (1.0 - alpha))
+        self.threshold_ = math.log((1.0 - beta) / alpha)
+        if kind == "empirical":
+            if healthy_flights is None or not list(healthy_flights):
+                raise DetectionError(
+                    f"{owner}(threshold='empirical') needs healthy calibration flights; "
+                    "pass fit(healthy_flights) or use threshold='theoretical'"
+                )
+            maxima = []
+            for w in self._calibration(healthy_flights):
+                self.reset()
+                maxima.extend(_run_maxima(np.concatenate(self._stream(w)), self.lower_threshold_))
+            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner)
+        self.reset()
+        return self
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        a, b = self.threshold_, self.lower_threshold_
+        out = []
+        for s in self._stream(windows):
+            events, self._stat, peak = scan_crossings(s, self._stat, a, b)
+            labels = [FAULT if v >= a else HEALTHY for _, v, _ in events]
+            # samples from each run's restart to its decision (the first run may have
+            # started in an earlier window, self._count samples before this one)
+            run_start, times = -self._count, []
+            for idx, _, _ in events:
+                times.append(idx - run_start + 1)
+                run_start = idx + 1
+            self._count = s.shape[0] - run_start
+            label = FAULT if FAULT in labels else HEALTHY
+            stat = peak if s.shape[0] else self._stat
+            out.append(
+                Decision(
+                    label,
+                    float(stat),
+                    a,
+                    extras={
+                        "decisions": labels,
+                        "decision_samples": times,
+                        "llr": float(self._stat),
+                        "lower_threshold": b,
+                    },
+                )
+            )
+        return out
+
+
+def scan_crossings(
+    s: np.ndarray, start: float, upper: float, lower: float, *, chunk: int = 256
+) -> tuple[list[tuple[int, float, float]], float, float]:
+    """Run a cumulative sum over ``s`` from ``start``, restarting at 0 at every crossing.
+
+    Parameters
+    ----------
+    s : ndarray of shape (N,)
+        Increments.
+    start : float
+        Value of the sum before ``s[0]``.
+    upper, lower : float
+        The sum stops (and restarts from 0) when it reaches ``>= upper`` or ``<= lower``.
+    chunk : int, default=256
+        Samples summed per vectorised step (keeps the cost linear in N).
+
+    Returns
+    -------
+    events : list of (index, value, run_peak)
+        Sample index of each crossing, the sum there, and the largest sum of that run.
+    final : float
+        The sum after the last sample.
+    peak : float
+        The largest sum reached over all of ``s`` (``-inf`` when ``s`` is empty).
+    """
+    events: list[tuple[int, float, float]] = []
+    pos, n, S = 0, s.shape[0], float(start)
+    peak = run_peak = -math.inf
+    while pos < n:
+        end = min(n, pos + chunk)
+        c = S + np.cumsum(s[pos:end])
+        hit = np.flatnonzero((c >= upper) | (c <= lower))
+        if hit.size == 0:
+            run_peak = max(run_peak, float(c.max()))
+            peak = max(peak, run_peak)
+            S, pos = float(c[-1]), end
+            continue
+        j = int(hit[0])
+        run_peak = max(run_peak, float(c[: j + 1].max()))
+        peak = max(peak, run_peak)
+        events.append((pos + j, float(c[j]), run_peak))
+        S, run_peak, pos = 0.0, -math.inf, pos + j + 1
+    return events, S, peak
+
+
+def _run_maxima(s: np.ndarray, b: float) -> list[float]:
+    """Largest LLR of each SPRT run that starts at 0 and stops at ``b`` (no upper stop)."""
+    events, _, _ = scan_crossings(s, 0.0, math.inf, b)
+    return [max(0.0, rp) for _, _, rp in events]
