@@ -1,0 +1,565 @@
+"""The LSTM classifier of method B: an LSTM over consecutive windows' feature vectors.
+
+PyTorch on the CPU, seeded and deterministic, with early stopping on a validation split
+drawn from the training data, scikit-learn's classifier API and pickle-free persistence
+(``state_dict`` through ``torch.save`` / ``torch.load(weights_only=True)`` plus JSON).
+torch is imported on first use, so ``import classify`` stays fast.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import copy
+import io
+import json
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from sklearn.base import BaseEstimator, ClassifierMixin
+
+from flightdata._errors import ClassificationError, ModelFileError
+
+from ._bp import _check_is_fitted, _labels_to_json, _read_model_json, _sha256, _write_atomic
+from ._validation import check_int, check_labels, check_positive_float
+
+__all__ = ["WaveletLSTM", "make_sequences"]
+
+_SCHEMA = 1
+
+
+def make_sequences(X: Any, seq_len: int, groups: Any = None) -> np.ndarray:
+    """Stack each row with the ``seq_len - 1`` rows before it in the same group.
+
+    Parameters
+    ----------
+    X : array_like of shape (N, p)
+        Feature vectors of consecutive windows, in time order within each group.
+    seq_len : int
+        Sequence length ``T`` (1 gives ``X[:, None, :]``).
+    groups : array_like of shape (N,), optional
+        Group (flight) of each row; sequences never cross a group boundary. Default: all
+        rows form one group.
+
+    Returns
+    -------
+    ndarray of shape (N, T, p)
+        Row ``i`` of the result ends with ``X[i]``. The first ``T - 1`` rows of a group
+        have no full history; their missing steps repeat the group's first row.
+
+    Raises
+    ------
+    ClassificationError
+        If a group has fewer than ``seq_len`` rows (a sequence longer than the flight).
+    """
+    X = np.asarray(X, dtype=np.float64)
+    T = check_int(seq_len, "seq_len", owner="make_sequences", minimum=1)
+    N = X.shape[0]
+    g = np.zeros(N, dtype=np.int64) if groups is None else np.asarray(groups)
+    if g.shape != (N,):
+        raise ClassificationError(
+            f"groups has shape {g.shape}, expected ({N},): one group id per row of X"
+        )
+    # positions of each row inside its group (rows of a group keep their order)
+    idx = np.empty((N, T), dtype=np.int64)
+    _, first, inverse, counts = np.unique(
+        g, return_index=True, return_inverse=True, return_counts=True
+    )
+    short = [(str(u), int(c)) for u, c in zip(np.unique(g), counts) if c < T]
+    if short:
+        raise ClassificationError(
+            f"seq_len={T} windows is longer than {len(short)} group(s) (group, windows): "
+            f"{sorted(short)[:5]}; use a smaller seq_len or longer flights"
+        )
+    for k in range(first.size):
+        rows = np.flatnonzero(inverse == k)
+        n = rows.size
+        # sequence of position j: positions j-T+1 .. j, clipped at 0 (edge padding)
+        pos = np.clip(np.arange(n)[:, None] + np.arange(-T + 1, 1)[None, :], 0, None)
+        idx[rows] = rows[pos]
+    return X[idx]
+
+
+def _torch() -> Any:
+    import torch
+
+    return torch
+
+
+def _build_net(n_features: int, hidden: int, layers: int, dropout: float, n_classes: int):
+    torch = _torch()
+    nn = torch.nn
+
+    class _Net(nn.Module):
+        def __init__(self) -> None:
+            super().__init__()
+            self.lstm = nn.LSTM(
+                n_features,
+                hidden,
+                num_layers=layers,
+                batch_first=True,
+                dropout=dropout if layers > 1 else 0.0,
+            )
+            self.out = nn.Linear(hidden, n_classes)
+
+        def forward(self, x):
+            h, _ = self.lstm(x)
+            return self.out(h[:, -1, :])
+
+    return _Net()
+
+
+@contextlib.contextmanager
+def _torch_context(seed: int, n_threads: int) -> Iterator[Any]:
+    """Seeded, deterministic, ``n_threads``-thread torch; global state restored after."""
+    torch = _torch()
+    threads = torch.get_num_threads()
+    det = torch.are_deterministic_algorithms_enabled()
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        torch.set_num_threads(n_threads)
+        torch.use_deterministic_algorithms(True)
+        try:
+            yield torch
+        finally:
+            torch.use_deterministic_algorithms(det)
+            torch.set_num_threads(threads)
+
+
+class WaveletLSTM(ClassifierMixin, BaseEstimator):
+    r"""LSTM classifier over sequences of consecutive windows' feature vectors.
+
+    For a sequence :math:`z_{t-T+1}, \dots, z_t` of standardised feature vectors (e.g. 24
+    wavelet-packet standard deviations per 1 s window) the LSTM runs
+
+    .. math::
+
+        (h_\tau, c_\tau) = \mathrm{LSTM}(z_\tau, h_{\tau-1}, c_{\tau-1}), \qquad
+        p(\cdot \mid z) = \mathrm{softmax}(W h_t + b),
+
+    and is trained on the mean cross-entropy with Adam, keeping the weights of the epoch
+    with the lowest validation loss (early stopping).
+
+    Parameters
+    ----------
+    seq_len : int, default=1
+        Windows per sequence ``T``; 1 classifies each window on its own.
+    hidden_size : int, default=32
+        LSTM hidden units.
+    num_layers : int, default=1
+        Stacked LSTM layers.
+    dropout : float, default=0.0
+        Dropout between stacked layers (unused with one layer).
+    lr : float, default=0.01
+        Adam learning rate.
+    weight_decay : float, default=0.0
+        L2 penalty of Adam.
+    batch_size : int, default=64
+        Sequences per mini-batch.
+    max_epochs : int, default=300
+        Epochs at most.
+    patience : int, default=30
+        Stop after this many epochs without a lower validation loss.
+    validation_fraction : float, default=0.2
+        Share of the training rows (stratified by class) held out for early stopping. 0
+        disables early stopping (all ``max_epochs`` run on all rows).
+    standardize : bool, default=True
+        Scale each feature to zero mean, unit variance (statistics of the training rows).
+    seed : int, default=0
+        Seed of the weight initialisation, the validation split and the batch order.
+    n_threads : int, default=1
+        torch CPU threads during ``fit`` and ``predict`` (restored afterwards).
+    verbose : bool, default=False
+        Show a tqdm progress bar over the epochs.
+
+    Attributes
+    ----------
+    classes_ : ndarray
+        Class labels, sorted.
+    n_features_in_ : int
+        Features per window.
+    mean_, scale_ : ndarray
+        Feature standardisation.
+    history_ : dict
+        Per epoch: ``train_loss``, ``val_loss``, ``val_accuracy`` (NaN without a
+        validation split).
+    best_epoch_ : int
+        Epoch (0-based) whose weights were kept.
+    n_epochs_ : int
+        Epochs run.
+    net_ : torch.nn.Module
+        The trained network.
+
+    Notes
+    -----
+    The paper gives an LSTM followed by a softmax layer over the wavelet-packet
+    features, not its size or training.
+    Choice: one layer of 32 units, Adam at 0.01, mini-batches of 64, early stopping with
+    patience 30 on a stratified 20 % validation split of the training rows, standardised
+    inputs. Choice: sequences of consecutive windows of one flight (``groups``); the first
+    ``T - 1`` windows of a flight repeat its first window, so every window gets a decision.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from classify import WaveletLSTM
+    >>> rng = np.random.default_rng(0)
+    >>> X = np.r_[rng.normal(0, 0.1, (30, 4)), rng.normal(1, 0.1, (30, 4))]
+    >>> y = np.r_[np.zeros(30), np.ones(30)]
+    >>> WaveletLSTM(hidden_size=4, max_epochs=50).fit(X, y).score(X, y)
+    1.0
+    """
+
+    def __init__(
+        self,
+        *,
+        seq_len: int = 1,
+        hidden_size: int = 32,
+        num_layers: int = 1,
+        dropout: float = 0.0,
+        lr: float = 0.01,
+        weight_decay: float = 0.0,
+        batch_size: int = 64,
+        max_epochs: int = 300,
+        patience: int = 30,
+        validation_fraction: float = 0.2,
+        standardize: bool = True,
+        seed: int = 0,
+        n_threads: int = 1,
+        verbose: bool = False,
+    ) -> None:
+        self.seq_len = seq_len
+        self.hidden_size = hidden_size
+        self.num_layers = num_layers
+        self.dropout = dropout
+        self.lr = lr
+        self.weight_decay = weight_decay
+        self.batch_size = batch_size
+        self.max_epochs = max_epochs
+        self.patience = patience
+        self.validation_fraction = validation_fraction
+        self.standardize = standardize
+        self.seed = seed
+        self.n_threads = n_threads
+        self.verbose = verbose
+
+    # ------------------------------------------------------------------ checks
+    def _check_params(self) -> None:
+        owner = type(self).__name__
+        for name, minimum in (
+            ("seq_len", 1),
+            ("hidden_size", 1),
+            ("num_layers", 1),
+            ("batch_size", 1),
+            ("max_epochs", 1),
+            ("patience", 1),
+            ("n_threads", 1),
+            ("seed", 0),
+        ):
+            check_int(getattr(self, name), name, owner=owner, minimum=minimum)
+        check_positive_float(self.lr, "lr", owner=owner)
+        for name, hi in (("dropout", 1.0), ("validation_fraction", 0.9)):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not (0.0 <= float(v) < hi):
+                raise ClassificationError(
+                    f"parameter {name!r} of {owner} must be a number in [0, {hi}), got {v!r}"
+                )
+        if not isinstance(self.weight_decay, int | float) or self.weight_decay < 0:
+            raise ClassificationError(
+                f"parameter 'weight_decay' of {owner} must be a number >= 0, "
+                f"got {self.weight_decay!r}"
+            )
+
+    def _sequences(self, X: Any, groups: Any, n_features: int | None) -> np.ndarray:
+        """Validate ``X`` and return float64 sequences of shape (N, T, p)."""
+        try:
+            a = np.asarray(X, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ClassificationError(
+                f"X must be a numeric array of shape (n_samples, n_features) or (n_samples, "
+                f"seq_len, n_features), got {type(X).__name__}: {exc}"
+            ) from None
+        if a.ndim not in (2, 3) or a.shape[0] < 1 or a.shape[-1] < 1:
+            raise ClassificationError(
+                f"X must have shape (n_samples, n_features) (rows in time order) or "
+                f"(n_samples, seq_len, n_features), got shape {a.shape}"
+            )
+        if n_features is not None and a.shape[-1] != n_features:
+            raise ClassificationError(
+                f"X has {a.shape[-1]} features, but {type(self).__name__} was fitted with "
+                f"{n_features}; compute the features with the same axes, wavelet and level"
+            )
+        if not np.isfinite(a).all():
+            pos = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
+            raise ClassificationError(
+                f"X has a non-finite value at index {pos}; drop or repair that window first"
+            )
+        if a.ndim == 3:
+            if groups is not None:
+                raise ClassificationError(
+                    "groups only applies to 2-D X (rows of consecutive windows); X is already "
+                    f"a batch of sequences of shape {a.shape}"
+                )
+            return a
+        return make_sequences(a, int(self.seq_len), groups)
+
+    # ------------------------------------------------------------------ fit
+    def fit(self, X: Any, y: Any, groups: Any = None) -> WaveletLSTM:
+        """Train on feature rows (or ready sequences) and their labels.
+
+        Parameters
+        ----------
+        X : array_like of shape (N, p) or (N, T, p)
+            Feature vectors of consecutive windows in time order (2-D; sequences of
+            ``seq_len`` are formed within each group) or ready sequences (3-D).
+        y : array_like of shape (N,)
+            Label of each row (of the last window of each sequence).
+        groups : array_like of shape (N,), optional
+            Flight of each row of a 2-D ``X``; sequences never cross flights.
+
+        Returns
+        -------
+        WaveletLSTM
+            ``self``, fitted.
+
+        Raises
+        ------
+        ClassificationError
+            On a bad parameter, non-finite features, fewer than two classes, or a flight
+            with fewer windows than ``seq_len``.
+        """
+        from tqdm.auto import tqdm
+
+        self._check_params()
+        S = self._sequences(X, groups, None)
+        y = check_labels(y, "y", n_samples=S.shape[0])
+        self.classes_, yi = np.unique(y, return_inverse=True)
+        N, _, p = S.shape
+        self.n_features_in_ = p
+        rng = np.random.default_rng(self.seed)
+
+        # stratified validation split of the training rows
+        val = np.zeros(N, dtype=bool)
+        if self.validation_fraction > 0:
+            for k in range(self.classes_.size):
+                rows = np.flatnonzero(yi == k)
+                n_val = int(round(self.validation_fraction * rows.size))
+                if rows.size - n_val >= 1 and n_val >= 1:
+                    val[rng.choice(rows, n_val, replace=False)] = True
+        tr = ~val
+        flat = S[tr].reshape(-1, p)
+        if self.standardize:
+            self.mean_ = flat.mean(axis=0)
+            sd = flat.std(axis=0)
+            self.scale_ = np.where(sd > 0, sd, 1.0)
+        else:
+            self.mean_, self.scale_ = np.zeros(p), np.ones(p)
+        Z = (S - self.mean_) / self.scale_
+
+        hist: dict[str, list[float]] = {"train_loss": [], "val_loss": [], "val_accuracy": []}
+        with _torch_context(int(self.seed), int(self.n_threads)) as torch:
+            net = _build_net(
+                p,
+                int(self.hidden_size),
+                int(self.num_layers),
+                float(self.dropout),
+                self.classes_.size,
+            ).double()
+            opt = torch.optim.Adam(
+                net.parameters(), lr=float(self.lr), weight_decay=float(self.weight_decay)
+            )
+            loss_fn = torch.nn.CrossEntropyLoss()
+            Xtr = torch.from_numpy(Z[tr])
+            ytr = torch.from_numpy(yi[tr].astype(np.int64))
+            Xva = torch.from_numpy(Z[val])
+            yva = torch.from_numpy(yi[val].astype(np.int64))
+            gen = torch.Generator().manual_seed(int(self.seed))
+            bs = int(self.batch_size)
+            best = (np.inf, 0, copy.deepcopy(net.state_dict()))
+            bar = tqdm(
+                range(int(self.max_epochs)),
+                disable=not self.verbose,
+                desc="WaveletLSTM",
+                unit="epoch",
+            )
+            for epoch in bar:
+                net.train()
+                order = torch.randperm(Xtr.shape[0], generator=gen)
+                total = 0.0
+                for i0 in range(0, Xtr.shape[0], bs):
+                    b = order[i0 : i0 + bs]
+                    opt.zero_grad()
+                    loss = loss_fn(net(Xtr[b]), ytr[b])
+                    loss.backward()
+                    opt.step()
+                    total += float(loss.detach()) * b.numel()
+                hist["train_loss"].append(total / Xtr.shape[0])
+                if Xva.shape[0]:
+                    net.eval()
+                    with torch.no_grad():
+                        out = net(Xva)
+                        vl = float(loss_fn(out, yva))
+                        va = float((out.argmax(dim=1) == yva).double().mean())
+                else:
+                    vl, va = hist["train_loss"][-1], float("nan")
+                hist["val_loss"].append(vl if Xva.shape[0] else float("nan"))
+                hist["val_accuracy"].append(va)
+                if vl < best[0]:
+                    best = (vl, epoch, copy.deepcopy(net.state_dict()))
+                bar.set_postfix(train=f"{hist['train_loss'][-1]:.3f}", val=f"{vl:.3f}")
+                if Xva.shape[0] and epoch - best[1] >= int(self.patience):
+                    break
+            bar.close()
+            if Xva.shape[0]:
+                net.load_state_dict(best[2])
+                self.best_epoch_ = int(best[1])
+            else:
+                self.best_epoch_ = len(hist["train_loss"]) - 1
+            net.eval()
+        self.net_ = net
+        self.history_ = hist
+        self.n_epochs_ = len(hist["train_loss"])
+        return self
+
+    # ------------------------------------------------------------------ predict
+    def predict_proba(self, X: Any, groups: Any = None) -> np.ndarray:
+        """Class probabilities of each row (or sequence), columns as ``classes_``.
+
+        Parameters
+        ----------
+        X : array_like of shape (N, p) or (N, T, p)
+            As in :meth:`fit`.
+        groups : array_like of shape (N,), optional
+            Flight of each row of a 2-D ``X``.
+
+        Returns
+        -------
+        ndarray of shape (N, n_classes)
+            Rows sum to 1.
+        """
+        _check_is_fitted(self, "net_")
+        S = self._sequences(X, groups, self.n_features_in_)
+        Z = (S - self.mean_) / self.scale_
+        with _torch_context(int(self.seed), int(self.n_threads)) as torch:
+            with torch.no_grad():
+                logits = self.net_(torch.from_numpy(Z))
+                P = torch.softmax(logits, dim=1).numpy()
+        return P
+
+    def predict(self, X: Any, groups: Any = None) -> np.ndarray:
+        """Most probable class of each row (or sequence).
+
+        Parameters
+        ----------
+        X : array_like of shape (N, p) or (N, T, p)
+            As in :meth:`fit`.
+        groups : array_like of shape (N,), optional
+            Flight of each row of a 2-D ``X``.
+
+        Returns
+        -------
+        ndarray of shape (N,)
+            Labels from ``classes_``.
+        """
+        P = self.predict_proba(X, groups)
+        return self.classes_[np.argmax(P, axis=1)]
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path: Any) -> Path:
+        """Write the model as JSON (``path``) plus a torch ``state_dict`` (``path`` + ``.pt``).
+
+        No pickle: the weights file holds tensors only and is read back with
+        ``torch.load(weights_only=True)``; the JSON records its SHA-256.
+
+        Parameters
+        ----------
+        path : str or Path
+            JSON file to write, conventionally ``*.json``.
+
+        Returns
+        -------
+        Path
+            The JSON file written.
+        """
+        _check_is_fitted(self, "net_")
+        torch = _torch()
+        path = Path(path)
+        weights = path.with_name(path.name + ".pt")
+        buf = io.BytesIO()
+        torch.save({k: v.detach().clone() for k, v in self.net_.state_dict().items()}, buf)
+        data = buf.getvalue()
+        doc = {
+            "model": "WaveletLSTM",
+            "schema": _SCHEMA,
+            "params": self.get_params(),
+            "classes": _labels_to_json(self.classes_),
+            "n_features_in": int(self.n_features_in_),
+            "mean": self.mean_.tolist(),
+            "scale": self.scale_.tolist(),
+            "best_epoch": int(self.best_epoch_),
+            "history": self.history_,
+            "weights_file": weights.name,
+            "weights_sha256": _sha256(data),
+        }
+        _write_atomic(weights, data)
+        _write_atomic(path, json.dumps(doc, indent=1).encode("utf-8"))
+        return path
+
+    @classmethod
+    def load(cls, path: Any) -> WaveletLSTM:
+        """Read a model written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            If a file is missing, the weights do not match the recorded checksum, or the
+            JSON is not a WaveletLSTM file of this schema version.
+        """
+        torch = _torch()
+        path = Path(path)
+        doc = _read_model_json(path, "WaveletLSTM")
+        try:
+            weights = path.with_name(str(doc["weights_file"]))
+            est = cls(**doc["params"])
+            classes = np.asarray(doc["classes"])
+            p = int(doc["n_features_in"])
+            sha = str(doc["weights_sha256"])
+            mean = np.asarray(doc["mean"], dtype=np.float64)
+            scale = np.asarray(doc["scale"], dtype=np.float64)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(
+                f"model file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
+                "re-fit and save the model again"
+            ) from None
+        try:
+            data = weights.read_bytes()
+        except OSError:
+            raise ModelFileError(
+                f"weights file {str(weights)!r} of model {str(path)!r} is missing; keep the "
+                ".pt file next to the JSON file"
+            ) from None
+        if _sha256(data) != sha:
+            raise ModelFileError(
+                f"weights file {str(weights)!r} does not match the checksum recorded in "
+                f"{str(path)!r}; it was replaced or damaged, save the model again"
+            )
+        state = torch.load(io.BytesIO(data), weights_only=True)
+        net = _build_net(
+            p, int(est.hidden_size), int(est.num_layers), float(est.dropout), classes.size
+        ).double()
+        try:
+            net.load_state_dict(state)
+        except (RuntimeError, KeyError) as exc:
+            raise ModelFileError(
+                f"weights file {str(weights)!r} does not fit the network described in "
+                f"{str(path)!r} ({exc}); save the model again"
+            ) from None
+        net.eval()
+        est.classes_, est.n_features_in_ = classes, p
+        est.mean_, est.scale_ = mean, scale
+        est.best_epoch_ = int(doc.get("best_epoch", 0))
+        est.history_ = doc.get("history", {})
+        est.n_epochs_ = len(est.history_.get("train_loss", []))
+        est.net_ = net
+        return est

@@ -1,0 +1,199 @@
+"""Tests of classify._lstm: the LSTM classifier over window-feature sequences."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from sklearn.base import clone
+
+from classify import ClassificationError, NotFittedError, WaveletLSTM
+from classify._lstm import make_sequences
+from flightdata import ModelFileError
+
+torch.set_num_threads(1)
+
+SMALL = dict(hidden_size=6, max_epochs=60, patience=15, batch_size=32)
+
+
+def _blobs(seed: int = 0, n: int = 30, k: int = 3, p: int = 4, sep: float = 4.0):
+    rng = np.random.default_rng(seed)
+    centres = sep * np.eye(k, p)
+    X = np.concatenate([c + 0.3 * rng.standard_normal((n, p)) for c in centres])
+    y = np.repeat(np.array(["healthy", "broken5", "broken15"][:k]), n)
+    return X, y
+
+
+@pytest.fixture(scope="module")
+def fitted():
+    X, y = _blobs()
+    return X, y, WaveletLSTM(**SMALL).fit(X, y)
+
+
+def _numpy_lstm_proba(model: WaveletLSTM, S: np.ndarray) -> np.ndarray:
+    """Closed-form LSTM (PyTorch gate order i, f, g, o) plus softmax, from the state_dict."""
+    sd = {k: v.numpy() for k, v in model.net_.state_dict().items()}
+    Wi, Wh = sd["lstm.weight_ih_l0"], sd["lstm.weight_hh_l0"]
+    b = sd["lstm.bias_ih_l0"] + sd["lstm.bias_hh_l0"]
+    H = Wh.shape[1]
+    Z = (S - model.mean_) / model.scale_
+    h = np.zeros((S.shape[0], H))
+    c = np.zeros_like(h)
+
+    def sig(a):
+        return 1.0 / (1.0 + np.exp(-a))
+
+    for t in range(S.shape[1]):
+        a = Z[:, t] @ Wi.T + h @ Wh.T + b
+        i, f, g, o = (
+            sig(a[:, :H]),
+            sig(a[:, H : 2 * H]),
+            np.tanh(a[:, 2 * H : 3 * H]),
+            sig(a[:, 3 * H :]),
+        )
+        c = f * c + i * g
+        h = o * np.tanh(c)
+    logits = h @ sd["out.weight"].T + sd["out.bias"]
+    e = np.exp(logits - logits.max(axis=1, keepdims=True))
+    return e / e.sum(axis=1, keepdims=True)
+
+
+def test_separable_toy_learned_to_100_percent(fitted):
+    X, y, m = fitted
+    assert m.score(X, y) == 1.0
+    assert list(m.classes_) == ["broken15", "broken5", "healthy"]
+
+
+def test_deterministic_for_a_seed(fitted):
+    X, y, m = fitted
+    again = WaveletLSTM(**SMALL).fit(X, y)
+    np.testing.assert_array_equal(again.predict_proba(X), m.predict_proba(X))
+    assert again.history_ == m.history_
+    other = WaveletLSTM(**SMALL, seed=1).fit(X, y)
+    assert not np.array_equal(other.predict_proba(X), m.predict_proba(X))
+
+
+def test_predict_proba_rows_sum_to_one(fitted):
+    X, _, m = fitted
+    Xq = X + 3 * np.random.default_rng(1).standard_normal(X.shape)
+    P = m.predict_proba(Xq)
+    assert P.shape == (X.shape[0], 3)
+    np.testing.assert_allclose(P.sum(axis=1), 1.0, rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(m.predict(Xq), m.classes_[P.argmax(axis=1)])
+
+
+def test_network_is_an_lstm_then_softmax(fitted):
+    X, _, m = fitted
+    S = make_sequences(X, 4)
+    np.testing.assert_allclose(m.predict_proba(S), _numpy_lstm_proba(m, S), rtol=1e-10)
+
+
+def test_early_stopping_keeps_the_best_validation_epoch(fitted):
+    _, _, m = fitted
+    h = m.history_
+    assert len(h["train_loss"]) == len(h["val_loss"]) == m.n_epochs_
+    assert m.best_epoch_ == int(np.argmin(h["val_loss"]))
+    assert m.n_epochs_ <= SMALL["max_epochs"]
+    stopped_early = m.n_epochs_ < SMALL["max_epochs"]
+    assert not stopped_early or m.n_epochs_ - 1 - m.best_epoch_ == SMALL["patience"]
+
+
+def test_sequence_memory_solves_a_task_one_window_cannot():
+    # the class of window t is the sign of a feature of window t-1: invisible at seq_len=1
+    rng = np.random.default_rng(3)
+    n_flights, n = 6, 40
+    X = rng.standard_normal((n_flights * n, 2))
+    groups = np.repeat(np.arange(n_flights), n)
+    prev = np.roll(X[:, 0], 1)
+    keep = np.tile(np.arange(n) > 0, n_flights)
+    y = np.where(prev > 0, "a", "b")
+    y[~keep] = "a"
+    kw = dict(hidden_size=8, max_epochs=150, patience=40, lr=0.02, batch_size=32)
+    one = WaveletLSTM(seq_len=1, **kw).fit(X, y, groups=groups)
+    two = WaveletLSTM(seq_len=2, **kw).fit(X, y, groups=groups)
+    Xt = rng.standard_normal((n_flights * n, 2))
+    yt = np.where(np.roll(Xt[:, 0], 1) > 0, "a", "b")
+    yt[~keep] = "a"
+    acc1 = np.mean(one.predict(Xt, groups=groups)[keep] == yt[keep])
+    acc2 = np.mean(two.predict(Xt, groups=groups)[keep] == yt[keep])
+    # chance is 0.5; with 234 test windows a binomial(0.5) accuracy exceeds 0.62 with p < 1e-4
+    assert acc1 < 0.62
+    assert acc2 > 0.9
+
+
+def test_make_sequences_against_a_loop():
+    X = np.arange(14, dtype=float).reshape(7, 2)
+    groups = np.array([5, 5, 5, 9, 9, 9, 9])
+    S = make_sequences(X, 3, groups)
+    ref = np.empty((7, 3, 2))
+    for i in range(7):
+        rows = [j for j in range(7) if groups[j] == groups[i]]
+        pos = rows.index(i)
+        for k in range(3):
+            ref[i, k] = X[rows[max(pos - 2 + k, 0)]]
+    np.testing.assert_array_equal(S, ref)
+    np.testing.assert_array_equal(make_sequences(X, 1), X[:, None, :])
+
+
+def test_sequence_longer_than_a_flight_is_a_clear_error():
+    X, y = _blobs(n=4)
+    groups = np.repeat([0, 1, 2], 4)
+    with pytest.raises(ClassificationError, match="seq_len=5 windows is longer than 3 group"):
+        WaveletLSTM(seq_len=5, **SMALL).fit(X, y, groups=groups)
+
+
+def test_save_load_roundtrip_and_tampering(fitted, tmp_path):
+    X, _, m = fitted
+    path = m.save(tmp_path / "lstm.json")
+    back = WaveletLSTM.load(path)
+    np.testing.assert_array_equal(back.predict_proba(X), m.predict_proba(X))
+    assert back.get_params() == m.get_params()
+    weights = tmp_path / "lstm.json.pt"
+    # the weights file holds tensors only: readable with weights_only=True
+    state = torch.load(weights, weights_only=True)
+    assert set(state) == set(m.net_.state_dict())
+    data = bytearray(weights.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    with pytest.raises(ModelFileError, match="checksum"):
+        WaveletLSTM.load(path)
+    weights.unlink()
+    with pytest.raises(ModelFileError, match="missing"):
+        WaveletLSTM.load(path)
+    doc = json.loads(path.read_text())
+    doc["model"] = "BPNet"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(ModelFileError, match="expected 'WaveletLSTM'"):
+        WaveletLSTM.load(path)
+
+
+def test_bad_input_and_parameters(fitted):
+    X, y, m = fitted
+    with pytest.raises(NotFittedError, match="call fit"):
+        WaveletLSTM().predict(X)
+    Xn = X.copy()
+    Xn[3, 1] = np.inf
+    with pytest.raises(ClassificationError, match=r"index \(3, 1\)"):
+        m.predict(Xn)
+    with pytest.raises(ClassificationError, match="fitted with 4"):
+        m.predict(X[:, :3])
+    with pytest.raises(ClassificationError, match="'seq_len'"):
+        WaveletLSTM(seq_len=0).fit(X, y)
+    with pytest.raises(ClassificationError, match="'validation_fraction'"):
+        WaveletLSTM(validation_fraction=1.5).fit(X, y)
+
+
+def test_sklearn_api_and_global_torch_state(fitted, capsys):
+    X, y, _ = fitted
+    est = WaveletLSTM(hidden_size=3, lr=0.05)
+    assert repr(est) == "WaveletLSTM(hidden_size=3, lr=0.05)"
+    assert clone(est).set_params(seq_len=2).seq_len == 2
+    torch.set_num_threads(2)
+    before = torch.random.get_rng_state()
+    WaveletLSTM(hidden_size=3, max_epochs=3, verbose=True).fit(X, y)
+    assert torch.get_num_threads() == 2
+    assert torch.equal(torch.random.get_rng_state(), before)
+    assert "WaveletLSTM" in capsys.readouterr().err
+    torch.set_num_threads(1)
