@@ -5,4 +5,16 @@ It never knows about faults.
 
 from flightdata._errors import IdentificationError, ModelFileError, NotFittedError
 
-__all__ = ["IdentificationError", "ModelFileError", "NotFittedError"]
+from ._persist import load_model, save_model
+from ._varx import VARX, information_criteria, samples_per_parameter
+
+__all__ = [
+    "IdentificationError",
+    "ModelFileError",
+    "NotFittedError",
+    "VARX",
+    "information_criteria",
+    "load_model",
+    "samples_per_parameter",
+    "save_model",
+]

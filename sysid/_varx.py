@@ -1,0 +1,776 @@
+"""VARX estimation by ordinary or weighted least squares (Dutta et al., Method A).
+
+.. math::
+
+    y[t] = \\sum_{i=1}^{n_a} A_i\\, y[t-i]
+           + \\sum_{i=0}^{n_b-1} B_i\\, u[t-i-n_k] + c + e[t],
+    \\qquad e[t] \\sim \\mathrm{iid}\\; N(0, \\Sigma)
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy import stats
+from scipy.linalg import solve_triangular
+from sklearn.base import BaseEstimator
+
+from flightdata import Flight
+from flightdata._errors import IdentificationError, NotFittedError
+
+from ._regressors import (
+    Segments,
+    as_segments,
+    check_inputs_vary,
+    column_labels,
+    lag_regressor,
+    max_lag,
+)
+from ._validation import check_option, check_order
+
+__all__ = ["VARX", "information_criteria", "samples_per_parameter", "solve_least_squares"]
+
+_METHODS = ("ols", "wls")
+_TRENDS = ("c", "n")
+
+
+def samples_per_parameter(n_samples: int, m: int, n: int, d: int) -> float:
+    r"""Samples per parameter of a VARX fit.
+
+    .. math:: \mathrm{SPP} = N (m + n) / d, \qquad d = m (m n_a + n n_b)
+
+    Parameters
+    ----------
+    n_samples : int
+        N, the number of samples before lag start-up (all flights together).
+    m, n : int
+        Numbers of outputs and inputs (n = 0 for a plain VAR).
+    d : int
+        Number of estimated parameters.
+
+    Returns
+    -------
+    float
+        SPP.
+
+    Notes
+    -----
+    Choice: N counts samples before lag start-up, which reproduces the paper:
+    VARX(12,12,0) with m=3, n=4, N=3000 gives d=252, SPP=83.33; VARX(3,3,0) with m=3,
+    n=6, N=600 gives d=81, SPP=66.66.
+    """
+    return float(n_samples) * (m + n) / d
+
+
+def information_criteria(
+    S: np.ndarray, YtY_diag: np.ndarray, n_obs: int, d: int
+) -> dict[str, np.ndarray]:
+    r"""BIC (trace and det forms), AIC and RSS/SSS from residual cross-products.
+
+    .. math::
+
+        \mathrm{BIC} = \ln \operatorname{tr} \hat\Sigma + d \ln(N) / N, \quad
+        \mathrm{BIC}_{\det} = \ln \det \hat\Sigma + d \ln(N) / N, \quad
+        \mathrm{AIC} = \ln \det \hat\Sigma + 2 d / N, \quad
+        \mathrm{RSS/SSS} = 100 \sum_i \frac{\sum_t e_i[t]^2}{\sum_t y_i[t]^2}
+
+    with :math:`\hat\Sigma = S / N` the maximum-likelihood residual covariance.
+
+    Parameters
+    ----------
+    S : ndarray of shape (..., m, m)
+        Residual cross-product matrices :math:`\sum_t e[t] e[t]^T`.
+    YtY_diag : ndarray of shape (m,)
+        :math:`\sum_t y_i[t]^2` over the same rows.
+    n_obs : int
+        N, the number of regression rows (residuals).
+    d : int or ndarray
+        Number of parameters.
+
+    Returns
+    -------
+    dict
+        ``bic``, ``bic_det``, ``aic``, ``rss_sss`` (in %), each of shape ``S.shape[:-2]``.
+
+    Notes
+    -----
+    Choice: the paper's BIC, :math:`\ln \operatorname{tr}\Sigma + d \ln N / N`, uses the
+    maximum-likelihood :math:`\hat\Sigma` (divided by N, not N - k) and N = the number of
+    residuals, as statsmodels does for its det form.
+    """
+    S = np.asarray(S, dtype=np.float64)
+    d = np.asarray(d, dtype=np.float64)
+    sig = S / n_obs
+    penalty = d * math.log(n_obs) / n_obs
+    tr = np.trace(sig, axis1=-2, axis2=-1)
+    _, logdet = np.linalg.slogdet(sig)
+    rss = np.diagonal(S, axis1=-2, axis2=-1)
+    return {
+        "bic": np.log(tr) + penalty,
+        "bic_det": logdet + penalty,
+        "aic": logdet + 2.0 * d / n_obs,
+        "rss_sss": 100.0 * np.sum(rss / YtY_diag, axis=-1),
+    }
+
+
+def solve_least_squares(
+    Phi: np.ndarray, Y: np.ndarray, labels: Sequence[str], *, rank_tol: float, owner: str
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares ``Y = Phi Theta`` by a thin QR, refusing a rank-deficient ``Phi``.
+
+    Returns ``Theta`` (k, m) and the triangular factor ``R`` (k, k) of ``Phi``.
+
+    Raises
+    ------
+    IdentificationError
+        When a column of ``Phi`` is (numerically) a combination of the columns before it:
+        ``|R_jj| <= rank_tol * ||Phi_j||``; the message names the column.
+    """
+    Q, R = np.linalg.qr(Phi, mode="reduced")
+    norms = np.linalg.norm(Phi, axis=0)
+    ratio = np.abs(np.diag(R)) / np.where(norms > 0, norms, 1.0)
+    bad = np.flatnonzero((ratio <= rank_tol) | (norms == 0))
+    if bad.size:
+        j = int(bad[0])
+        raise IdentificationError(
+            f"the regressor of {owner} is rank deficient: column {labels[j]!r} is a linear "
+            f"combination of the columns before it (relative pivot {ratio[j]:.2e} <= "
+            f"rank_tol = {rank_tol:g}); a constant or duplicated channel, or a constant "
+            "input with trend='c', causes this; drop the channel or lower the orders"
+        )
+    Theta = solve_triangular(R, Q.T @ Y, lower=False)
+    return Theta, R
+
+
+class VARX(BaseEstimator):
+    r"""Vector ARX model of the healthy aircraft, estimated by least squares.
+
+    .. math::
+
+        y[t] = \sum_{i=1}^{n_a} A_i\, y[t-i] + \sum_{i=0}^{n_b-1} B_i\, u[t-i-n_k]
+               + c + e[t], \qquad e[t] \sim \mathrm{iid}\; N(0, \Sigma)
+
+    (Dutta et al., the healthy VARX model of Method A), with y the m body rates and u
+    the n motor commands.
+
+    Parameters
+    ----------
+    na : int
+        Output (autoregressive) order, >= 0.
+    nb : int, default=0
+        Number of input lags, >= 0; 0 gives a plain VAR.
+    nk : int, default=0
+        Input delay in samples, >= 0.
+    trend : {"n", "c"}, default="n"
+        ``"c"`` adds an intercept ``c`` (counted in ``n_params_``).
+    huber_c : float, optional
+        Tuning constant of the two-stage robust weighting used by ``method="wls"`` with
+        ``weights=None``, in units of the Mahalanobis distance of a residual. Default
+        ``sqrt(chi2.ppf(0.95, m))``.
+    rank_tol : float, default=1e-10
+        A regressor column whose QR pivot is below ``rank_tol`` times its norm makes the
+        fit fail as rank deficient.
+
+    Attributes
+    ----------
+    A_ : ndarray of shape (na, m, m)
+        Autoregressive matrices, ``A_[i-1]`` multiplies ``y[t-i]``.
+    B_ : ndarray of shape (nb, m, n)
+        Input matrices, ``B_[i]`` multiplies ``u[t-i-nk]``.
+    c_ : ndarray of shape (m,)
+        Intercept (zeros when ``trend="n"``).
+    sigma_ : ndarray of shape (m, m)
+        Residual covariance, divided by ``N_eff - k`` (degrees-of-freedom corrected OLS).
+    sigma_ml_ : ndarray of shape (m, m)
+        Maximum-likelihood residual covariance, divided by ``N_eff``.
+    residuals_ : ndarray of shape (N_eff, m)
+        Estimation residuals of all flights, stacked.
+    n_params_ : int
+        d = m (m na + n nb) (+ m with ``trend="c"``).
+    spp_ : float
+        Samples per parameter, N (m + n) / d (see :func:`samples_per_parameter`).
+    bic_, bic_det_, aic_ : float
+        Information criteria (see :func:`information_criteria`).
+    rss_sss_ : float
+        RSS/SSS in %.
+    n_obs_ : int
+        N_eff, the number of regression rows (all flights).
+    n_samples_ : int
+        N, the number of samples before lag start-up.
+    n_outputs_, n_inputs_ : int
+        m and n.
+    y_names_, u_names_ : list of str
+        Channel names.
+    max_lag_ : int
+        p = max(na, nk + nb - 1) (na when nb = 0): the start-up samples of a segment.
+    stderr_A_, stderr_B_, stderr_c_ : ndarray
+        Standard errors of ``A_``, ``B_``, ``c_``, from :math:`\Sigma \otimes
+        (\Phi^T W \Phi)^{-1}`.
+    weights_ : ndarray of shape (N_eff,)
+        Row weights used (ones for OLS), normalised to mean 1.
+    fs_ : float
+        Sample rate of the estimation flights in Hz (NaN for arrays).
+    method_ : str
+        ``"ols"`` or ``"wls"``.
+
+    See Also
+    --------
+    select_order : order selection by BIC over a grid, from one regressor.
+    validate : whiteness and input-correlation checks on a new flight.
+
+    Notes
+    -----
+    Every equation has the same regressors, so equation-by-equation OLS equals GLS
+    (Zellner's SUR result; Lütkepohl, *New Introduction to Multiple Time Series
+    Analysis*, 2005, sec. 3.2): the estimate does not depend on :math:`\Sigma`.
+    WLS weighs every row ``t`` (all equations alike) by ``w[t]``. Regressor rows never
+    straddle two flights: each flight loses its first ``max_lag_`` samples.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sysid import VARX
+    >>> rng = np.random.default_rng(0)
+    >>> y = np.zeros((500, 2))
+    >>> for t in range(1, 500):
+    ...     y[t] = 0.5 * y[t - 1] + rng.standard_normal(2)
+    >>> model = VARX(1).fit(y)
+    >>> np.round(np.diag(model.A_[0]), 1)
+    array([0.5, 0.5])
+    >>> model.n_params_
+    4
+    """
+
+    def __init__(
+        self,
+        na: int,
+        nb: int = 0,
+        nk: int = 0,
+        *,
+        trend: str = "n",
+        huber_c: float | None = None,
+        rank_tol: float = 1e-10,
+    ) -> None:
+        self.na = na
+        self.nb = nb
+        self.nk = nk
+        self.trend = trend
+        self.huber_c = huber_c
+        self.rank_tol = rank_tol
+
+    # ------------------------------------------------------------------ helpers
+    def _check_params(self) -> tuple[int, int, int]:
+        owner = type(self).__name__
+        na = check_order(self.na, "na", owner=owner)
+        nb = check_order(self.nb, "nb", owner=owner)
+        nk = check_order(self.nk, "nk", owner=owner)
+        check_option(self.trend, "trend", _TRENDS, owner=owner)
+        if na + nb == 0:
+            raise IdentificationError(
+                f"{owner}(na=0, nb=0) has no regressor; set na >= 1 or nb >= 1"
+            )
+        return na, nb, nk
+
+    @property
+    def _lags(self) -> tuple[list[int], list[int], int]:
+        na, nb, nk = int(self.na), int(self.nb), int(self.nk)
+        return list(range(1, na + 1)), list(range(nk, nk + nb)), max_lag(na, nb, nk)
+
+    def _check_fitted(self) -> None:
+        if not hasattr(self, "A_"):
+            raise NotFittedError(
+                f"this {type(self).__name__} is not fitted yet; call fit() or VARX.load()"
+            )
+
+    def _theta(self) -> np.ndarray:
+        """Stacked coefficients ``Theta`` (k, m), ``Y = Phi Theta``, in regressor order."""
+        self._check_fitted()
+        m = self.n_outputs_
+        parts = [self.A_.transpose(0, 2, 1).reshape(-1, m)]
+        parts.append(self.B_.transpose(0, 2, 1).reshape(-1, m))
+        if self.trend == "c":
+            parts.append(self.c_[None, :])
+        return np.concatenate(parts, axis=0)
+
+    # ------------------------------------------------------------------ fit
+    def fit(
+        self,
+        data: Flight | Sequence[Flight] | np.ndarray,
+        u: np.ndarray | None = None,
+        method: str = "ols",
+        weights: np.ndarray | Sequence[np.ndarray] | None = None,
+    ) -> VARX:
+        r"""Estimate the model by OLS or WLS.
+
+        Parameters
+        ----------
+        data : Flight, list of Flight, or array_like of shape (N, m)
+            Estimation data. A list of flights is stacked without any regressor row
+            straddling two flights.
+        u : array_like of shape (N, n), optional
+            Inputs when ``data`` is an array (motor commands, any unit).
+        method : {"ols", "wls"}, default="ols"
+            Least squares, or weighted least squares minimising
+            :math:`\sum_t w[t] \lVert e[t] \rVert^2`.
+        weights : array_like of shape (N,) or list of arrays, optional
+            Per-sample weights (>= 0) for ``method="wls"``, one per sample of the data
+            (per flight for a list); the start-up samples' weights are ignored. With
+            ``method="wls"`` and no weights, a two-stage robust fit is made: OLS, then
+            Huber weights :math:`w[t] = \min(1, c / \delta[t])` from the Mahalanobis
+            distance :math:`\delta[t] = \sqrt{e[t]^T \Sigma^{-1} e[t]}` of each residual,
+            then WLS.
+
+        Returns
+        -------
+        VARX
+            ``self``, fitted.
+
+        Raises
+        ------
+        IdentificationError
+            Bad orders, constant input channel, rank-deficient regressor, too few
+            samples for the order (the message says how many are needed), non-finite
+            values, or flights with different channels.
+        """
+        na, nb, nk = self._check_params()
+        method = check_option(method, "method", _METHODS, owner="VARX.fit")
+        segs = as_segments(data, u, owner="VARX.fit")
+        m, n = segs.m, segs.n
+        if nb > 0 and n == 0:
+            raise IdentificationError(
+                f"VARX(nb={nb}) needs inputs, but the data have none; pass u (arrays) or "
+                "flights with inputs, or set nb=0 for a plain VAR"
+            )
+        if nb > 0:
+            check_inputs_vary(segs)
+        y_lags, u_lags, p = self._lags
+        trend = self.trend == "c"
+        k = m * na + n * nb + int(trend)
+        self._check_length(segs, p, k, na, nb, nk)
+        Phi, Y, rows = lag_regressor(segs, y_lags, u_lags, p, trend)
+        N_eff = Phi.shape[0]
+        labels = column_labels(segs.y_names, segs.u_names, y_lags, u_lags, trend)
+        owner = f"VARX(na={na}, nb={nb}, nk={nk})"
+
+        w = np.ones(N_eff)
+        Theta, R = solve_least_squares(Phi, Y, labels, rank_tol=self.rank_tol, owner=owner)
+        if method == "wls":
+            if weights is None:
+                w = self._huber_weights(Y - Phi @ Theta, N_eff - k, m)
+            else:
+                w = self._row_weights(weights, segs, p)
+            sw = np.sqrt(w)[:, None]
+            Theta, R = solve_least_squares(
+                sw * Phi, sw * Y, labels, rank_tol=self.rank_tol, owner=owner
+            )
+        E = Y - Phi @ Theta
+        Ew = np.sqrt(w)[:, None] * E
+        S = Ew.T @ Ew
+        # (Phi' W Phi)^{-1} = R^{-1} R^{-T}; its diagonal gives the standard errors
+        Rinv = solve_triangular(R, np.eye(k), lower=False)
+        gram_inv_diag = np.sum(Rinv**2, axis=1)
+        self._set_fitted(Theta, S, E, w, gram_inv_diag, segs, Y, N_eff, k, method)
+        return self
+
+    def _check_length(self, segs: Segments, p: int, k: int, na: int, nb: int, nk: int) -> None:
+        short = [(nm, y.shape[0]) for nm, y in zip(segs.names, segs.y) if y.shape[0] <= p]
+        n_rows = sum(y.shape[0] - p for y in segs.y)
+        if short or n_rows < k + 1:
+            d = segs.m * k
+            need = p + k + 1
+            got = ", ".join(f"{nm}: {N}" for nm, N in short) if short else f"{n_rows} rows"
+            raise IdentificationError(
+                f"VARX(na={na}, nb={nb}, nk={nk}) has d = {d} parameters (k = {k} per "
+                f"equation) and loses p = {p} start-up samples per flight, so it needs at "
+                f"least {need} samples in one flight (k + 1 = {k + 1} regression rows in "
+                f"all); got {got}; lower na/nb or pass longer flights"
+            )
+
+    def _huber_weights(self, E: np.ndarray, dof: int, m: int) -> np.ndarray:
+        c = (
+            math.sqrt(float(stats.chi2.ppf(0.95, m)))
+            if self.huber_c is None
+            else float(self.huber_c)
+        )
+        if not c > 0:
+            raise IdentificationError(f"parameter 'huber_c' of VARX must be > 0, got {c!r}")
+        sigma = E.T @ E / max(dof, 1)
+        # delta[t] = sqrt(e' Sigma^-1 e), the Mahalanobis distance of each residual
+        L = np.linalg.cholesky(sigma)
+        z = solve_triangular(L, E.T, lower=True)
+        delta = np.sqrt(np.sum(z**2, axis=0))
+        w = np.minimum(1.0, c / np.maximum(delta, 1e-300))
+        return w / w.mean()
+
+    def _row_weights(self, weights: Any, segs: Segments, p: int) -> np.ndarray:
+        if isinstance(weights, list | tuple):
+            ws = [np.asarray(a, dtype=np.float64).ravel() for a in weights]
+        else:
+            flat = np.asarray(weights, dtype=np.float64).ravel()
+            if flat.shape[0] != segs.n_samples:
+                raise IdentificationError(
+                    f"parameter 'weights' of VARX.fit has {flat.shape[0]} entries but the "
+                    f"data have {segs.n_samples} samples; pass one weight per sample"
+                )
+            ws = np.split(flat, np.cumsum([y.shape[0] for y in segs.y])[:-1])
+        if len(ws) != len(segs):
+            raise IdentificationError(
+                f"parameter 'weights' of VARX.fit has {len(ws)} arrays for {len(segs)} flights"
+            )
+        out = []
+        for nm, wi, y in zip(segs.names, ws, segs.y):
+            if wi.shape[0] != y.shape[0]:
+                raise IdentificationError(
+                    f"weights for {nm} have {wi.shape[0]} entries, the flight has "
+                    f"{y.shape[0]} samples; pass one weight per sample"
+                )
+            out.append(wi[p:])
+        w = np.concatenate(out)
+        if not np.all(np.isfinite(w)) or (w < 0).any() or not (w > 0).any():
+            raise IdentificationError(
+                "parameter 'weights' of VARX.fit must be finite, >= 0 and not all zero"
+            )
+        return w / w.mean()
+
+    def _set_fitted(
+        self,
+        Theta: np.ndarray,
+        S: np.ndarray,
+        E: np.ndarray,
+        w: np.ndarray,
+        gram_inv_diag: np.ndarray,
+        segs: Segments,
+        Y: np.ndarray,
+        N_eff: int,
+        k: int,
+        method: str,
+    ) -> None:
+        na, nb = int(self.na), int(self.nb)
+        m, n = segs.m, segs.n
+        self.A_ = Theta[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
+        self.B_ = Theta[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
+        self.c_ = Theta[-1].copy() if self.trend == "c" else np.zeros(m)
+        self.sigma_ = S / (N_eff - k)
+        self.sigma_ml_ = S / N_eff
+        # SE(theta_ji) = sqrt(sigma_ii [(Phi' W Phi)^{-1}]_jj)
+        se = np.sqrt(np.outer(gram_inv_diag, np.diag(self.sigma_)))
+        self.stderr_A_ = se[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
+        self.stderr_B_ = se[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
+        self.stderr_c_ = se[-1].copy() if self.trend == "c" else np.zeros(m)
+        self.residuals_ = E
+        self.weights_ = w
+        # d = m (m na + n nb) (+ m for an intercept)
+        d = m * k
+        self.n_params_ = int(d)
+        self.n_obs_ = int(N_eff)
+        self.n_samples_ = int(segs.n_samples)
+        self.n_outputs_ = int(m)
+        self.n_inputs_ = int(n)
+        self.spp_ = samples_per_parameter(segs.n_samples, m, n if nb > 0 else 0, d)
+        crit = information_criteria(E.T @ E, np.sum(Y**2, axis=0), N_eff, d)
+        self.bic_ = float(crit["bic"])
+        self.bic_det_ = float(crit["bic_det"])
+        self.aic_ = float(crit["aic"])
+        self.rss_sss_ = float(crit["rss_sss"])
+        self.y_names_ = list(segs.y_names)
+        self.u_names_ = list(segs.u_names)
+        self.max_lag_ = int(max_lag(na, nb, int(self.nk)))
+        self.fs_ = float(segs.fs)
+        self.method_ = method
+
+    # ------------------------------------------------------------------ filtering
+    def _one_segment(self, data: Any, u: Any, owner: str) -> Segments:
+        self._check_fitted()
+        if isinstance(data, list | tuple) and not isinstance(data, Flight):
+            raise IdentificationError(
+                f"{owner} filters one flight at a time, got a {type(data).__name__} of "
+                f"{len(data)}; loop over the flights or use residuals_batch for windows"
+            )
+        if u is None and not isinstance(data, Flight) and self.n_inputs_ and self.nb:
+            raise IdentificationError(
+                f"{owner}: the model has {self.n_inputs_} inputs {self.u_names_}; pass u"
+            )
+        segs = as_segments(data, u, owner=owner)
+        if segs.n == 0 and self.n_inputs_ and not self.nb:
+            segs = Segments(
+                segs.y,
+                [np.zeros((segs.y[0].shape[0], self.n_inputs_))],
+                segs.y_names,
+                list(self.u_names_),
+                segs.fs,
+                segs.names,
+                segs.from_flights,
+            )
+        if segs.m != self.n_outputs_ or segs.n != self.n_inputs_:
+            raise IdentificationError(
+                f"{owner}: the data have {segs.m} outputs and {segs.n} inputs but the model "
+                f"was fitted with {self.n_outputs_} outputs {self.y_names_} and "
+                f"{self.n_inputs_} inputs {self.u_names_}; select the same channels"
+            )
+        if segs.from_flights and (segs.y_names != self.y_names_ or segs.u_names != self.u_names_):
+            fitted_on_arrays = self.y_names_ == [f"y{i}" for i in range(self.n_outputs_)]
+            if not fitted_on_arrays:
+                raise IdentificationError(
+                    f"{owner}: the flight has channels y={segs.y_names}, u={segs.u_names} "
+                    f"but the model expects y={self.y_names_}, u={self.u_names_}; "
+                    "reorder them with Flight.select"
+                )
+        return segs
+
+    def residuals(self, data: Flight | np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
+        r"""One-step-ahead prediction errors of one flight.
+
+        .. math:: e[t] = y[t] - \hat y[t \mid t-1], \qquad t = p, \dots, N - 1
+
+        Parameters
+        ----------
+        data : Flight or array_like of shape (N, m)
+            One flight (or outputs).
+        u : array_like of shape (N, n), optional
+            Inputs when ``data`` is an array.
+
+        Returns
+        -------
+        ndarray of shape (N - p, m)
+            Residuals, ``p = max_lag_``, in the units of y.
+        """
+        segs = self._one_segment(data, u, "VARX.residuals")
+        y_lags, u_lags, p = self._lags
+        Phi, Y, _ = lag_regressor(segs, y_lags, u_lags, p, self.trend == "c", owner="residuals")
+        return Y - Phi @ self._theta()
+
+    def residuals_batch(self, Y: np.ndarray, U: np.ndarray | None = None) -> np.ndarray:
+        r"""One-step-ahead prediction errors of a batch of equal-length windows, vectorised.
+
+        .. math::
+
+            e_w[t] = y_w[t] - \sum_i A_i y_w[t-i] - \sum_i B_i u_w[t-i-n_k] - c,
+            \qquad t = p, \dots, L - 1
+
+        Parameters
+        ----------
+        Y : array_like of shape (W, L, m)
+            Outputs of W windows of L samples (e.g. ``Flight.window_array(...).y``).
+        U : array_like of shape (W, L, n), optional
+            Inputs of the same windows (may be None for a model with nb = 0).
+
+        Returns
+        -------
+        ndarray of shape (W, L - p, m)
+            Residuals per window.
+
+        Raises
+        ------
+        IdentificationError
+            If shapes disagree with the model or windows are not longer than ``p``.
+        """
+        self._check_fitted()
+        Y = np.asarray(Y, dtype=np.float64)
+        m, n, p = self.n_outputs_, self.n_inputs_, self.max_lag_
+        if Y.ndim != 3 or Y.shape[2] != m:
+            raise IdentificationError(
+                f"VARX.residuals_batch: Y must have shape (W, L, {m}), got {Y.shape}"
+            )
+        W, L = Y.shape[:2]
+        if U is None:
+            if self.nb and n:
+                raise IdentificationError(
+                    f"VARX.residuals_batch: the model has {n} inputs; pass U of shape (W, L, {n})"
+                )
+            U = np.zeros((W, L, n))
+        U = np.asarray(U, dtype=np.float64)
+        if U.shape != (W, L, n):
+            raise IdentificationError(
+                f"VARX.residuals_batch: U must have shape ({W}, {L}, {n}), got {U.shape}"
+            )
+        if L <= p:
+            raise IdentificationError(
+                f"VARX.residuals_batch: windows of {L} samples are too short for max_lag "
+                f"p = {p}; use windows of at least {p + 1} samples"
+            )
+        # e[t] = y[t] - sum_i A_i y[t-i] - sum_i B_i u[t-i-nk] - c, one matmul per lag
+        E = Y[:, p:] - self.c_
+        for i in range(1, int(self.na) + 1):
+            E -= Y[:, p - i : L - i] @ self.A_[i - 1].T
+        for i in range(int(self.nb)):
+            lag = i + int(self.nk)
+            E -= U[:, p - lag : L - lag] @ self.B_[i].T
+        return E
+
+    def predict(
+        self, data: Flight | np.ndarray, u: np.ndarray | None = None, horizon: int = 1
+    ) -> np.ndarray:
+        r"""``horizon``-step-ahead predictions of one flight.
+
+        .. math::
+
+            \hat y[t \mid t-h] = \sum_{i=1}^{n_a} A_i\, \tilde y_{h-i}[t-i]
+            + \sum_i B_i u[t-i-n_k] + c, \quad
+            \tilde y_s[\tau] = \hat y[\tau \mid \tau - s] \text{ if } s > 0
+            \text{ else } y[\tau]
+
+        Parameters
+        ----------
+        data : Flight or array_like of shape (N, m)
+            One flight (or outputs).
+        u : array_like of shape (N, n), optional
+            Inputs when ``data`` is an array (known over the horizon).
+        horizon : int, default=1
+            Prediction horizon h in samples, >= 1.
+
+        Returns
+        -------
+        ndarray of shape (N - p - h + 1, m)
+            Predictions of ``y[t]`` for ``t = p + h - 1 .. N - 1``; with h = 1 this is
+            ``y[p:] - residuals(data)``.
+        """
+        h = check_order(horizon, "horizon", owner="VARX.predict", minimum=1)
+        segs = self._one_segment(data, u, "VARX.predict")
+        y, uu = segs.y[0], segs.u[0]
+        N, p = y.shape[0], self.max_lag_
+        if N < p + h:
+            raise IdentificationError(
+                f"VARX.predict: {N} samples are too few for max_lag p = {p} and horizon "
+                f"{h}; it needs at least {p + h} samples"
+            )
+        exo = np.zeros((N, self.n_outputs_)) + self.c_
+        for i in range(int(self.nb)):
+            lag = i + int(self.nk)
+            exo[lag:] += uu[: N - lag] @ self.B_[i].T
+        # P[s][t] = prediction of y[t] from data up to t - s; P[0] = y
+        P = [y]
+        for s in range(1, h + 1):
+            Ps = exo.copy()
+            for i in range(1, int(self.na) + 1):
+                src = P[s - i] if i < s else y
+                Ps[i:] += src[: N - i] @ self.A_[i - 1].T
+            P.append(Ps)
+        return P[h][p + h - 1 :]
+
+    def simulate(
+        self,
+        u: Flight | np.ndarray | int,
+        e: np.ndarray | None = None,
+        seed: int | None = None,
+    ) -> np.ndarray:
+        r"""Simulate the model from zero initial conditions.
+
+        .. math:: y[t] = \sum_i A_i y[t-i] + \sum_i B_i u[t-i-n_k] + c + e[t]
+
+        with ``y`` and ``u`` zero before ``t = 0``.
+
+        Parameters
+        ----------
+        u : Flight, array_like of shape (N, n), or int
+            Input sequence (a flight's ``u``); an int N for a model without inputs.
+        e : array_like of shape (N, m), optional
+            Innovations; default draws :math:`N(0, \Sigma)` with ``sigma_``.
+        seed : int, optional
+            Seed of ``np.random.default_rng`` for the drawn innovations.
+
+        Returns
+        -------
+        ndarray of shape (N, m)
+            Simulated outputs.
+        """
+        self._check_fitted()
+        m, n = self.n_outputs_, self.n_inputs_
+        if isinstance(u, Flight):
+            u = u.u
+        if isinstance(u, int | np.integer) and not isinstance(u, bool):
+            N = check_order(u, "u", owner="VARX.simulate", minimum=1)
+            uu = np.zeros((N, n))
+            if self.nb and n:
+                raise IdentificationError(
+                    f"VARX.simulate: the model has {n} inputs; pass u of shape (N, {n})"
+                )
+        else:
+            uu = np.asarray(u, dtype=np.float64)
+            if uu.ndim == 1:
+                uu = uu[:, None]
+            if uu.ndim != 2 or uu.shape[1] != n:
+                raise IdentificationError(
+                    f"VARX.simulate: u must have shape (N, {n}), got {uu.shape}"
+                )
+            N = uu.shape[0]
+        if e is None:
+            rng = np.random.default_rng(seed)
+            L = np.linalg.cholesky(self.sigma_)
+            e = rng.standard_normal((N, m)) @ L.T
+        e = np.asarray(e, dtype=np.float64)
+        if e.shape != (N, m):
+            raise IdentificationError(
+                f"VARX.simulate: e must have shape ({N}, {m}), got {e.shape}"
+            )
+        x = e + self.c_
+        for i in range(int(self.nb)):
+            lag = i + int(self.nk)
+            x[lag:] += uu[: N - lag] @ self.B_[i].T
+        na = int(self.na)
+        if na == 0:
+            return x
+        # Ahat = [A_na ... A_1] so that Ahat @ vec(y[t-na .. t-1]) = sum_i A_i y[t-i]
+        Ahat = np.concatenate(list(self.A_[::-1]), axis=1)
+        ypad = np.zeros((N + na, m))
+        for t in range(N):
+            ypad[na + t] = x[t] + Ahat @ ypad[t : t + na].ravel()
+        return ypad[na:]
+
+    # ------------------------------------------------------------------ reading
+    def summary(self) -> str:
+        """A text summary: orders, sizes, criteria, Sigma and coefficients with standard
+        errors. Identical inputs give identical text."""
+        self._check_fitted()
+        na, nb, nk = int(self.na), int(self.nb), int(self.nk)
+        lines = [
+            f"VARX(na={na}, nb={nb}, nk={nk}), trend={self.trend!r}, method={self.method_!r}",
+            f"  outputs y: {self.y_names_}",
+            f"  inputs u:  {self.u_names_}",
+            f"  N = {self.n_samples_} samples, N_eff = {self.n_obs_} rows, "
+            f"d = {self.n_params_} parameters, SPP = {self.spp_:.2f}",
+            f"  BIC (ln tr) = {self.bic_:.6f}   BIC (ln det) = {self.bic_det_:.6f}   "
+            f"AIC = {self.aic_:.6f}   RSS/SSS = {self.rss_sss_:.4f} %",
+            "  Sigma (dof-corrected):",
+        ]
+        lines += ["    " + "  ".join(f"{v: .6e}" for v in row) for row in self.sigma_]
+        for i in range(na):
+            lines.append(f"  A_{i + 1} (coefficient / standard error):")
+            lines += _matrix_lines(self.A_[i], self.stderr_A_[i])
+        for i in range(nb):
+            lines.append(f"  B_{i} (multiplies u[t-{i + nk}]):")
+            lines += _matrix_lines(self.B_[i], self.stderr_B_[i])
+        return "\n".join(lines)
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Save to ``path`` (JSON) and a ``.npz`` beside it; see :func:`sysid.save_model`.
+
+        Returns the JSON path.
+        """
+        from ._persist import save_model
+
+        return save_model(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> VARX:
+        """Load a model written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            If a file is missing, of another schema version, or tampered with.
+        """
+        from ._persist import load_model
+
+        return load_model(path, cls=cls)
+
+
+def _matrix_lines(M: np.ndarray, SE: np.ndarray) -> list[str]:
+    return [
+        "    " + "  ".join(f"{v: .4e} ({s:.1e})" for v, s in zip(row, srow))
+        for row, srow in zip(M, SE)
+    ]
