@@ -1,0 +1,293 @@
+"""Page's CUSUM on the log-likelihood ratio of healthy-model residuals."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import optimize
+
+from flightdata import HEALTHY, Flight, Windows
+from flightdata._errors import DetectionError
+
+from ._base import Decision
+from ._chi2 import FAULT
+from ._sprt import SequentialResidualDetector
+from ._threshold import THRESHOLD_KINDS, empirical_threshold
+from ._validation import check_alpha, check_option, check_positive
+
+__all__ = ["CUSUMDetector", "cusum_scan", "siegmund_arl", "cusum_threshold"]
+
+#: Siegmund's correction for the overshoot of a Gaussian random walk: rho = 0.583,
+#: b = h + 2 rho sigma (Siegmund 1985, Basseville & Nikiforov 1993, eq. 5.2.44).
+_SIEGMUND_SHIFT = 1.166
+
+
+def siegmund_arl(h: float, mu: float, sigma: float) -> float:
+    r"""Siegmund's approximation of the average run length of a CUSUM.
+
+    For increments :math:`s_t \sim N(\mu, \sigma^2)`, :math:`\mu \ne 0`,
+
+    .. math::
+
+        \mathrm{ARL} \approx \frac{e^{-2 \mu b / \sigma^2} + 2 \mu b / \sigma^2 - 1}
+                               {2 \mu^2 / \sigma^2}, \qquad b = h + 1.166\, \sigma
+
+    Parameters
+    ----------
+    h : float
+        CUSUM threshold (LLR units).
+    mu, sigma : float
+        Mean and standard deviation of the increments.
+
+    Returns
+    -------
+    float
+        Average run length, in samples.
+    """
+    b = h + _SIEGMUND_SHIFT * sigma
+    x = -2.0 * mu * b / sigma**2
+    return (math.exp(x) - x - 1.0) / (2.0 * mu**2 / sigma**2)
+
+
+def cusum_threshold(arl0: float, mode: str, delta2: float = 0.0) -> float:
+    r"""Threshold ``h`` giving a target in-control average run length ``arl0``.
+
+    Parameters
+    ----------
+    arl0 : float
+        Target average run length between false alarms under H0, in samples.
+    mode : {"mean", "variance"}
+        Fault hypothesis of the LLR increments.
+    delta2 : float, default=0.0
+        Squared Mahalanobis size of the mean shift, :math:`\delta^\top \delta`
+        (``mode="mean"``).
+
+    Returns
+    -------
+    float
+
+    Notes
+    -----
+    Choice: ``mode="mean"``: the increments are Gaussian,
+    :math:`s_t \sim N(-\delta^2/2, \delta^2)` under H0, and ``h`` solves Siegmund's
+    approximation :func:`siegmund_arl` ``= arl0`` (accurate to a few per cent).
+    ``mode="variance"``: the increments are a shifted chi-square, where Siegmund's
+    Gaussian formula does not apply; ``h = ln(arl0)``, Lorden's bound
+    :math:`\mathrm{ARL}_0 \ge e^h` for a CUSUM on a log-likelihood ratio, so the real
+    in-control run length is at least ``arl0`` (conservative).
+    """
+    if mode == "variance":
+        return math.log(arl0)
+    delta = math.sqrt(delta2)
+    mu, sigma = -0.5 * delta2, delta
+
+    def gap(h: float) -> float:
+        return math.log(siegmund_arl(h, mu, sigma)) - math.log(arl0)
+
+    lo = -_SIEGMUND_SHIFT * sigma + 1e-9
+    if gap(max(lo, 0.0)) >= 0:
+        return max(lo, 0.0)
+    hi = 1.0
+    while gap(hi) < 0:
+        hi *= 2.0
+    return float(optimize.brentq(gap, max(lo, 0.0), hi, xtol=1e-10))
+
+
+def cusum_scan(
+    s: np.ndarray, g0: float, h: float, *, chunk: int = 256
+) -> tuple[list[int], float, float]:
+    r"""Page's CUSUM :math:`g_t = \max(0, g_{t-1} + s_t)`, alarm and reset at ``g_t >= h``.
+
+    Vectorised per chunk through the Lindley identity
+    :math:`g_t = S_t - \min(0, \min_{j \le t} S_j)`, :math:`S_t = g_0 + \sum_{i \le t} s_i`.
+
+    Parameters
+    ----------
+    s : ndarray of shape (N,)
+        LLR increments.
+    g0 : float
+        CUSUM value before ``s[0]`` (>= 0).
+    h : float
+        Threshold.
+    chunk : int, default=256
+        Samples per vectorised step.
+
+    Returns
+    -------
+    alarms : list of int
+        Indices of the samples where ``g`` reached ``h`` (then reset to 0).
+    final : float
+        ``g`` after the last sample.
+    peak : float
+        Largest ``g`` reached (``-inf`` when ``s`` is empty).
+    """
+    alarms: list[int] = []
+    pos, n, g = 0, s.shape[0], float(g0)
+    peak = -math.inf
+    while pos < n:
+        end = min(n, pos + chunk)
+        c = g + np.cumsum(s[pos:end])
+        gt = c - np.minimum(0.0, np.minimum.accumulate(c))
+        hit = np.flatnonzero(gt >= h)
+        if hit.size == 0:
+            peak = max(peak, float(gt.max()))
+            g, pos = float(gt[-1]), end
+            continue
+        j = int(hit[0])
+        peak = max(peak, float(gt[: j + 1].max()))
+        alarms.append(pos + j)
+        g, pos = 0.0, pos + j + 1
+    return alarms, g, peak
+
+
+class CUSUMDetector(SequentialResidualDetector):
+    r"""Page's cumulative-sum test on the log-likelihood ratio of the residuals.
+
+    .. math::
+
+        g_t = \max(0,\ g_{t-1} + s_t), \qquad \text{alarm when } g_t \ge h
+
+    with :math:`s_t` the LLR of the fault hypothesis (covariance inflation
+    ``Sigma1 = k Sigma0`` or a mean shift, see :func:`~detect._sprt.llr_increments`).
+    After an alarm ``g`` restarts from 0. The state carries over from window to window
+    within a flight (:meth:`reset` at each new flight).
+
+    Parameters
+    ----------
+    model : sysid.VARX
+        The fitted healthy model.
+    arl0 : float, default=1000.0
+        Target in-control average run length (mean samples between false alarms on a
+        healthy flight), in residual samples. At 200 Hz, 1000 samples is 5 s.
+    alpha : float, default=0.05
+        Per-window false-alarm probability for ``threshold="empirical"``, in (0, 1).
+    mode : {"mean", "variance"}, default="variance"
+        Fault hypothesis.
+    k : float, default=2.0
+        Covariance inflation factor under H1 (> 1).
+    shift : array_like of shape (m,), optional
+        Residual mean under H1 (``mode="mean"``); default from the faulty flights.
+    threshold : {"empirical", "theoretical"}, default="theoretical"
+        ``"theoretical"``: ``h`` from ``arl0`` by :func:`cusum_threshold`.
+        ``"empirical"``: the ``1 - alpha`` quantile of the largest ``g`` of each
+        healthy calibration window (state carried over within each flight).
+    window_s : float, default=1.0
+        Window length in seconds for the flights given to :meth:`fit`.
+    step_s : float, optional
+        Step between those windows in seconds; default ``window_s``.
+
+    Attributes
+    ----------
+    threshold_ : float
+        The CUSUM threshold ``h``.
+    threshold_kind_ : str
+    shift_, delta_ : ndarray of shape (m,)
+        Mean shift under H1 and its whitened form.
+    classes_ : list of str
+
+    Notes
+    -----
+    Choice of threshold: see :func:`cusum_threshold` (Siegmund's approximation for the
+    Gaussian mean-shift LLR, Lorden's bound ``h = ln ARL0`` for the variance LLR).
+    ``extras`` holds ``alarms`` (sample indices in the window's new residuals),
+    ``decision_samples`` (samples from the last reset to each alarm) and ``g``.
+
+    References
+    ----------
+    E. S. Page, "Continuous inspection schemes", *Biometrika* 41, 100-115, 1954.
+    G. Lorden, "Procedures for reacting to a change in distribution", *Ann. Math.
+    Statist.* 42, 1897-1908, 1971. D. Siegmund, *Sequential Analysis*, Springer, 1985.
+    M. Basseville, I. Nikiforov, *Detection of Abrupt Changes*, 1993, sec. 5.2.
+    """
+
+    def __init__(
+        self,
+        model: Any,
+        arl0: float = 1000.0,
+        *,
+        alpha: float = 0.05,
+        mode: str = "variance",
+        k: float = 2.0,
+        shift: Any = None,
+        threshold: str = "theoretical",
+        window_s: float = 1.0,
+        step_s: float | None = None,
+    ) -> None:
+        self.model = model
+        self.arl0 = arl0
+        self.alpha = alpha
+        self.mode = mode
+        self.k = k
+        self.shift = shift
+        self.threshold = threshold
+        self.window_s = window_s
+        self.step_s = step_s
+
+    def fit(
+        self,
+        healthy_flights: Sequence[Flight] | None = None,
+        faulty_flights: Sequence[Flight] | None = None,
+    ) -> CUSUMDetector:
+        """Set the hypothesis and the threshold; returns ``self``.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight, optional
+            Needed for ``threshold="empirical"``.
+        faulty_flights : sequence of Flight, optional
+            Used to estimate ``shift`` when ``mode="mean"`` and ``shift`` is None.
+
+        Raises
+        ------
+        DetectionError
+            If a parameter is invalid or needed flights are missing.
+        """
+        owner = type(self).__name__
+        alpha = check_alpha(self.alpha, owner=owner)
+        check_positive(self.arl0, "arl0", owner=owner, minimum=1.0)
+        kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
+        self._setup_model()
+        self._setup_hypotheses(faulty_flights)
+        self.classes_ = [HEALTHY, FAULT]
+        self.threshold_kind_ = kind
+        delta2 = float(self.delta_ @ self.delta_)
+        self.threshold_ = cusum_threshold(float(self.arl0), self.mode, delta2)
+        if kind == "empirical":
+            if healthy_flights is None or not list(healthy_flights):
+                raise DetectionError(
+                    f"{owner}(threshold='empirical') needs healthy calibration flights; "
+                    "pass fit(healthy_flights) or use threshold='theoretical'"
+                )
+            peaks = []
+            for w in self._calibration(healthy_flights):
+                self.reset()
+                for s in self._stream(w):
+                    _, self._stat, peak = cusum_scan(s, self._stat, math.inf)
+                    if s.shape[0]:
+                        peaks.append(peak)
+            self.threshold_ = empirical_threshold(peaks, alpha, owner=owner)
+        self.reset()
+        return self
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        h = self.threshold_
+        out = []
+        for s in self._stream(windows):
+            alarms, self._stat, peak = cusum_scan(s, self._stat, h)
+            run_start, times = -self._count, []
+            for idx in alarms:
+                times.append(idx - run_start + 1)
+                run_start = idx + 1
+            self._count = s.shape[0] - run_start
+            out.append(
+                Decision(
+                    FAULT if alarms else HEALTHY,
+                    float(peak if s.shape[0] else self._stat),
+                    h,
+                    extras={"alarms": alarms, "decision_samples": times, "g": self._stat},
+                )
+            )
+        return out

@@ -1,0 +1,115 @@
+"""CUSUMDetector: Page's recursion against a plain loop, in-control run length against
+the target (Siegmund for the mean LLR, Lorden's bound for the variance LLR), delay."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from _detect_helpers import SIGMA_TRUE, simulate_flight, true_model
+from scipy import stats
+
+from detect._cusum import CUSUMDetector, cusum_scan, cusum_threshold, siegmund_arl
+from flightdata import DetectionError
+
+SHIFT = np.linalg.cholesky(SIGMA_TRUE) @ np.array([0.5, 0.0, 0.0])  # whitened size 0.5
+
+
+@pytest.fixture(scope="module")
+def model():
+    return true_model()
+
+
+@pytest.fixture(scope="module")
+def h0_flight():
+    return simulate_flight(300.0, 200.0, seed=41)
+
+
+def run_lengths(det, flight):
+    det.reset()
+    decs = det.decide_batch(flight.window_array(1.0))
+    return [t for d in decs for t in d.extras["decision_samples"]], decs
+
+
+def test_scan_matches_page_recursion():
+    rng = np.random.default_rng(3)
+    s = rng.normal(-0.1, 1.0, 3000)
+    alarms, final, peak = cusum_scan(s, 0.7, 4.0, chunk=41)
+    g, ref, top = 0.7, [], -math.inf
+    for i, v in enumerate(s):
+        g = max(0.0, g + v)
+        top = max(top, g)
+        if g >= 4.0:
+            ref.append(i)
+            g = 0.0
+    assert alarms == ref
+    assert final == pytest.approx(g)
+    assert peak == pytest.approx(top)
+
+
+def test_siegmund_threshold_inverts_the_approximation():
+    h = cusum_threshold(500.0, "mean", 0.25)
+    assert siegmund_arl(h, -0.125, 0.5) == pytest.approx(500.0, rel=1e-8)
+    assert cusum_threshold(500.0, "variance") == pytest.approx(math.log(500.0))
+
+
+def test_mean_mode_in_control_run_length_matches_target(model, h0_flight):
+    arl0 = 200.0
+    det = CUSUMDetector(model, arl0, mode="mean", shift=SHIFT).fit()
+    rl, _ = run_lengths(det, h0_flight)
+    n = len(rl)
+    assert n > 150
+    # run lengths are near-geometric (sd ~ mean); 99 % interval of their mean, plus 5 %
+    # for Siegmund's approximation and the samples lost at window starts
+    half = 2.58 * np.std(rl) / math.sqrt(n)
+    assert arl0 * 0.95 - half <= np.mean(rl) <= arl0 * 1.05 + half
+
+
+def test_variance_mode_run_length_is_at_least_target(model, h0_flight):
+    arl0 = 200.0
+    det = CUSUMDetector(model, arl0, k=2.0).fit()
+    rl, _ = run_lengths(det, h0_flight)
+    assert len(rl) >= 10
+    # Lorden: ARL0 >= exp(h) = arl0; one-sided 99 % lower bound of the mean
+    assert np.mean(rl) - 2.33 * np.std(rl) / math.sqrt(len(rl)) >= arl0
+
+
+def test_detection_delay_after_onset(model):
+    det = CUSUMDetector(model, 1000.0, k=2.0).fit()
+    delays = []
+    for seed in range(8):
+        f = simulate_flight(
+            12.0, 200.0, seed=60 + seed, noise_scale=math.sqrt(2.0), onset_s=6.0, label="fault"
+        )
+        det.reset()
+        decs = det.decide_batch(f.window_array(1.0))
+        w = f.window_array(1.0)
+        first = next(i for i, d in enumerate(decs) if d.is_fault and w.t_end[i] >= 6.0)
+        t_alarm = w.t_start[first] + (model.max_lag_ + decs[first].extras["alarms"][0]) / f.fs
+        delays.append((t_alarm - 6.0) * f.fs)
+    # Lorden's asymptotic delay h / KL(H1 || H0), KL = m/2 (k - 1 - ln k)
+    kl = 1.5 * (2.0 - 1.0 - math.log(2.0))
+    expected = math.log(1000.0) / kl
+    assert 0 < np.median(delays) < 3 * expected
+
+
+def test_empirical_threshold_false_alarms(model, h0_flight):
+    calib = simulate_flight(300.0, 200.0, seed=42)
+    det = CUSUMDetector(model, alpha=0.05, threshold="empirical").fit([calib])
+    _, decs = run_lengths(det, h0_flight)
+    rate = np.mean([d.is_fault for d in decs])
+    hi = stats.binom.interval(0.99, len(decs), 0.05)[1] / len(decs)
+    # calibration adds the order statistic's sampling error over 300 windows
+    assert rate <= hi + 2.58 * math.sqrt(0.05 * 0.95 / 300)
+
+
+def test_bad_input(model):
+    with pytest.raises(DetectionError, match="arl0"):
+        CUSUMDetector(model, arl0=0.5).fit()
+    with pytest.raises(DetectionError, match="alpha"):
+        CUSUMDetector(model, alpha=2).fit()
+    with pytest.raises(DetectionError, match="threshold"):
+        CUSUMDetector(model, threshold="siegmund").fit()
+    with pytest.raises(DetectionError, match="healthy calibration"):
+        CUSUMDetector(model, threshold="empirical").fit()
