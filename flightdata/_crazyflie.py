@@ -292,7 +292,9 @@ def decode_usd(buf: bytes, *, source: str = "<bytes>", strict: bool = True) -> U
     complete = True
     while pos < end:
         if end - pos < 2:
-            problems.append(f"{end - pos} stray byte(s) at offset {pos} before the CRC")
+            problems.append(
+                f"{end - pos} stray byte(s) at byte {pos} before the CRC; the file is truncated"
+            )
             complete = False
             break
         eid = struct.unpack_from("<H", buf, pos)[0]
@@ -442,7 +444,7 @@ def read_crazyflie(
     meta: dict[str, Any] = {
         "source": source,
         "name": path.stem,
-        "format": "crazyflie-usd",
+        "format": "crazyflie",
         "version": log.version,
         "event": ev,
         "crc_ok": bool(log.crc_ok),
