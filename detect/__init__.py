@@ -8,5 +8,14 @@ from flightdata._errors import DetectionError, NotFittedError
 
 from ._base import Decision, Detector
 from ._chi2 import ChiSquareDetector
+from ._wavelet import BPDetector, WaveletLSTMDetector
 
-__all__ = ["ChiSquareDetector", "Decision", "DetectionError", "Detector", "NotFittedError"]
+__all__ = [
+    "BPDetector",
+    "WaveletLSTMDetector",
+    "ChiSquareDetector",
+    "Decision",
+    "DetectionError",
+    "Detector",
+    "NotFittedError",
+]

@@ -1,0 +1,411 @@
+"""Learned detectors of method B: wavelet-packet gyro features into an LSTM or a BP network.
+
+Each 1 s window of the selected gyro axes becomes ``8`` wavelet-packet standard deviations
+per axis (:func:`classify.wpd_features`); an LSTM over consecutive windows
+(:class:`WaveletLSTMDetector`) or the BP baseline (:class:`BPDetector`) decides the
+health class. The ``axes`` parameter selects the fusion method of the paper: ``("x",)``,
+``("x", "y")`` or ``("x", "y", "z")``.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from classify import BPNet, WaveletLSTM, wpd_features
+from classify._lstm import make_sequences
+from flightdata import HEALTHY, Flight, Windows
+from flightdata._errors import ClassificationError, DetectionError, FlightDataError
+
+from ._base import Decision, Detector, check_flights
+
+__all__ = ["WaveletLSTMDetector", "BPDetector"]
+
+#: Gyro axis names and the column of ``Flight.y`` they read (body rates p, q, r).
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def _check_axes(axes: Any, owner: str) -> list[int]:
+    if isinstance(axes, str):
+        axes = (axes,)
+    try:
+        axes = list(axes)
+    except TypeError:
+        axes = [axes]
+    bad = [a for a in axes if a not in AXES]
+    if not axes or bad or len(set(axes)) != len(axes):
+        raise DetectionError(
+            f"parameter 'axes' of {owner} must be distinct names among {sorted(AXES)} (e.g. "
+            f"('x', 'y', 'z') to fuse all three gyro axes), got {tuple(axes)!r}"
+        )
+    return [AXES[a] for a in axes]
+
+
+class _WaveletDetector(Detector):
+    """Shared machinery: windows -> WPD features -> classifier -> decisions."""
+
+    @abstractmethod
+    def _classifier(self) -> Any:
+        """A fresh, unfitted classifier built from the detector's parameters."""
+
+    @property
+    def _seq_len(self) -> int:
+        return 1
+
+    @property
+    def sequential(self) -> bool:  # type: ignore[override]
+        """True when decisions use earlier windows (``seq_len > 1``)."""
+        return self._seq_len > 1
+
+    def _columns(self, names: Sequence[str], m: int, where: str) -> list[int]:
+        cols = _check_axes(self.axes, type(self).__name__)
+        if m <= max(cols):
+            raise DetectionError(
+                f"{where} has {m} output channel(s) {list(names)}, but axes {tuple(self.axes)} "
+                f"read gyro columns {cols} (x, y, z = y columns 0, 1, 2); pass flights whose "
+                "y holds the three body rates"
+            )
+        return cols
+
+    def features(self, windows: Windows) -> np.ndarray:
+        """Wavelet-packet features of a batch, shape (W, 2**level * len(axes)).
+
+        Parameters
+        ----------
+        windows : Windows
+            Equal-length windows (e.g. ``flight.window_array(window_s, step_s)``).
+
+        Returns
+        -------
+        ndarray
+            Features, axis-major in the order of ``axes``.
+        """
+        cols = self._columns(windows.y_names, windows.y.shape[2], "the windows")
+        try:
+            return wpd_features(
+                windows.y[:, :, cols],
+                wavelet=self.wavelet,
+                level=self.level,
+                stat=self.stat,
+                mode=self.mode,
+            )
+        except ClassificationError as exc:
+            raise DetectionError(f"{type(self).__name__}: {exc}") from None
+
+    def fit(
+        self, healthy_flights: Sequence[Flight], faulty_flights: Sequence[Flight] | None = None
+    ) -> _WaveletDetector:
+        """Train on labelled flights; each window's label is its per-window truth.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight
+            Healthy flights (label ``"healthy"``).
+        faulty_flights : sequence of Flight
+            Faulty flights, labelled with their fault class; with
+            ``meta["fault_onset_s"]`` the windows before the onset count as healthy.
+
+        Returns
+        -------
+        Detector
+            ``self``, fitted.
+
+        Raises
+        ------
+        DetectionError
+            If a flight has no label, is shorter than ``seq_len`` windows, holds fewer
+            than three gyro axes, is sampled at another rate than the first flight, or
+            only one class is present.
+        """
+        owner = type(self).__name__
+        healthy = check_flights(healthy_flights, "healthy_flights")
+        faulty = check_flights(faulty_flights, "faulty_flights", allow_empty=True)
+        flights = healthy + faulty
+        T = self._seq_len
+        feats, labels, groups = [], [], []
+        fs0 = flights[0].fs
+        for g, f in enumerate(flights):
+            if f.label is None:
+                raise DetectionError(
+                    f"flight {f.name!r} passed to {owner}.fit has no label; set "
+                    "Flight.label ('healthy' or the fault class) before training"
+                )
+            if abs(f.fs - fs0) > 1e-6 * fs0:
+                raise DetectionError(
+                    f"flight {f.name!r} is sampled at {f.fs:.6g} Hz but {flights[0].name!r} at "
+                    f"{fs0:.6g} Hz; resample all flights to one rate (Flight.resample)"
+                )
+            try:
+                w = f.window_array(self.window_s, self.step_s)
+            except FlightDataError as exc:
+                raise DetectionError(f"{owner}.fit: {exc}") from None
+            if len(w) < T:
+                raise DetectionError(
+                    f"{owner}(seq_len={T}) needs sequences of {T} windows of {self.window_s} s "
+                    f"(step {self.step_s} s), but flight {f.name!r} ({f.duration_s:.3g} s) "
+                    f"holds only {len(w)}; use a smaller seq_len or longer flights"
+                )
+            self._columns(f.y_names, f.m, f"flight {f.name!r}")
+            feats.append(self.features(w))
+            labels.extend(w.labels)
+            groups.append(np.full(len(w), g))
+        y = np.asarray(labels, dtype=object).astype(str)
+        present = sorted(set(y.tolist()))
+        if len(present) < 2:
+            raise DetectionError(
+                f"{owner}.fit got windows of one class only ({present}); pass healthy and "
+                "faulty flights"
+            )
+        X = np.concatenate(feats)
+        clf = self._classifier()
+        try:
+            if isinstance(clf, WaveletLSTM):
+                clf.fit(X, y, groups=np.concatenate(groups))
+            else:
+                clf.fit(X, y)
+        except ClassificationError as exc:
+            raise DetectionError(f"{owner}.fit: {exc}") from None
+        self.classifier_ = clf
+        self.classes_ = [HEALTHY] + [c for c in present if c != HEALTHY]
+        self.fs_ = float(fs0)
+        self.window_length_ = int(round(self.window_s * fs0))
+        self.n_windows_ = int(X.shape[0])
+        self._history: np.ndarray | None = None
+        return self
+
+    def reset(self) -> Detector:
+        """Forget the earlier windows of the flight (call at the start of a new flight)."""
+        self._history = None
+        return self
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        owner = type(self).__name__
+        if windows.length != self.window_length_ or abs(windows.fs - self.fs_) > 1e-6 * self.fs_:
+            raise DetectionError(
+                f"{owner} was trained on windows of {self.window_length_} samples at "
+                f"{self.fs_:.6g} Hz ({self.window_s} s), got {windows.length} samples at "
+                f"{windows.fs:.6g} Hz; cut windows with window_s={self.window_s} from flights "
+                "at the training rate"
+            )
+        X = self.features(windows)
+        T = self._seq_len
+        clf = self.classifier_
+        if T > 1:
+            # an online sequence: the last T - 1 windows seen since reset() come first
+            hist = getattr(self, "_history", None)
+            full = X if hist is None else np.concatenate([hist, X])
+            S = make_sequences(full, T, None) if full.shape[0] >= T else _pad(full, T)
+            S = S[-X.shape[0] :]
+            self._history = full[-(T - 1) :]
+            P = clf.predict_proba(S)
+        else:
+            P = clf.predict_proba(X)
+        classes = [str(c) for c in clf.classes_]
+        out = []
+        for p in P:
+            k = int(np.argmax(p))
+            proba = {c: float(v) for c, v in zip(classes, p)}
+            out.append(
+                Decision(classes[k], float(p[k]), score=float(p[k]), extras={"proba": proba})
+            )
+        return out
+
+
+def _pad(full: np.ndarray, T: int) -> np.ndarray:
+    """Sequences of ``T`` for fewer than ``T`` rows: the first row repeats (as in training)."""
+    n = full.shape[0]
+    pos = np.clip(np.arange(n)[:, None] + np.arange(-T + 1, 1)[None, :], 0, None)
+    return full[pos]
+
+
+class WaveletLSTMDetector(_WaveletDetector):
+    r"""Wavelet-packet gyro features of consecutive windows into an LSTM (method B).
+
+    For each window of ``window_s`` seconds the selected gyro axes give
+    :math:`2^j` wavelet-packet node standard deviations each (24 features for three axes
+    at level 3); an LSTM over the last ``seq_len`` windows' features and a softmax layer
+    give the class probabilities; the decision is the most probable class.
+
+    Parameters
+    ----------
+    axes : sequence of {"x", "y", "z"}, default=("x", "y", "z")
+        Gyro axes fused (``Flight.y`` columns 0, 1, 2: roll, pitch, yaw rate).
+    seed : int, default=0
+        Seed of the network's initialisation, validation split and batch order.
+    window_s, step_s : float, default=1.0
+        Window length and step, in seconds.
+    seq_len : int, default=1
+        Windows per LSTM sequence; above 1 the detector is sequential (``reset()``
+        between flights).
+    wavelet, level, stat, mode
+        Passed to :func:`classify.wpd_features` (``"db4"``, 3, ``"std"``,
+        ``"symmetric"``).
+    hidden_size, max_epochs, patience, lr, batch_size, validation_fraction, verbose
+        Passed to :class:`classify.WaveletLSTM`.
+
+    Attributes
+    ----------
+    classes_ : list of str
+        ``"healthy"`` first, then the fault labels seen in training.
+    classifier_ : classify.WaveletLSTM
+        The trained network.
+    fs_ : float
+        Sample rate of the training flights, in Hz.
+    window_length_ : int
+        Samples per window.
+    n_windows_ : int
+        Training windows.
+
+    Notes
+    -----
+    Decisions carry ``statistic = score =`` the winning probability and
+    ``extras["proba"]``, all class probabilities. Choice: training labels are per-window
+    truth (``Flight.window_array(...).labels``), so windows before a fault onset count as
+    healthy.
+
+    Examples
+    --------
+    >>> from flightdata import scenarios                       # doctest: +SKIP
+    >>> flights = scenarios.ardrone(seed=0)                   # doctest: +SKIP
+    >>> det = WaveletLSTMDetector(axes=("x", "y", "z")).fit(
+    ...     [f for f in flights if f.label == "healthy"],
+    ...     [f for f in flights if f.label != "healthy"])     # doctest: +SKIP
+    """
+
+    def __init__(
+        self,
+        axes: Sequence[str] = ("x", "y", "z"),
+        seed: int = 0,
+        *,
+        window_s: float = 1.0,
+        step_s: float = 1.0,
+        seq_len: int = 1,
+        wavelet: str = "db4",
+        level: int = 3,
+        stat: str = "std",
+        mode: str = "symmetric",
+        hidden_size: int = 32,
+        max_epochs: int = 300,
+        patience: int = 30,
+        lr: float = 0.01,
+        batch_size: int = 64,
+        validation_fraction: float = 0.2,
+        verbose: bool = False,
+    ) -> None:
+        self.axes = axes
+        self.seed = seed
+        self.window_s = window_s
+        self.step_s = step_s
+        self.seq_len = seq_len
+        self.wavelet = wavelet
+        self.level = level
+        self.stat = stat
+        self.mode = mode
+        self.hidden_size = hidden_size
+        self.max_epochs = max_epochs
+        self.patience = patience
+        self.lr = lr
+        self.batch_size = batch_size
+        self.validation_fraction = validation_fraction
+        self.verbose = verbose
+
+    @property
+    def _seq_len(self) -> int:
+        if isinstance(self.seq_len, bool) or not isinstance(self.seq_len, int | np.integer):
+            raise DetectionError(
+                f"parameter 'seq_len' of {type(self).__name__} must be an integer >= 1, got "
+                f"{self.seq_len!r}"
+            )
+        if self.seq_len < 1:
+            raise DetectionError(
+                f"parameter 'seq_len' of {type(self).__name__} must be an integer >= 1, got "
+                f"{self.seq_len!r}"
+            )
+        return int(self.seq_len)
+
+    def _classifier(self) -> WaveletLSTM:
+        return WaveletLSTM(
+            seq_len=self._seq_len,
+            hidden_size=self.hidden_size,
+            max_epochs=self.max_epochs,
+            patience=self.patience,
+            lr=self.lr,
+            batch_size=self.batch_size,
+            validation_fraction=self.validation_fraction,
+            seed=self.seed,
+            verbose=self.verbose,
+        )
+
+
+class BPDetector(_WaveletDetector):
+    r"""Wavelet-packet gyro features of each window into the BP network baseline.
+
+    The same features as :class:`WaveletLSTMDetector`, classified window by window by
+    :class:`classify.BPNet` (one sigmoid hidden layer, gradient descent with momentum).
+
+    Parameters
+    ----------
+    axes : sequence of {"x", "y", "z"}, default=("x", "y", "z")
+        Gyro axes fused (``Flight.y`` columns 0, 1, 2).
+    seed : int, default=0
+        Seed of the weight initialisation.
+    window_s, step_s : float, default=1.0
+        Window length and step, in seconds.
+    wavelet, level, stat, mode
+        Passed to :func:`classify.wpd_features`.
+    hidden, activation, lr, momentum, max_epochs
+        Passed to :class:`classify.BPNet`.
+
+    Attributes
+    ----------
+    classes_ : list of str
+        ``"healthy"`` first, then the fault labels seen in training.
+    classifier_ : classify.BPNet
+        The trained network.
+    fs_, window_length_, n_windows_
+        As in :class:`WaveletLSTMDetector`.
+    """
+
+    def __init__(
+        self,
+        axes: Sequence[str] = ("x", "y", "z"),
+        seed: int = 0,
+        *,
+        window_s: float = 1.0,
+        step_s: float = 1.0,
+        wavelet: str = "db4",
+        level: int = 3,
+        stat: str = "std",
+        mode: str = "symmetric",
+        hidden: int = 10,
+        activation: str = "sigmoid",
+        lr: float = 0.5,
+        momentum: float = 0.9,
+        max_epochs: int = 2000,
+    ) -> None:
+        self.axes = axes
+        self.seed = seed
+        self.window_s = window_s
+        self.step_s = step_s
+        self.wavelet = wavelet
+        self.level = level
+        self.stat = stat
+        self.mode = mode
+        self.hidden = hidden
+        self.activation = activation
+        self.lr = lr
+        self.momentum = momentum
+        self.max_epochs = max_epochs
+
+    def _classifier(self) -> BPNet:
+        return BPNet(
+            hidden=self.hidden,
+            activation=self.activation,
+            lr=self.lr,
+            momentum=self.momentum,
+            max_epochs=self.max_epochs,
+            seed=self.seed,
+        )

@@ -1,0 +1,143 @@
+"""Tests of detect._wavelet: WaveletLSTMDetector and BPDetector."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from classify import wpd_features
+from detect import BPDetector, DetectionError, NotFittedError, WaveletLSTMDetector
+from flightdata import HEALTHY, Flight
+
+torch.set_num_threads(1)
+
+FS = 200.0
+LSTM_SMALL = dict(hidden_size=8, max_epochs=200, patience=50, lr=0.02)
+
+
+def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=None) -> Flight:
+    """Gyro noise plus a 1P-like tone whose amplitude grows with the blade damage."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(int(duration_s * FS)) / FS
+    amp = {"healthy": 0.0, "broken5": 0.05, "broken15": 0.15}[label]
+    f1p = 55.0 + rng.uniform(-2, 2)
+    y = 0.02 * rng.standard_normal((t.size, 3))
+    tone = np.sin(2 * np.pi * f1p * t + rng.uniform(0, 2 * np.pi))
+    on = np.ones_like(t) if onset_s is None else (t >= onset_s).astype(float)
+    y += amp * on[:, None] * tone[:, None] * np.array([1.0, 0.8, 0.2])
+    meta = {"name": f"{label}_{seed}"}
+    if onset_s is not None:
+        meta["fault_onset_s"] = onset_s
+    return Flight(t, y, label=label, meta=meta, fs=FS)
+
+
+@pytest.fixture(scope="module")
+def toy_flights():
+    healthy = [_vibration_flight(HEALTHY, s) for s in range(3)]
+    faulty = [_vibration_flight(lab, 10 + s) for lab in ("broken5", "broken15") for s in range(3)]
+    test = [
+        _vibration_flight(lab, 100 + k) for k, lab in enumerate(["healthy", "broken5", "broken15"])
+    ]
+    return healthy, faulty, test
+
+
+@pytest.fixture(scope="module")
+def fitted_lstm(toy_flights):
+    healthy, faulty, _ = toy_flights
+    return WaveletLSTMDetector(**LSTM_SMALL).fit(healthy, faulty)
+
+
+def _accuracy(det, flights) -> float:
+    hits, n = 0, 0
+    for f in flights:
+        w = f.window_array(1.0, 1.0)
+        det.reset()
+        d = det.decide_batch(w)
+        hits += sum(di.label == t for di, t in zip(d, w.labels))
+        n += len(w)
+    return hits / n
+
+
+def test_lstm_detector_identifies_toy_faults(fitted_lstm, toy_flights):
+    _, _, test = toy_flights
+    assert fitted_lstm.classes_ == ["healthy", "broken15", "broken5"]
+    assert _accuracy(fitted_lstm, test) == 1.0
+
+
+def test_decisions_carry_probabilities(fitted_lstm, toy_flights):
+    f = toy_flights[2][1]
+    ds = fitted_lstm.decide_batch(f.window_array(1.0))
+    for d in ds:
+        assert set(d.extras["proba"]) == {"healthy", "broken5", "broken15"}
+        assert d.statistic == d.score == max(d.extras["proba"].values())
+        assert abs(sum(d.extras["proba"].values()) - 1.0) < 1e-12
+        assert d.label == max(d.extras["proba"], key=d.extras["proba"].get)
+    # decide on a single Flight window gives the same as the batch
+    one = fitted_lstm.decide(next(f.windows(1.0)))
+    assert one.label == ds[0].label and abs(one.score - ds[0].score) < 1e-12
+
+
+def test_features_follow_the_axes(toy_flights):
+    f = toy_flights[0][0]
+    w = f.window_array(1.0)
+    det = BPDetector(axes=("x", "z"))
+    np.testing.assert_array_equal(det.features(w), wpd_features(w.y[:, :, [0, 2]]))
+
+
+def test_bp_detector_on_the_same_features(toy_flights):
+    healthy, faulty, test = toy_flights
+    det = BPDetector(max_epochs=1000).fit(healthy, faulty)
+    assert det.classes_[0] == HEALTHY
+    # clearly separable amplitudes: BP also gets nearly every window
+    assert _accuracy(det, test) >= 0.9
+
+
+def test_per_window_truth_before_the_onset():
+    # a fault starting at 6 s: windows ending before it are trained as healthy
+    healthy = [_vibration_flight(HEALTHY, 200)]
+    faulty = [_vibration_flight("broken15", 201, onset_s=6.0)]
+    det = BPDetector(axes=("x",), max_epochs=300).fit(healthy, faulty)
+    w = faulty[0].window_array(1.0)
+    assert w.labels[:5] == [HEALTHY] * 5 and w.labels[-5:] == ["broken15"] * 5
+    labels = [d.label for d in det.decide_batch(w)]
+    assert labels[:5] == [HEALTHY] * 5 and labels[-5:] == ["broken15"] * 5
+
+
+def test_sequential_lstm_keeps_history_between_batches(toy_flights):
+    healthy, faulty, test = toy_flights
+    det = WaveletLSTMDetector(seq_len=3, **LSTM_SMALL).fit(healthy, faulty)
+    assert det.sequential
+    w = test[2].window_array(1.0)
+    det.reset()
+    whole = [d.score for d in det.decide_batch(w)]
+    det.reset()
+    pieces = [d.score for k in range(len(w)) for d in det.decide_batch([w[k]])]
+    np.testing.assert_allclose(pieces, whole, rtol=0, atol=1e-12)
+    assert not WaveletLSTMDetector().sequential
+
+
+def test_sequence_longer_than_the_flight_is_a_clear_error(toy_flights):
+    healthy, faulty, _ = toy_flights
+    with pytest.raises(DetectionError, match=r"seq_len=20.*holds only 12"):
+        WaveletLSTMDetector(seq_len=20, **LSTM_SMALL).fit(healthy, faulty)
+
+
+def test_bad_input(toy_flights, fitted_lstm):
+    healthy, faulty, _ = toy_flights
+    with pytest.raises(NotFittedError):
+        WaveletLSTMDetector().decide_batch(healthy[0].window_array(1.0))
+    with pytest.raises(DetectionError, match="parameter 'axes'"):
+        BPDetector(axes=("x", "w")).fit(healthy, faulty)
+    with pytest.raises(DetectionError, match="one class only"):
+        BPDetector().fit(healthy, [])
+    with pytest.raises(DetectionError, match="trained on windows of 200 samples"):
+        fitted_lstm.decide_batch(healthy[0].window_array(0.5))
+    with pytest.raises(DetectionError, match="at least 56 samples"):
+        BPDetector(window_s=0.25).fit(healthy, faulty)
+    two_axes = healthy[0].select(y=["y0", "y1"])
+    with pytest.raises(DetectionError, match="2 output channel"):
+        BPDetector().fit([two_axes], faulty)
+    unlabelled = healthy[0].replace(label=None)
+    with pytest.raises(DetectionError, match="has no label"):
+        BPDetector().fit([unlabelled], faulty)
