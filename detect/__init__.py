@@ -8,12 +8,18 @@ from flightdata._errors import DetectionError, NotFittedError
 
 from ._base import Decision, Detector
 from ._chi2 import ChiSquareDetector
+from ._cusum import CUSUMDetector
+from ._kalman import KalmanInnovationDetector
+from ._sprt import SPRTDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
 
 __all__ = [
     "BPDetector",
     "WaveletLSTMDetector",
     "ChiSquareDetector",
+    "CUSUMDetector",
+    "KalmanInnovationDetector",
+    "SPRTDetector",
     "Decision",
     "DetectionError",
     "Detector",
