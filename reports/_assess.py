@@ -1,0 +1,945 @@
+"""The assessment runner: identify the healthy model, run every detector on the same flights,
+and collect the tables, figures and report content that compare them.
+
+``assess(config)`` validates the configuration first (:func:`reports._config.load_config`),
+resolves every detector against the registry (a detector whose class is not importable in
+this build is listed as *unavailable*, never silently dropped), and only then loads data,
+fits and decides. It computes nothing itself: models come from :mod:`sysid`, decisions
+from :mod:`detect`; here they are counted into tables (accuracy, false alarms, missed
+faults, identification, detection delay, with Wilson intervals) and laid out by
+:mod:`reports._content` into one :class:`~reports._content.Document`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from flightdata import HEALTHY, Flight
+from flightdata._errors import ConfigError, FDIError
+
+from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
+from ._content import Document
+
+__all__ = ["Assessment", "DatasetResult", "DetectorRun", "assess", "wilson_interval"]
+
+#: Parameters the runner fills from the configuration when a detector accepts them.
+_FILLED = ("window_s", "step_s", "seed")
+
+#: Names of parameters consumed by the runner, never passed to a detector.
+_RUNNER_PARAMS = ("axes_study",)
+
+#: The label statistical detectors give a window that fails the healthy test.
+FAULT = "fault"
+
+#: Progress callback: ``progress(stage, done, total)``.
+Progress = Callable[[str, int, int], None]
+
+
+# ---------------------------------------------------------------------- statistics
+def wilson_interval(k: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
+    r"""Wilson score interval of a binomial proportion.
+
+    .. math::
+
+        \frac{\hat p + z^2/2n \pm z \sqrt{\hat p (1-\hat p)/n + z^2/4n^2}}{1 + z^2/n},
+        \qquad \hat p = k/n,\; z = \Phi^{-1}(1 - \alpha/2)
+
+    Parameters
+    ----------
+    k : int
+        Successes.
+    n : int
+        Trials; ``(nan, nan)`` when 0.
+    alpha : float, default=0.05
+        One minus the coverage.
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound, as fractions in [0, 1].
+    """
+    if n <= 0:
+        return (math.nan, math.nan)
+    from scipy.stats import norm
+
+    z = float(norm.isf(alpha / 2))
+    p = k / n
+    den = 1 + z * z / n
+    center = (p + z * z / (2 * n)) / den
+    half = z / den * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return (max(0.0, center - half), min(1.0, center + half))
+
+
+# ---------------------------------------------------------------------- results
+@dataclass(frozen=True, eq=False)
+class DetectorRun:
+    """One detector on one dataset.
+
+    Attributes
+    ----------
+    dataset, name, type : str
+        Dataset name, config name and registry type of the detector.
+    status : {"ok", "unavailable", "failed"}
+        ``"unavailable"``: not importable in this build or missing a prerequisite;
+        ``"failed"``: raised while fitting or deciding (``reason`` says what).
+    reason : str
+        Why it is not ``"ok"`` (empty when it is).
+    timeline : DataFrame
+        Every test window: ``flight``, ``fold``, ``t_start``, ``t_end``, ``decision``,
+        ``statistic``, ``threshold``, ``p_value``, ``truth``.
+    metrics : dict
+        Counts and rates (see :func:`decision_metrics`).
+    confusion : DataFrame
+        Truth (rows) by decision (columns), window counts.
+    seconds_per_window : float
+        Mean wall time of one decision (not reproducible; kept out of ``metrics``).
+    fit_seconds : float
+        Wall time of fitting, summed over folds (not reproducible).
+    """
+
+    dataset: str
+    name: str
+    type: str
+    status: str
+    reason: str = ""
+    timeline: pd.DataFrame = field(default_factory=pd.DataFrame)
+    metrics: Mapping[str, Any] = field(default_factory=dict)
+    confusion: pd.DataFrame = field(default_factory=pd.DataFrame)
+    seconds_per_window: float = math.nan
+    fit_seconds: float = math.nan
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def ok(self) -> bool:
+        """True when the detector ran."""
+        return self.status == "ok"
+
+
+@dataclass(frozen=True, eq=False)
+class DatasetResult:
+    """Everything computed for one dataset: flights, healthy model, detector runs.
+
+    Attributes
+    ----------
+    spec : DatasetSpec
+        The dataset's configuration.
+    status : {"ok", "unavailable"}
+        ``"unavailable"`` when its data could not be produced in this build.
+    reason : str
+        Why it is unavailable.
+    flights : tuple of Flight
+        All flights, in load order.
+    folds : tuple of (tuple of int, tuple of int)
+        Train and test flight indices of each fold.
+    model : dict
+        The healthy model: ``status``, ``orders``, ``summary`` (text), ``rss_sss``,
+        ``spp``, ``bic``, ``n_params``, ``order_table`` (DataFrame or None),
+        ``validation`` (the sysid result or None), ``model`` (the fitted VARX of the
+        first fold or None).
+    runs : tuple of DetectorRun
+        One per configured detector (plus the axis-fusion variants).
+    notes : tuple of str
+        Plain statements for the report (fallbacks taken, choices made).
+    """
+
+    spec: DatasetSpec
+    status: str
+    reason: str = ""
+    flights: tuple[Flight, ...] = ()
+    folds: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...] = ()
+    model: Mapping[str, Any] = field(default_factory=dict)
+    runs: tuple[DetectorRun, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    @property
+    def name(self) -> str:
+        """The dataset name."""
+        return self.spec.name
+
+    @property
+    def classes(self) -> list[str]:
+        """Labels present, healthy first, the rest sorted."""
+        labels = {f.label for f in self.flights if f.label}
+        return [HEALTHY] + sorted(labels - {HEALTHY}) if HEALTHY in labels else sorted(labels)
+
+
+@dataclass(frozen=True, eq=False)
+class Assessment:
+    """The outcome of :func:`assess`: tables, figures and the report content.
+
+    Attributes
+    ----------
+    config : AssessConfig
+        The validated configuration.
+    datasets : tuple of DatasetResult
+        Per-dataset results.
+    metrics : DataFrame
+        The headline table, one row per (dataset, detector): reproducible numbers only
+        (same seed, same table).
+    tables : dict of str to DataFrame
+        Every table shown in the report, by name.
+    document : Document
+        The report content both renderers consume.
+    versions : dict of str to str
+        Python and library versions.
+    timing : dict of str to float
+        Wall seconds per stage (not reproducible; shown only in the timing table).
+    """
+
+    config: AssessConfig
+    datasets: tuple[DatasetResult, ...]
+    metrics: pd.DataFrame
+    tables: Mapping[str, pd.DataFrame]
+    document: Document
+    versions: Mapping[str, str]
+    timing: Mapping[str, float]
+    unavailable: tuple[tuple[str, str], ...] = ()
+
+    def to_frame(self) -> pd.DataFrame:
+        """The headline metrics table (a copy)."""
+        return self.metrics.copy()
+
+    def summary(self) -> str:
+        """A plain-text verdict: identical for identical configuration and seed."""
+        from ._content import summary_lines
+
+        return "\n".join(summary_lines(self))
+
+    def render_html(self) -> str:
+        """The HTML report as a string."""
+        from ._html import render_html
+
+        return render_html(self.document)
+
+    def render_pdf(self) -> bytes:
+        """The PDF report as bytes."""
+        from ._pdf import render_pdf
+
+        return render_pdf(self.document)[0]
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict: metrics, confusion matrices, model, config, versions, timing."""
+        runs = {}
+        for ds in self.datasets:
+            for r in ds.runs:
+                runs[f"{ds.name}/{r.name}"] = {
+                    "status": r.status,
+                    "reason": r.reason,
+                    "metrics": _jsonable(dict(r.metrics)),
+                    "confusion": _jsonable(r.confusion.to_dict(orient="index")),
+                }
+        models = {
+            ds.name: _jsonable({k: v for k, v in ds.model.items() if _plain(v)})
+            for ds in self.datasets
+        }
+        return {
+            "schema": "multirotor-fdi.assessment/1",
+            "title": self.config.title,
+            "summary": self.summary(),
+            "metrics": _jsonable(self.metrics.to_dict(orient="records")),
+            "runs": runs,
+            "models": models,
+            "unavailable": [list(u) for u in self.unavailable],
+            "config": _jsonable(self.config.describe()),
+            "versions": dict(self.versions),
+            "timing_s (not reproducible)": _jsonable(dict(self.timing)),
+        }
+
+    def to_html(self, path: str | Path) -> Path:
+        """Write the self-contained HTML report atomically; returns the path."""
+        return atomic_write(path, self.render_html().encode("utf-8"))
+
+    def to_pdf(self, path: str | Path) -> Path:
+        """Write the PDF report atomically; returns the path."""
+        return atomic_write(path, self.render_pdf())
+
+    def to_json(self, path: str | Path) -> Path:
+        """Write :meth:`to_dict` as JSON atomically; returns the path."""
+        text = json.dumps(self.to_dict(), indent=2, sort_keys=False, allow_nan=False)
+        return atomic_write(path, text.encode("utf-8"))
+
+    def write(self, out_dir: str | Path, stem: str = "report") -> dict[str, Path]:
+        """Render HTML, PDF and JSON first, then write all three into ``out_dir``.
+
+        Nothing is written unless every renderer succeeded, so a failure leaves no
+        partial report behind.
+
+        Returns
+        -------
+        dict
+            ``{"html": path, "pdf": path, "json": path}``.
+        """
+        html = self.render_html().encode("utf-8")
+        pdf = self.render_pdf()
+        js = json.dumps(self.to_dict(), indent=2, allow_nan=False).encode("utf-8")
+        out = Path(out_dir)
+        paths = {}
+        for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
+            paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
+        return paths
+
+
+def atomic_write(path: str | Path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder + ``os.replace``.
+
+    Parameters
+    ----------
+    path : str or Path
+        Destination; parent folders are created.
+    data : bytes
+        The file content.
+
+    Returns
+    -------
+    Path
+        The destination path.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _plain(v: Any) -> bool:
+    return isinstance(v, str | int | float | bool | list | tuple | dict | type(None))
+
+
+def _jsonable(obj: Any) -> Any:
+    if isinstance(obj, Mapping):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, str | int | float | bool) or obj is None:
+        return obj
+    return str(obj)
+
+
+# ---------------------------------------------------------------------- registry
+@dataclass(frozen=True)
+class _Resolved:
+    spec: DetectorSpec
+    cls: type | None
+    reason: str
+    needs_model: bool
+    params: dict[str, Any]
+
+
+def _resolve(spec: DetectorSpec, ds: DatasetSpec, seed: int) -> _Resolved:
+    """Find the detector class; check its parameters against the constructor signature."""
+    entry = spec.entry
+    try:
+        detect = importlib.import_module("detect")
+        cls = getattr(detect, entry.class_name)
+    except (ImportError, AttributeError) as exc:
+        return _Resolved(
+            spec, None, f"detect.{entry.class_name} is not in this build ({exc})", False, {}
+        )
+    params = {k: v for k, v in spec.params.items() if k not in _RUNNER_PARAMS}
+    try:
+        sig = inspect.signature(cls.__init__)
+    except (TypeError, ValueError):
+        sig = None
+    names = [] if sig is None else [p for p in sig.parameters if p != "self"]
+    needs_model = bool(names) and names[0] == "model"
+    accepted = set(names)
+    for k, v in entry.fixed.items():
+        if k not in accepted:
+            return _Resolved(
+                spec,
+                None,
+                f"{entry.class_name} has no parameter {k!r} in this build, so "
+                f"{spec.type!r} ({entry.description}) cannot run",
+                needs_model,
+                {},
+            )
+        params[k] = v
+    if sig is not None and not any(
+        p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()
+    ):
+        unknown = sorted(k for k in params if k not in accepted)
+        if unknown:
+            raise ConfigError(
+                f"configuration key '{spec.key}.{unknown[0]}' is not a parameter of "
+                f"{entry.class_name}; its parameters are "
+                f"{sorted(accepted - {'model'})}"
+            )
+    fill = {"window_s": ds.windows.length_s, "step_s": ds.windows.step_s, "seed": seed}
+    for k in _FILLED:
+        if k in accepted and k not in params:
+            params[k] = fill[k]
+    return _Resolved(spec, cls, "", needs_model, params)
+
+
+def _check_scenario(ds: DatasetSpec) -> str:
+    """Return '' when the scenario function exists (checking options), else the reason."""
+    try:
+        scenarios = importlib.import_module("flightdata.scenarios")
+        fn = getattr(scenarios, ds.scenario)
+    except (ImportError, AttributeError) as exc:
+        return f"flightdata.scenarios.{ds.scenario} is not in this build ({exc})"
+    try:
+        sig = inspect.signature(fn)
+    except (TypeError, ValueError):
+        return ""
+    if not any(p.kind is inspect.Parameter.VAR_KEYWORD for p in sig.parameters.values()):
+        unknown = sorted(k for k in ds.options if k not in sig.parameters)
+        if unknown:
+            raise ConfigError(
+                f"configuration key 'datasets.{ds.name}.options.{unknown[0]}' is not a "
+                f"parameter of flightdata.scenarios.{ds.scenario}; its parameters are "
+                f"{sorted(k for k in sig.parameters if k != 'seed')}"
+            )
+    return ""
+
+
+# ---------------------------------------------------------------------- stages
+class _Clock:
+    """Wall time per stage, and progress reporting (tqdm bars in the CLI)."""
+
+    def __init__(self, progress: Progress | None) -> None:
+        self.seconds: dict[str, float] = {}
+        self.progress = progress
+
+    @contextmanager
+    def stage(self, name: str) -> Iterator[None]:
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - t0
+
+    def tick(self, stage: str, done: int, total: int) -> None:
+        if self.progress is not None:
+            self.progress(stage, done, total)
+
+
+def _load_flights(ds: DatasetSpec, seed: int) -> tuple[list[Flight], list[str]]:
+    notes: list[str] = []
+    if ds.source == "scenario":
+        fn = getattr(importlib.import_module("flightdata.scenarios"), ds.scenario)
+        flights = list(fn(seed=seed, **dict(ds.options)))
+    elif ds.source == "flights":
+        flights = list(ds.flights)
+    else:
+        read_log = importlib.import_module("flightdata").read_log
+        flights = []
+        for spec in ds.logs:
+            for path, shown in zip(spec.paths, spec.shown):
+                f = read_log(path, label=spec.label)
+                meta = dict(f.meta)
+                meta["name"] = shown
+                meta["source"] = shown
+                if spec.split:
+                    meta["split"] = spec.split
+                flights.append(f.replace(meta=meta, label=spec.label))
+    out = []
+    for f in flights:
+        if ds.y or ds.u:
+            f = f.select(y=list(ds.y) if ds.y else None, u=list(ds.u) if ds.u else None)
+        if ds.resample_hz:
+            f = f.resample(ds.resample_hz)
+        elif not f.is_uniform:
+            raise ConfigError(
+                f"flight {f.name!r} of dataset {ds.name!r} is not uniformly sampled; set "
+                f"'datasets.{ds.name}.resample_hz' (e.g. 10.0)"
+            )
+        if ds.source == "logs" and ds.airborne:
+            f = f.airborne()
+        out.append(f)
+    return out, notes
+
+
+def _folds(ds: DatasetSpec, flights: Sequence[Flight]) -> tuple[list, str]:
+    idx = list(range(len(flights)))
+    split = ds.split
+    if split in ("auto", "meta"):
+        if all(f.meta.get("split") in ("train", "test") for f in flights):
+            split = "meta"
+        elif split == "meta":
+            raise ConfigError(
+                f"configuration key 'datasets.{ds.name}.split' = 'meta' needs "
+                "meta['split'] on every flight, and some flights have none; use 'loo'"
+            )
+        else:
+            split = "loo"
+    if split in ("meta", "assigned"):
+        train = tuple(i for i in idx if flights[i].meta.get("split") == "train")
+        test = tuple(i for i in idx if flights[i].meta.get("split") == "test")
+        return [(train, test)], split
+    return [(tuple(j for j in idx if j != i), (i,)) for i in idx], "loo"
+
+
+def _classes_check(ds: DatasetSpec, flights: Sequence[Flight], folds: list) -> None:
+    for train, test in folds:
+        have = {flights[i].label for i in train}
+        for i in test:
+            if flights[i].label not in have:
+                raise ConfigError(
+                    f"configuration key 'datasets.{ds.name}' class {flights[i].label!r} has "
+                    f"no training flights when {flights[i].name!r} is tested; add flights of "
+                    "this class or change the split"
+                )
+        if HEALTHY not in have:
+            raise ConfigError(
+                f"configuration key 'datasets.{ds.name}' has a fold without healthy "
+                "training flights; the healthy model needs at least one"
+            )
+
+
+# ---------------------------------------------------------------------- healthy model
+def _identify(ds: DatasetSpec, flights: list[Flight], folds: list, clock: _Clock) -> dict:
+    """Order selection once, coefficients per fold; validation on an unused healthy flight."""
+    try:
+        sysid = importlib.import_module("sysid")
+        VARX = sysid.VARX
+    except (ImportError, AttributeError) as exc:
+        return {"status": "unavailable", "reason": f"sysid.VARX is not in this build ({exc})"}
+    spec = ds.model
+    healthy = [i for i in range(len(flights)) if flights[i].label == HEALTHY]
+    train0 = [i for i in folds[0][0] if flights[i].label == HEALTHY]
+    if len(folds) > 1:  # leave-one-out: selection on all healthy flights but the last
+        train0 = healthy[:-1] or healthy
+    held = [i for i in healthy if i not in train0]
+    out: dict[str, Any] = {"status": "ok", "order_table": None, "validation": None}
+    na, nb, nk = spec.na[0], spec.nb[0], spec.nk[0]
+    sel_flights = [flights[i] for i in train0]
+    if spec.searches:
+        try:
+            select_order = sysid.select_order
+        except AttributeError as exc:
+            out["notes"] = [
+                f"sysid.select_order is not in this build ({exc}); "
+                f"the first candidate orders were used"
+            ]
+        else:
+            with clock.stage("identify: order selection"):
+                table = select_order(
+                    sel_flights, na=list(spec.na), nb=list(spec.nb), nk=list(spec.nk)
+                )
+            out["order_table"] = table
+            na, nb, nk = _best_orders(table, spec.criterion, (na, nb, nk))
+    out["orders"] = {"na": int(na), "nb": int(nb), "nk": int(nk)}
+    models = []
+    with clock.stage("identify: fit"):
+        for train, _test in folds:
+            tr = [flights[i] for i in train if flights[i].label == HEALTHY]
+            models.append(VARX(na, nb, nk).fit(tr, method=spec.method))
+    ref = VARX(na, nb, nk).fit(sel_flights, method=spec.method)
+    out["model"] = ref
+    out["fold_models"] = models
+    for attr, key in (
+        ("rss_sss_", "rss_sss"),
+        ("spp_", "spp"),
+        ("bic_", "bic"),
+        ("bic_det_", "bic_det"),
+        ("aic_", "aic"),
+        ("n_params_", "n_params"),
+        ("n_obs_", "n_obs"),
+    ):
+        v = getattr(ref, attr, None)
+        out[key] = None if v is None else float(v)
+    try:
+        out["summary"] = ref.summary()
+    except Exception as exc:  # a summary failure must not hide the model
+        out["summary"] = f"(summary not available: {exc})"
+    out["validation_flight"] = flights[held[0]].name if held else None
+    if held and hasattr(sysid, "validate"):
+        with clock.stage("identify: validation"):
+            try:
+                out["validation"] = sysid.validate(
+                    ref, flights[held[0]], max_lag=spec.max_lag, alpha=spec.alpha
+                )
+            except FDIError as exc:
+                out["validation_error"] = str(exc)
+    elif not held:
+        out["validation_error"] = (
+            "no healthy flight is left out of estimation, so the model is not validated "
+            "on unseen data; add a healthy test flight"
+        )
+    return out
+
+
+def _best_orders(table: pd.DataFrame, criterion: str, default: tuple[int, int, int]):
+    if table is None or len(table) == 0:
+        return default
+    df = table.reset_index() if not {"na", "nb"} <= set(table.columns) else table
+    col = (
+        criterion
+        if criterion in df.columns
+        else next((c for c in ("bic", "BIC", "bic_det", "aic") if c in df.columns), None)
+    )
+    if col is None or not {"na", "nb"} <= set(df.columns):
+        return default
+    best = df.loc[df[col].astype(float).idxmin()]
+    nk = int(best["nk"]) if "nk" in df.columns else default[2]
+    return int(best["na"]), int(best["nb"]), nk
+
+
+# ---------------------------------------------------------------------- detectors
+def _timeline(det: Any, flight: Flight, ds: DatasetSpec) -> pd.DataFrame:
+    try:
+        monitor = importlib.import_module("detect").monitor
+    except (ImportError, AttributeError):
+        monitor = None
+    det.reset()
+    if monitor is not None:
+        tl = monitor(det, flight, window_s=ds.windows.length_s, step_s=ds.windows.step_s)
+        tl = pd.DataFrame(tl).copy()
+    else:  # same rows as detect.monitor, from the vectorised decide_batch
+        w = flight.window_array(ds.windows.length_s, ds.windows.step_s)
+        t0 = time.perf_counter()
+        decisions = det.decide_batch(w) if len(w) else []
+        per = (time.perf_counter() - t0) / max(1, len(w))
+        tl = pd.DataFrame(
+            {
+                "t_start": w.t_start,
+                "t_end": w.t_end,
+                "decision": [d.label for d in decisions],
+                "statistic": [d.statistic for d in decisions],
+                "threshold": [d.threshold for d in decisions],
+                "p_value": [d.p_value for d in decisions],
+                "truth": w.labels,
+                "seconds": per,
+            }
+        )
+    if "truth" not in tl.columns or tl["truth"].isna().all():
+        truth = flight._window_truth(tl["t_end"].to_numpy())
+        tl["truth"] = truth
+    for col in ("statistic", "threshold", "p_value", "seconds"):
+        if col not in tl.columns:
+            tl[col] = math.nan
+    return tl
+
+
+def _run_detector(
+    res: _Resolved,
+    ds: DatasetSpec,
+    flights: list[Flight],
+    folds: list,
+    model: Mapping[str, Any],
+    clock: _Clock,
+    label: str | None = None,
+    extra: Mapping[str, Any] | None = None,
+) -> DetectorRun:
+    name = label or res.spec.name
+    params = {**res.params, **dict(extra or {})}
+    base = dict(dataset=ds.name, name=name, type=res.spec.type, params=params)
+    if res.cls is None:
+        return DetectorRun(status="unavailable", reason=res.reason, **base)
+    if res.needs_model and model.get("status") != "ok":
+        return DetectorRun(
+            status="unavailable",
+            reason=f"needs the healthy model, which is unavailable: {model.get('reason')}",
+            **base,
+        )
+    frames, fit_s = [], 0.0
+    try:
+        for k, (train, test) in enumerate(folds):
+            healthy = [flights[i] for i in train if flights[i].label == HEALTHY]
+            faulty = [flights[i] for i in train if flights[i].label != HEALTHY]
+            args = (model["fold_models"][k],) if res.needs_model else ()
+            det = res.cls(*args, **params)
+            t0 = time.perf_counter()
+            with clock.stage(f"detect: {name}"):
+                det.fit(healthy, faulty)
+                fit_s += time.perf_counter() - t0
+                for i in test:
+                    tl = _timeline(det, flights[i], ds)
+                    tl.insert(0, "fold", k)
+                    tl.insert(0, "flight", flights[i].name)
+                    frames.append(tl)
+            clock.tick(f"detect: {name}", k + 1, len(folds))
+    except Exception as exc:
+        kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
+        return DetectorRun(status="failed", reason=f"{kind}{exc}", **base)
+    timeline = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
+    metrics, confusion = decision_metrics(timeline, flights)
+    spw = float(timeline["seconds"].mean()) if len(timeline) else math.nan
+    return DetectorRun(
+        status="ok",
+        timeline=timeline,
+        metrics=metrics,
+        confusion=confusion,
+        seconds_per_window=spw,
+        fit_seconds=fit_s,
+        **base,
+    )
+
+
+def decision_metrics(
+    timeline: pd.DataFrame, flights: Sequence[Flight], alpha: float = 0.05
+) -> tuple[dict[str, Any], pd.DataFrame]:
+    """Count a detector's test decisions into rates with Wilson intervals.
+
+    Parameters
+    ----------
+    timeline : DataFrame
+        Test windows with ``flight``, ``t_end``, ``decision`` and ``truth`` columns.
+    flights : sequence of Flight
+        The flights (for fault onsets, by name).
+    alpha : float, default=0.05
+        One minus the coverage of the intervals.
+
+    Returns
+    -------
+    metrics : dict
+        ``windows``; ``accuracy`` (exact class; a detection-only detector's ``"fault"``
+        counts as the fault class when there is only one, else NaN); ``detection``
+        (healthy vs any fault); ``false_alarm`` (share of healthy windows decided
+        faulty); ``missed`` (share of faulty windows decided healthy);
+        ``identification`` (share of detected faulty windows given the right fault
+        label; NaN for detection-only detectors); each with ``*_lo``/``*_hi`` Wilson
+        bounds, in percent; ``delay_s`` (mean time from fault onset to the end of the
+        first faulty-decided window, over detected faulty flights) and
+        ``flights_missed`` (faulty flights never detected).
+    confusion : DataFrame
+        Window counts, truth (rows) by decision (columns).
+    """
+    out: dict[str, Any] = {"windows": int(len(timeline))}
+    if not len(timeline):
+        return out, pd.DataFrame()
+    truth = timeline["truth"].astype(object).where(timeline["truth"].notna(), None)
+    keep = truth.notna().to_numpy()
+    tl = timeline.loc[keep]
+    truth = tl["truth"].astype(str).to_numpy()
+    dec = tl["decision"].astype(str).to_numpy()
+    faults = sorted(set(truth) - {HEALTHY})
+    # a detection-only detector decides "healthy" or "fault", never a fault class
+    detection_only = bool(faults) and FAULT not in faults and set(dec) <= {HEALTHY, FAULT}
+    mapped = dec.copy()
+    if detection_only and len(faults) == 1:
+        mapped = np.where(dec == FAULT, faults[0], dec)
+
+    def rate(k: int, n: int, key: str) -> None:
+        out[key] = 100.0 * k / n if n else math.nan
+        lo, hi = wilson_interval(k, n, alpha)
+        out[f"{key}_lo"], out[f"{key}_hi"] = 100.0 * lo, 100.0 * hi
+        out[f"{key}_n"] = int(n)
+
+    n = len(truth)
+    if detection_only and len(faults) > 1:
+        out["accuracy"] = out["accuracy_lo"] = out["accuracy_hi"] = math.nan
+        out["accuracy_n"] = n
+    else:
+        rate(int(np.sum(mapped == truth)), n, "accuracy")
+    is_h, dec_h = truth == HEALTHY, dec == HEALTHY
+    rate(int(np.sum(is_h == dec_h)), n, "detection")
+    rate(int(np.sum(is_h & ~dec_h)), int(is_h.sum()), "false_alarm")
+    rate(int(np.sum(~is_h & dec_h)), int((~is_h).sum()), "missed")
+    detected = ~is_h & ~dec_h
+    if detection_only or len(faults) < 2:
+        out["identification"] = out["identification_lo"] = out["identification_hi"] = math.nan
+        out["identification_n"] = int(detected.sum())
+    else:
+        rate(int(np.sum(dec[detected] == truth[detected])), int(detected.sum()), "identification")
+    for c in faults:  # per-class identification: recall of the exact label
+        sel = truth == c
+        known = bool(sel.sum()) and not (detection_only and len(faults) > 1)
+        out[f"recall[{c}]"] = 100.0 * np.sum(mapped[sel] == c) / sel.sum() if known else math.nan
+    # detection delay per faulty flight
+    by_name = {f.name: f for f in flights}
+    delays, missed_flights = [], 0
+    for name, g in tl.groupby("flight", sort=True):
+        f = by_name.get(name)
+        if f is None or f.label in (None, HEALTHY):
+            continue
+        onset = float(f.meta.get("fault_onset_s", f.t[0]))
+        hit = g[(g["t_end"] >= onset) & (g["decision"].astype(str) != HEALTHY)]
+        if len(hit):
+            delays.append(float(hit["t_end"].iloc[0]) - onset)
+        else:
+            missed_flights += 1
+    out["delay_s"] = float(np.mean(delays)) if delays else math.nan
+    out["flights_missed"] = int(missed_flights)
+    out["faulty_flights"] = int(len(delays) + missed_flights)
+    labels = [HEALTHY, *faults]
+    cols = labels + sorted(set(dec) - set(labels))
+    conf = pd.crosstab(pd.Series(truth, name="truth"), pd.Series(dec, name="decision"))
+    conf = conf.reindex(index=labels, columns=cols, fill_value=0).fillna(0).astype(int)
+    return out, conf
+
+
+# ---------------------------------------------------------------------- runner
+def _versions() -> dict[str, str]:
+    import platform
+
+    out = {"python": platform.python_version()}
+    for mod in (
+        "numpy",
+        "scipy",
+        "pandas",
+        "statsmodels",
+        "sklearn",
+        "pywt",
+        "torch",
+        "matplotlib",
+        "reportlab",
+        "jinja2",
+    ):
+        try:
+            out[mod] = str(importlib.import_module(mod).__version__)
+        except (ImportError, AttributeError):
+            out[mod] = "not installed"
+    try:
+        from importlib.metadata import version
+
+        out["multirotor-fdi"] = version("multirotor-fdi")
+    except Exception:
+        out["multirotor-fdi"] = "unknown"
+    return out
+
+
+def _axis_variants(res: _Resolved) -> list[tuple[str, dict[str, Any]]]:
+    """The wavelet-LSTM axis-fusion study: x, x+y, x+y+z (when the detector has ``axes``)."""
+    if not res.spec.params.get("axes_study") or res.cls is None:
+        return []
+    sig = inspect.signature(res.cls.__init__)
+    if "axes" not in sig.parameters:
+        return [("axes", {"_missing": True})]
+    return [
+        (f"{res.spec.name}[{'+'.join(ax)}]", {"axes": ax})
+        for ax in (("x",), ("x", "y"), ("x", "y", "z"))
+    ]
+
+
+def assess(
+    config: str | Path | Mapping[str, Any] | AssessConfig,
+    *,
+    progress: Progress | None = None,
+) -> Assessment:
+    """Run an assessment: healthy model, every detector on the same flights, one report.
+
+    Parameters
+    ----------
+    config : str, Path, mapping or AssessConfig
+        A TOML file or dict (see :func:`reports._config.load_config`). It is validated
+        completely, and every detector is resolved, before any data is loaded.
+    progress : callable, optional
+        ``progress(stage, done, total)``, called as stages advance (the CLI draws
+        tqdm bars with it).
+
+    Returns
+    -------
+    Assessment
+        Tables, the report content and its renderers (``to_html``, ``to_pdf``,
+        ``to_json``).
+
+    Raises
+    ------
+    ConfigError
+        For an invalid configuration (unknown key or detector, detector parameter that
+        the detector does not have, missing file, empty glob, class without training
+        flights), before heavy work.
+    FlightDataError
+        When a log cannot be read.
+
+    Notes
+    -----
+    Choice: with leave-one-flight-out the model orders are selected once, on every
+    healthy flight but the last (which validates the model); coefficients and
+    detectors are then refitted in each fold without the held-out flight.
+    """
+    cfg = load_config(config)
+    clock = _Clock(progress)
+    # resolve everything before heavy work
+    plans = []
+    for ds in cfg.datasets:
+        reason = _check_scenario(ds) if ds.source == "scenario" else ""
+        if ds.source == "logs" and not reason:
+            try:
+                importlib.import_module("flightdata").read_log  # noqa: B018
+            except AttributeError as exc:
+                reason = f"flightdata.read_log is not in this build ({exc})"
+        resolved = [_resolve(s, ds, cfg.seed) for s in ds.detectors]
+        plans.append((ds, reason, resolved))
+    results = []
+    for ds, reason, resolved in plans:
+        results.append(_run_dataset(cfg, ds, reason, resolved, clock))
+    from ._content import build_document, headline_table
+
+    with clock.stage("report: figures and tables"):
+        metrics = headline_table(results, reproducible=True)
+        versions = _versions()
+        unavailable = tuple(
+            (f"{ds.name}/{r.name}", r.reason)
+            for ds in results
+            for r in ds.runs
+            if r.status != "ok"
+        ) + tuple((ds.name, ds.reason) for ds in results if ds.status != "ok")
+        partial = Assessment(
+            cfg,
+            tuple(results),
+            metrics,
+            {},
+            Document(cfg.title, ""),
+            versions,
+            clock.seconds,
+            unavailable,
+        )
+        document, tables = build_document(partial)
+    return Assessment(
+        cfg, tuple(results), metrics, tables, document, versions, dict(clock.seconds), unavailable
+    )
+
+
+def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list, clock):
+    if reason:
+        runs = tuple(
+            DetectorRun(
+                ds.name, r.spec.name, r.spec.type, "unavailable", f"dataset unavailable: {reason}"
+            )
+            for r in resolved
+        )
+        return DatasetResult(ds, "unavailable", reason, runs=runs)
+    with clock.stage(f"load: {ds.name}"):
+        flights, notes = _load_flights(ds, cfg.seed)
+        folds, split = _folds(ds, flights)
+        _classes_check(ds, flights, folds)
+    clock.tick(f"load: {ds.name}", 1, 1)
+    if split != ds.split:
+        notes.append(f"split {ds.split!r} resolved to {split!r}")
+    model = _identify(ds, flights, folds, clock)
+    notes.extend(model.pop("notes", []) if isinstance(model, dict) else [])
+    clock.tick(f"identify: {ds.name}", 1, 1)
+    runs = []
+    for res in resolved:
+        runs.append(_run_detector(res, ds, flights, folds, model, clock))
+        for label, extra in _axis_variants(res):
+            if extra.get("_missing"):
+                notes.append(
+                    f"{res.spec.name}: axis-fusion study skipped, the detector has no "
+                    "'axes' parameter in this build"
+                )
+                continue
+            runs.append(_run_detector(res, ds, flights, folds, model, clock, label, extra))
+    return DatasetResult(
+        ds, "ok", "", tuple(flights), tuple(folds), model, tuple(runs), tuple(notes)
+    )
