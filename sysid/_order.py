@@ -1,0 +1,352 @@
+"""VARX order selection over a grid, from one regressor and one orthogonal factorisation.
+
+Every candidate ``(na, nb, nk)`` is scored on the same regression rows (each flight drops
+the largest start-up ``p_max`` of the grid, as statsmodels' ``VAR.select_order`` does), so
+the criteria are comparable. The largest regressor is built once and factorised once
+(thin QR of ``[Phi | Y]``); each input block ``(nb, nk)`` then needs only a QR of a
+permuted copy of the small triangular factor, and all output orders ``na`` of that block
+follow from one reverse cumulative sum (order-recursive least squares).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from flightdata import Flight
+from flightdata._errors import IdentificationError
+
+from ._regressors import as_segments, check_inputs_vary, column_labels, lag_regressor, max_lag
+from ._validation import check_option, check_orders
+from ._varx import information_criteria
+
+__all__ = ["OrderSelection", "select_order", "CRITERIA"]
+
+#: Criteria ``select_order`` can minimise (columns of the table).
+CRITERIA = ("aic", "bic", "bic_det", "rss_sss")
+
+_COLUMNS = [
+    "na",
+    "nb",
+    "nk",
+    "n_params",
+    "spp",
+    "bic",
+    "bic_det",
+    "aic",
+    "rss_sss",
+    "max_lag",
+    "eligible",
+    "chosen",
+]
+
+
+@dataclass(frozen=True, eq=False)
+class OrderSelection:
+    """The result of :func:`select_order`: the sweep table and the chosen order.
+
+    Behaves like its table for reading (``sel["bic"]``, ``sel.loc[...]``, ``len(sel)``).
+
+    Attributes
+    ----------
+    table : DataFrame
+        One row per candidate: ``na, nb, nk, n_params`` (d), ``spp``, ``bic`` (ln trace),
+        ``bic_det``, ``aic``, ``rss_sss`` (%), ``max_lag``, ``eligible``
+        (``spp >= min_spp``), ``chosen``.
+    criterion : str
+        The criterion minimised.
+    min_spp : float
+        The samples-per-parameter floor for eligibility.
+    na, nb, nk : int
+        The chosen order.
+    n_obs : int
+        Regression rows every candidate was scored on (N_eff).
+    n_samples : int
+        Samples before lag start-up (N, used in SPP).
+    trend : str
+        ``"n"`` or ``"c"``.
+    """
+
+    table: pd.DataFrame
+    criterion: str
+    min_spp: float
+    na: int
+    nb: int
+    nk: int
+    n_obs: int
+    n_samples: int
+    trend: str = "n"
+
+    @property
+    def order(self) -> tuple[int, int, int]:
+        """The chosen ``(na, nb, nk)``."""
+        return (self.na, self.nb, self.nk)
+
+    @property
+    def best(self) -> pd.Series:
+        """The chosen row of the table."""
+        return self.table.loc[self.table["chosen"]].iloc[0]
+
+    def to_frame(self) -> pd.DataFrame:
+        """The sweep table (a copy)."""
+        return self.table.copy()
+
+    def __getitem__(self, key: Any) -> Any:
+        return self.table[key]
+
+    def __len__(self) -> int:
+        return len(self.table)
+
+    def __getattr__(self, name: str) -> Any:
+        if name.startswith("_") or name == "table":
+            raise AttributeError(name)
+        return getattr(self.table, name)
+
+    def summary(self, top: int = 10) -> str:
+        """The ``top`` eligible orders by criterion, and the choice. Deterministic text."""
+        t = self.table
+        el = t[t["eligible"]].sort_values([self.criterion, "n_params"]).head(top)
+        cols = ["na", "nb", "nk", "n_params", "spp", "bic", "bic_det", "aic", "rss_sss"]
+        body = el[cols].to_string(
+            index=False,
+            formatters={
+                "spp": "{:.2f}".format,
+                "bic": "{:.5f}".format,
+                "bic_det": "{:.5f}".format,
+                "aic": "{:.5f}".format,
+                "rss_sss": "{:.4f}".format,
+            },
+        )
+        b = self.best
+        return "\n".join(
+            [
+                f"VARX order selection: {len(t)} orders scored on N_eff = {self.n_obs} rows "
+                f"(N = {self.n_samples} samples), criterion = {self.criterion!r}, "
+                f"SPP >= {self.min_spp:g} ({int(t['eligible'].sum())} eligible)",
+                body,
+                f"chosen: VARX({self.na}, {self.nb}, {self.nk})  d = {int(b['n_params'])}  "
+                f"SPP = {b['spp']:.2f}  BIC = {b['bic']:.5f}  RSS/SSS = {b['rss_sss']:.4f} %",
+            ]
+        )
+
+
+def _progress(total: int, progress: bool | None) -> Any:
+    from tqdm.auto import tqdm
+
+    disable = (not sys.stderr.isatty()) if progress is None else not progress
+    return tqdm(total=total, desc="VARX orders", unit="order", disable=disable, leave=False)
+
+
+def select_order(
+    data: Flight | Sequence[Flight] | np.ndarray,
+    u: np.ndarray | None = None,
+    *,
+    na: int | Iterable[int] = range(1, 21),
+    nb: int | Iterable[int] = range(1, 21),
+    nk: int | Iterable[int] = range(0, 2),
+    criterion: str = "bic",
+    min_spp: float = 15.0,
+    trend: str = "n",
+    progress: bool | None = None,
+) -> OrderSelection:
+    r"""Score every VARX order of a grid and choose one.
+
+    .. math::
+
+        \mathrm{BIC} = \ln \operatorname{tr} \hat\Sigma + d \ln(N) / N, \qquad
+        d = m (m n_a + n n_b), \qquad \mathrm{SPP} = N (m + n) / d
+
+    Parameters
+    ----------
+    data : Flight, list of Flight, or array_like of shape (N, m)
+        Estimation data (regressor rows never straddle two flights).
+    u : array_like of shape (N, n), optional
+        Inputs when ``data`` is an array.
+    na, nb, nk : int or iterable of int
+        Candidate output orders, input lag counts and input delays (samples).
+        ``nb = 0`` candidates (plain VAR) are scored once, not once per ``nk``.
+    criterion : {"aic", "bic", "bic_det", "rss_sss"}, default="bic"
+        What is minimised; ``"bic"`` is the paper's trace form.
+    min_spp : float, default=15
+        Orders with fewer samples per parameter are listed but not eligible.
+    trend : {"n", "c"}, default="n"
+        Intercept or not, for every candidate.
+    progress : bool, optional
+        Show a tqdm progress bar; default only when stderr is a terminal.
+
+    Returns
+    -------
+    OrderSelection
+        The table (one row per order) and the chosen order.
+
+    Raises
+    ------
+    IdentificationError
+        When the data cannot support the largest order (the message says how many
+        samples are needed), the regressor is rank deficient, or no order is eligible.
+
+    Notes
+    -----
+    Algorithm: with :math:`[\Phi\; Y] = Q [R_{11}\; R_{12};\; 0\; R_{22}]` computed once
+    for the largest regressor, the residual cross-product of any column subset
+    :math:`J` is :math:`R_{22}^T R_{22} + T^T T + \sum_{r \geq |J|} z_r z_r^T`, where
+    :math:`[R_2\; z;\; 0\; T]` is the triangular factor of :math:`[R_{11}[:, J']\; R_{12}]`
+    (:math:`J` leading in the ordering :math:`J'`). Ordering the columns as
+    [inputs of (nb, nk), y lags 1..na_max] makes every ``na`` a leading block, so one
+    small QR per ``(nb, nk)`` scores all ``na``. Everything stays orthogonal (no normal
+    equations), and the table equals separate fits on the same rows to rounding.
+
+    Choice: every candidate is scored on the rows left after the grid's largest
+    start-up ``p_max``; ``N`` in the criteria is that common row count, while SPP uses the
+    samples before start-up (the paper's convention).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from sysid import select_order
+    >>> rng = np.random.default_rng(0)
+    >>> u = rng.standard_normal((600, 1))
+    >>> y = np.zeros((600, 1))
+    >>> for t in range(2, 600):
+    ...     y[t] = 0.5 * y[t - 1] - 0.3 * y[t - 2] + u[t - 1] + 0.1 * rng.standard_normal(1)
+    >>> sel = select_order(y, u, na=range(1, 5), nb=range(1, 4), nk=[0, 1], progress=False)
+    >>> sel.order
+    (2, 1, 1)
+    """
+    owner = "select_order"
+    NA = check_orders(na, "na", owner=owner)
+    NB = check_orders(nb, "nb", owner=owner)
+    NK = check_orders(nk, "nk", owner=owner)
+    criterion = check_option(criterion, "criterion", CRITERIA, owner=owner)
+    trend = check_option(trend, "trend", ("c", "n"), owner=owner)
+    min_spp = float(min_spp)
+    segs = as_segments(data, u, owner=owner)
+    m, n = segs.m, segs.n
+    if max(NB) > 0:
+        if n == 0:
+            raise IdentificationError(
+                f"select_order: nb = {NB} needs inputs, but the data have none; pass u or "
+                "flights with inputs, or nb=0 for plain VAR orders"
+            )
+        check_inputs_vary(segs, owner)
+    # candidate input blocks (nb, nk); nb = 0 once
+    blocks = [(b, k) for b in NB for k in NK if b > 0]
+    if 0 in NB:
+        blocks.insert(0, (0, NK[0]))
+    n_trend = int(trend == "c")
+    na_max = max(NA)
+    p_max = max(max_lag(a, b, k) for a in NA for b, k in blocks)
+    y_lags = list(range(1, na_max + 1))
+    u_lo = min(k for b, k in blocks if b > 0) if max(NB) > 0 else 0
+    u_hi = max(k + b - 1 for b, k in blocks if b > 0) if max(NB) > 0 else -1
+    u_lags = list(range(u_lo, u_hi + 1))
+    K = m * len(y_lags) + n * len(u_lags) + n_trend
+    # the largest candidate needs k_max + 1 rows on top of p_max start-up samples
+    k_max = m * na_max + n * max(NB) + n_trend
+    n_rows = sum(max(y.shape[0] - p_max, 0) for y in segs.y)
+    short = [(nm, y.shape[0]) for nm, y in zip(segs.names, segs.y) if y.shape[0] <= p_max]
+    if short or n_rows < k_max + 1:
+        got = ", ".join(f"{a}: {b}" for a, b in short) if short else f"{n_rows} rows"
+        raise IdentificationError(
+            f"select_order: the largest order VARX({na_max}, {max(NB)}, .) has "
+            f"k = {k_max} regressors per equation and the grid's start-up is p_max = "
+            f"{p_max} samples per flight, so the data need at least {p_max + k_max + 1} "
+            f"samples in one flight; got {got}; lower the largest na/nb or pass longer flights"
+        )
+    Phi, Y, _ = lag_regressor(segs, y_lags, u_lags, p_max, trend == "c", owner=owner)
+    N_eff = Phi.shape[0]
+    labels = column_labels(segs.y_names, segs.u_names, y_lags, u_lags, trend == "c")
+
+    # one thin QR of [Phi | Y]: R11 (K x K), R12 = Q'Y (K x m), R22 (m x m)
+    R = np.linalg.qr(np.concatenate([Phi, Y], axis=1), mode="r")
+    R11, R12, R22 = R[:K, :K], R[:K, K:], R[K:, K:]
+    norms = np.linalg.norm(Phi, axis=0)
+    ratio = np.abs(np.diag(R11)) / np.where(norms > 0, norms, 1.0)
+    bad = np.flatnonzero(ratio <= 1e-10)
+    if bad.size:
+        raise IdentificationError(
+            f"select_order: the largest regressor is rank deficient: column "
+            f"{labels[int(bad[0])]!r} is a linear combination of the columns before it; "
+            "drop constant or duplicated channels, or lower the orders"
+        )
+    S_full = R22.T @ R22
+    YtY = np.sum(Y**2, axis=0)
+
+    def ucols(b: int, k: int) -> list[int]:
+        base = m * na_max
+        return [base + (lag - u_lo) * n + j for lag in range(k, k + b) for j in range(n)]
+
+    trend_col = [K - 1] if n_trend else []
+    rows: list[tuple] = []
+    S_list: list[np.ndarray] = []
+    bar = _progress(len(blocks) * len(NA), progress)
+    for b, k in blocks:
+        lead = trend_col + ucols(b, k)
+        cols = lead + list(range(m * na_max))
+        kk = len(cols)
+        # R of [R11[:, cols] | R12] = [[R2, z], [0, T]]: z = Q2' R12, T'T = what no column fits
+        R_aug = np.linalg.qr(np.concatenate([R11[:, cols], R12], axis=1), mode="r")
+        z, T = R_aug[:kk, kk:], R_aug[kk : kk + m, kk:]
+        # tail[j] = T'T + sum_{r >= j} z_r z_r^T: the part of Y the first j columns miss
+        outer = z[:, :, None] * z[:, None, :]
+        tail = np.cumsum(outer[::-1], axis=0)[::-1]
+        tail = np.concatenate([tail, np.zeros((1, m, m))]) + T.T @ T
+        for a in NA:
+            if a == 0 and b == 0:
+                continue
+            j = len(lead) + m * a
+            S_list.append(S_full + tail[j])
+            rows.append((a, b, k if b > 0 else 0, m * (m * a + n * b + n_trend)))
+        bar.update(len(NA))
+    bar.close()
+
+    S = np.stack(S_list)
+    d = np.array([r[3] for r in rows], dtype=np.int64)
+    crit = information_criteria(S, YtY, N_eff, d)
+    n_used = np.array([n if r[1] > 0 else 0 for r in rows])
+    table = pd.DataFrame(
+        {
+            "na": [r[0] for r in rows],
+            "nb": [r[1] for r in rows],
+            "nk": [r[2] for r in rows],
+            "n_params": d,
+            # SPP = N (m + n) / d, N before lag start-up
+            "spp": segs.n_samples * (m + n_used) / d,
+            "bic": crit["bic"],
+            "bic_det": crit["bic_det"],
+            "aic": crit["aic"],
+            "rss_sss": crit["rss_sss"],
+            "max_lag": [max_lag(r[0], r[1], r[2]) for r in rows],
+        }
+    )
+    table = table.sort_values(["nk", "nb", "na"], kind="stable").reset_index(drop=True)
+    table["eligible"] = table["spp"] >= min_spp
+    if not table["eligible"].any():
+        i = int(table["spp"].idxmax())
+        raise IdentificationError(
+            f"select_order: no order has SPP >= min_spp = {min_spp:g}; the largest SPP is "
+            f"{table.loc[i, 'spp']:.2f} at VARX({table.loc[i, 'na']}, {table.loc[i, 'nb']}, "
+            f"{table.loc[i, 'nk']}); pass more data, smaller orders or a lower min_spp"
+        )
+    score = table[criterion].where(table["eligible"], math.inf)
+    best = int(np.argmin(score.to_numpy()))
+    table["chosen"] = False
+    table.loc[best, "chosen"] = True
+    table = table[_COLUMNS]
+    return OrderSelection(
+        table=table,
+        criterion=criterion,
+        min_spp=min_spp,
+        na=int(table.loc[best, "na"]),
+        nb=int(table.loc[best, "nb"]),
+        nk=int(table.loc[best, "nk"]),
+        n_obs=int(N_eff),
+        n_samples=int(segs.n_samples),
+        trend=trend,
+    )
