@@ -281,7 +281,9 @@ def read_csv(
             ) from None
         skip = 1
     try:
-        df = pd.read_csv(path, skiprows=skip, sep=sep, float_precision="round_trip")
+        # pandas >= 3 parses floats round-trip exactly by default (and deprecates the option)
+        exact = {} if int(pd.__version__.split(".")[0]) >= 3 else {"float_precision": "round_trip"}
+        df = pd.read_csv(path, skiprows=skip, sep=sep, **exact)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise FlightDataError(
             f"CSV file {str(path)!r} cannot be parsed ({type(exc).__name__}: {exc})"
