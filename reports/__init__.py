@@ -5,4 +5,7 @@ It never estimates anything itself.
 
 from flightdata._errors import ConfigError
 
-__all__ = ["ConfigError"]
+from ._assess import Assessment, assess
+from ._config import AssessConfig, load_config
+
+__all__ = ["AssessConfig", "Assessment", "ConfigError", "assess", "load_config"]

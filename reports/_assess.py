@@ -34,7 +34,16 @@ from flightdata._errors import ConfigError, FDIError
 from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
 from ._content import Document
 
-__all__ = ["Assessment", "DatasetResult", "DetectorRun", "assess", "wilson_interval"]
+__all__ = [
+    "Assessment",
+    "DatasetResult",
+    "DetectorRun",
+    "TqdmProgress",
+    "assess",
+    "atomic_write",
+    "decision_metrics",
+    "wilson_interval",
+]
 
 #: Parameters the runner fills from the configuration when a detector accepts them.
 _FILLED = ("window_s", "step_s", "seed")
@@ -943,3 +952,38 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list
     return DatasetResult(
         ds, "ok", "", tuple(flights), tuple(folds), model, tuple(runs), tuple(notes)
     )
+
+
+class TqdmProgress:
+    """A ``progress`` callback for :func:`assess` that draws one tqdm bar per stage.
+
+    Parameters
+    ----------
+    disable : bool, default=False
+        Draw nothing (for ``--quiet``).
+    file : text stream, optional
+        Where the bars go; default ``sys.stderr``.
+    """
+
+    def __init__(self, *, disable: bool = False, file: Any = None) -> None:
+        self.disable = disable
+        self.file = file
+        self._bars: dict[str, Any] = {}
+
+    def __call__(self, stage: str, done: int, total: int) -> None:
+        if self.disable:
+            return
+        from tqdm import tqdm
+
+        bar = self._bars.get(stage)
+        if bar is None:
+            bar = tqdm(total=total, desc=stage, file=self.file, leave=True, unit="step")
+            self._bars[stage] = bar
+        bar.update(max(0, done - bar.n))
+        if done >= total:
+            bar.close()
+
+    def close(self) -> None:
+        """Close every bar still open."""
+        for bar in self._bars.values():
+            bar.close()

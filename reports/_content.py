@@ -390,9 +390,10 @@ def _png(fig: Any, dpi: int = 80) -> bytes:
     return buf.getvalue()
 
 
-def _try_figure(section: Section, caption: str, fn: Any, *args: Any, **kw: Any) -> None:
-    """Draw a figure with ``fn`` into the section; a failure becomes a plain sentence."""
+def _try_figure(section: Section, caption: str, name: str, *args: Any, **kw: Any) -> None:
+    """Draw a figure with ``reports.figures.<name>``; a failure becomes a plain sentence."""
     try:
+        fn = getattr(_figures_module(), name)
         fig = fn(*args, **kw)
     except Exception as exc:
         section.text(f"(Figure not available: {caption}: {type(exc).__name__}: {exc})")
@@ -427,7 +428,6 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
     tables : dict of str to DataFrame
         The tables shown, by name (for ``Assessment.tables``).
     """
-    figs = _figures_module()
     cfg = assessment.config
     results = assessment.datasets
     tables: dict[str, pd.DataFrame] = {}
@@ -514,7 +514,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             _try_figure(
                 sub,
                 f"Time history of {f.name} ({f.label})",
-                figs.plot_time_history,
+                "plot_time_history",
                 f,
                 max_seconds=60.0,
             )
@@ -555,7 +555,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         sub.table(facts, f"Chosen healthy model of {ds.name}")
         table = mdl.get("order_table")
         if table is not None and len(table):
-            _try_figure(sub, f"Order selection for {ds.name}", figs.plot_order_selection, table)
+            _try_figure(sub, f"Order selection for {ds.name}", "plot_order_selection", table)
             crit = ds.spec.model.criterion
             t = table.reset_index() if crit not in table.columns else table
             top = t.sort_values(crit).head(8) if crit in t.columns else t.head(8)
@@ -583,7 +583,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             _try_figure(
                 sub,
                 f"Residual correlation functions with 95 % bands ({ds.name})",
-                figs.plot_correlation_matrix,
+                "plot_correlation_matrix",
                 val,
             )
         else:
@@ -653,7 +653,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
                 _try_figure(
                     sub,
                     f"Confusion matrix of {r.name} on {ds.name}",
-                    figs.plot_confusion_matrix,
+                    "plot_confusion_matrix",
                     r.confusion,
                     title=f"{r.name} on {ds.name}",
                 )
@@ -669,7 +669,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
                 _try_figure(
                     sub,
                     f"Online monitoring of {name} by {r.name}",
-                    figs.plot_monitoring_timeline,
+                    "plot_monitoring_timeline",
                     g,
                     title=f"{r.name}: {name}",
                 )

@@ -1,0 +1,40 @@
+"""``fdi assess CONFIG.toml --out DIR``: the assessment on the user's own logs."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+HELP = "assess detectors on your own logs, as described by a TOML configuration"
+EXAMPLE = """fdi assess docs/examples/assess_real.toml --out hover-report
+fdi assess docs/examples/assess_quick.toml --out quick-report --quiet"""
+
+__all__ = ["HELP", "EXAMPLE", "add_arguments", "run"]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``CONFIG``, ``--out`` and ``--quiet``."""
+    parser.add_argument("config", metavar="CONFIG.toml", help="assessment configuration")
+    parser.add_argument(
+        "--out", default="assess-report", help="output folder (default: assess-report)"
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate the configuration, run the assessment, write the report; returns 0."""
+    from reports._assess import TqdmProgress, assess
+    from reports._config import load_config
+
+    config = load_config(Path(args.config))
+    progress = TqdmProgress(disable=args.quiet)
+    try:
+        result = assess(config, progress=progress)
+    finally:
+        progress.close()
+    paths = result.write(Path(args.out))
+    print(result.summary())
+    print(f"report: {paths['html']}")
+    print(f"pdf:    {paths['pdf']}")
+    print(f"json:   {paths['json']}")
+    return 0

@@ -1,0 +1,131 @@
+"""``fdi demo``: the main job, end to end on the built-in simulated scenarios.
+
+It simulates the three protocols of the papers (the Parrot Mambo quad and the ArduPilot
+hexacopter of the TSNN paper, the AR.Drone of the wavelet-LSTM paper), identifies each
+healthy model, runs every detector available in this build on the same flights, and
+writes one HTML + PDF + JSON report comparing them, the papers' numbers beside ours.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+from pathlib import Path
+from typing import Any
+
+HELP = "run the whole assessment on the built-in simulated scenarios and write a report"
+EXAMPLE = """fdi demo --quick
+fdi demo --out demo-report --seed 1"""
+
+__all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "demo_config"]
+
+_STATISTICAL = ("chi2", "sprt", "cusum", "kalman", "multiple_model")
+
+
+def _scenario_options(name: str, wanted: dict[str, Any]) -> dict[str, Any]:
+    """Keep the options the scenario function of this build accepts."""
+    try:
+        from flightdata import scenarios
+
+        sig = inspect.signature(getattr(scenarios, name))
+    except (ImportError, AttributeError, TypeError, ValueError):
+        return {}
+    return {k: v for k, v in wanted.items() if k in sig.parameters}
+
+
+def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
+    """The configuration ``fdi demo`` runs.
+
+    Parameters
+    ----------
+    quick : bool, default=False
+        Fewer and shorter flights, fixed model orders and quicker training, so the whole
+        run takes well under 90 s on a 2-core machine (the full run under 5 minutes).
+    seed : int, default=0
+        Seed of the simulations and of every learned detector.
+
+    Returns
+    -------
+    dict
+        An assessment configuration for :func:`reports.assess`.
+    """
+    stat = {name: {} for name in _STATISTICAL}
+    if quick:
+        mambo_opts = {"quick": True}
+        hexa_opts = {"quick": True}
+        ardrone_opts = {"quick": True}
+        mambo_model = {"na": 4, "nb": 4, "nk": 0}
+        hexa_model = {"na": 3, "nb": 3, "nk": 0}
+        lstm: dict[str, Any] = {"axes_study": True}
+    else:
+        mambo_opts, hexa_opts, ardrone_opts = {}, {}, {}
+        mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
+        hexa_model = {"na": [1, 2, 3, 4], "nb": [1, 2, 3, 4], "nk": 0}
+        lstm = {"axes_study": True}
+    return {
+        "title": "multirotor-fdi demo" + (" (quick)" if quick else ""),
+        "seed": seed,
+        "datasets": {
+            "mambo": {
+                "source": "scenario",
+                "scenario": "mambo",
+                "options": _scenario_options("mambo", mambo_opts),
+                "windows": {"length_s": 1.0, "step_s": 1.0},
+                "model": mambo_model,
+                "detectors": {
+                    **stat,
+                    "tsnn": {"hidden": 8, "max_lag": 20},
+                    "tsnn_signal": {"hidden": 8, "max_lag": 20},
+                },
+            },
+            "hexacopter": {
+                "source": "scenario",
+                "scenario": "hexacopter",
+                "options": _scenario_options("hexacopter", hexa_opts),
+                "windows": {"length_s": 10.0, "step_s": 1.0},
+                "model": hexa_model,
+                "detectors": {
+                    **stat,
+                    "tsnn": {"hidden": 2, "max_lag": 5},
+                    "tsnn_signal": {"hidden": 2, "max_lag": 5},
+                },
+            },
+            "ardrone": {
+                "source": "scenario",
+                "scenario": "ardrone",
+                "options": _scenario_options("ardrone", ardrone_opts),
+                "windows": {"length_s": 1.0, "step_s": 1.0},
+                "model": {"na": 2, "nb": 0, "nk": 0},
+                "detectors": {"wavelet_lstm": lstm, "bp": {}},
+            },
+        },
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add ``--quick``, ``--out`` and ``--seed``."""
+    parser.add_argument(
+        "--quick", action="store_true", help="smaller scenarios, fixed orders (< 90 s)"
+    )
+    parser.add_argument(
+        "--out", default="demo-report", help="output folder (default: demo-report)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of every random step")
+    parser.add_argument("--quiet", action="store_true", help="no progress bars")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the demo; prints the report path. Returns 0."""
+    from reports._assess import TqdmProgress, assess
+
+    progress = TqdmProgress(disable=args.quiet)
+    try:
+        result = assess(demo_config(quick=args.quick, seed=args.seed), progress=progress)
+    finally:
+        progress.close()
+    paths = result.write(Path(args.out))
+    print(result.summary())
+    print(f"report: {paths['html']}")
+    print(f"pdf:    {paths['pdf']}")
+    print(f"json:   {paths['json']}")
+    return 0
