@@ -19,6 +19,7 @@ import scipy.linalg
 import scipy.sparse
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.exceptions import DataConversionWarning
+from sklearn.exceptions import NotFittedError as _SkNotFittedError
 from sklearn.utils.multiclass import type_of_target
 
 from flightdata._errors import ClassificationError, NotFittedError
@@ -28,6 +29,10 @@ from ._validation import check_int, check_option, check_positive_float
 __all__ = ["TSNN", "TrainBRResult", "trainbr"]
 
 _SPACES = ("auto", "sample", "weight")
+
+
+class _NotFitted(NotFittedError, _SkNotFittedError):
+    """The project's NotFittedError that scikit-learn's checks also recognise."""
 
 
 class LeastSquaresProblem(Protocol):
@@ -410,7 +415,7 @@ def _check_X(X: Any, name: str, owner: str) -> np.ndarray:
     if a.ndim != 2:
         raise ClassificationError(
             f"{name} of {owner} must be a 2-D array (n_samples, n_features), got shape "
-            f"{a.shape}; reshape your data with x.reshape(-1, 1) for one feature or "
+            f"{a.shape}. Reshape your data with x.reshape(-1, 1) for one feature or "
             "x.reshape(1, -1) for one sample"
         )
     if a.shape[0] < 1:
@@ -420,7 +425,7 @@ def _check_X(X: Any, name: str, owner: str) -> np.ndarray:
     if a.shape[1] < 1:
         raise ClassificationError(
             f"{name} of {owner} has 0 feature(s) (shape={a.shape}) while a minimum of 1 is "
-            "required"
+            "required. Pass at least one feature"
         )
     if not np.isfinite(a).all():
         i, j = np.argwhere(~np.isfinite(a))[0]
@@ -660,7 +665,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
     # ------------------------------------------------------------------ predict
     def _outputs(self, X: Any) -> np.ndarray:
         if not hasattr(self, "coefs_"):
-            raise NotFittedError(
+            raise _NotFitted(
                 "this TSNN is not fitted yet; call fit(X, y) before predict/predict_proba"
             )
         X = _check_X(X, "X", "TSNN")
@@ -712,7 +717,8 @@ class TSNN(ClassifierMixin, BaseEstimator):
         -------
         ndarray of shape (n_samples,)
         """
-        return self.classes_[np.argmax(self.predict_proba(X), axis=1)]
+        proba = self.predict_proba(X)
+        return self.classes_[np.argmax(proba, axis=1)]
 
     # ------------------------------------------------------------------ state
     def get_state(self) -> dict[str, Any]:
@@ -724,7 +730,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
             ``{"meta": {...}, "arrays": {name: ndarray}}``.
         """
         if not hasattr(self, "coefs_"):
-            raise NotFittedError("this TSNN is not fitted yet; call fit(X, y) before saving")
+            raise _NotFitted("this TSNN is not fitted yet; call fit(X, y) before saving")
         meta = dict(
             params=self.get_params(),
             classes=[c.item() if isinstance(c, np.generic) else c for c in self.classes_],
