@@ -5,8 +5,22 @@ It never reads files.
 
 from flightdata._errors import ClassificationError, NotFittedError
 
+from ._bayes_mlp import TSNN, trainbr
 from ._bp import BPNet
+from ._ccf import ccf_batch, ccf_feature_names, residual_ccf_features, signal_ccf_features
 from ._lstm import WaveletLSTM
 from ._wpd import wpd_features
 
-__all__ = ["ClassificationError", "NotFittedError", "wpd_features", "BPNet", "WaveletLSTM"]
+__all__ = [
+    "ClassificationError",
+    "NotFittedError",
+    "wpd_features",
+    "BPNet",
+    "WaveletLSTM",
+    "TSNN",
+    "trainbr",
+    "ccf_batch",
+    "ccf_feature_names",
+    "residual_ccf_features",
+    "signal_ccf_features",
+]
