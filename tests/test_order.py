@@ -6,9 +6,17 @@ import numpy as np
 import pandas as pd
 import pytest
 from statsmodels.tsa.api import VAR
+from threadpoolctl import threadpool_limits
 
 from flightdata import Flight
 from sysid import VARX, IdentificationError, OrderSelection, select_order
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    """One BLAS thread: the CI machine is shared, and threaded BLAS there is slower."""
+    with threadpool_limits(1):
+        yield
 
 
 def simulate(N, seed, m=2, n=2, nk=1):

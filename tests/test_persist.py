@@ -6,10 +6,18 @@ import json
 
 import numpy as np
 import pytest
+from threadpoolctl import threadpool_limits
 
 from flightdata import Flight
 from sysid import VARX, ModelFileError, load_model
 from sysid._persist import _ARRAYS, _SCALARS
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    """One BLAS thread: the CI machine is shared, and threaded BLAS there is slower."""
+    with threadpool_limits(1):
+        yield
 
 
 @pytest.fixture(scope="module")

@@ -6,9 +6,17 @@ import numpy as np
 import pytest
 from scipy import stats
 from statsmodels.tsa.api import VAR
+from threadpoolctl import threadpool_limits
 
 from flightdata import Flight
 from sysid import VARX, IdentificationError, NotFittedError, samples_per_parameter
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _one_blas_thread():
+    """One BLAS thread: the CI machine is shared, and threaded BLAS there is slower."""
+    with threadpool_limits(1):
+        yield
 
 
 def simulate_varx(A, B, nk, sigma, N, seed, u=None):
