@@ -475,7 +475,18 @@ class Flight:
     # ------------------------------------------------------------------ pandas
     def to_pandas(self) -> pd.DataFrame:
         """A DataFrame with column ``t`` then the y and u channels; names, units, label and
-        meta are kept in ``DataFrame.attrs`` so :meth:`from_pandas` restores them."""
+        meta are kept in ``DataFrame.attrs`` so :meth:`from_pandas` restores them.
+
+        Raises
+        ------
+        FlightDataError
+            If a channel is named ``"t"`` (it would overwrite the time column).
+        """
+        if "t" in self.y_names or "t" in self.u_names:
+            raise FlightDataError(
+                f"flight {self.name!r} has a channel named 't', which clashes with the time "
+                "column of to_pandas(); rename it with replace(y_names=...) first"
+            )
         data = {"t": self.t}
         data.update({k: self.y[:, i] for i, k in enumerate(self.y_names)})
         data.update({k: self.u[:, i] for i, k in enumerate(self.u_names)})
