@@ -1,0 +1,272 @@
+"""Evidence for method B (wavelet-packet gyro features + LSTM): prints the tables.
+
+Run: ``.venv/bin/python benchmarks/eval_wavelet.py [--part sim|real|all] [--quick]``.
+
+Part 1 (``sim``): the simulated ``ardrone`` scenario with the paper's split (train
+277/91/77, test 200/50/50 one-second windows of healthy / broken5 / broken15): test
+accuracy of the LSTM on x, x+y, x+y+z and of the BP network on x+y+z, beside the paper's
+75 %, 91.33 %, 96 % and 65 %.
+
+Part 2 (``real``): the CrazyPAD Crazyflie 2.1 flights in ``../shared/data/crazypad``
+(100 Hz gyro ``r_roll, r_pitch, r_yaw``; both airborne segments of each log, trimmed,
+resampled to 100 Hz): leave-one-flight-out (one log held out per fold) accuracy,
+balanced accuracy and per-class recall, for detection (healthy vs any fault) and
+identification (condition), for several window lengths. ``--quick`` runs 1 s windows
+only.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from detect import BPDetector, WaveletLSTMDetector
+from flightdata import HEALTHY, Flight, read_log
+
+torch.set_num_threads(1)
+
+SHARED = Path(
+    os.environ.get("FDI_SHARED_DATA", Path(__file__).resolve().parents[2] / "shared" / "data")
+)
+#: The paper's split, windows per class.
+PAPER_TRAIN = {"healthy": 277, "broken5": 91, "broken15": 77}
+PAPER_TEST = {"healthy": 200, "broken5": 50, "broken15": 50}
+PAPER_ACC = {"LSTM x": 75.0, "LSTM x+y": 91.33, "LSTM x+y+z": 96.0, "BP x+y+z": 65.0}
+
+
+# ---------------------------------------------------------------------------- helpers
+def _windows_by_class(flights: list[Flight], window_s: float) -> dict[str, list]:
+    """(flight, window index) of every 1 s window, by per-window truth."""
+    out: dict[str, list] = {}
+    for f in flights:
+        w = f.window_array(window_s, window_s)
+        for i, lab in enumerate(w.labels):
+            out.setdefault(str(lab), []).append((f, i))
+    return out
+
+
+def _decide_all(det, flights: list[Flight], window_s: float, step_s: float):
+    """Truth and decided labels of every window of every flight."""
+    truth, pred = [], []
+    for f in flights:
+        w = f.window_array(window_s, step_s)
+        if len(w) == 0:
+            continue
+        det.reset()
+        truth.extend(str(x) for x in w.labels)
+        pred.extend(d.label for d in det.decide_batch(w))
+    return np.asarray(truth), np.asarray(pred)
+
+
+def _recalls(truth: np.ndarray, pred: np.ndarray) -> dict[str, float]:
+    return {c: float(np.mean(pred[truth == c] == c)) for c in sorted(set(truth.tolist()))}
+
+
+# ---------------------------------------------------------------------------- part 1
+def _subsample(flights: list[Flight], counts: dict[str, int], seed: int) -> list[Flight]:
+    """Flights cut to the windows of the paper's split: ``counts[c]`` 1 s windows of c.
+
+    Windows are taken from the start of each flight's per-class run so that consecutive
+    windows stay consecutive; each kept run becomes its own (shorter) flight.
+    """
+    by = _windows_by_class(flights, 1.0)
+    rng = np.random.default_rng(seed)
+    out = []
+    for c, n in counts.items():
+        have = by.get(c, [])
+        if len(have) < n:
+            raise SystemExit(
+                f"the scenario gives {len(have)} windows of class {c!r}, the paper's split "
+                f"needs {n}"
+            )
+        keep = sorted(rng.choice(len(have), n, replace=False))
+        # group kept windows per flight and rebuild one flight per contiguous run
+        per: dict[int, list[int]] = {}
+        flights_by_id = {}
+        for k in keep:
+            f, i = have[k]
+            per.setdefault(id(f), []).append(i)
+            flights_by_id[id(f)] = f
+        for fid, idx in per.items():
+            f = flights_by_id[fid]
+            L = int(round(f.fs))
+            runs = np.split(np.asarray(idx), np.flatnonzero(np.diff(idx) != 1) + 1)
+            for r in runs:
+                a, b = int(r[0]) * L, (int(r[-1]) + 1) * L
+                seg = f.replace(
+                    t=f.t[a:b],
+                    y=f.y[a:b],
+                    u=f.u[a:b],
+                    label=c,
+                    meta={**f.meta, "fault_onset_s": None},
+                )
+                out.append(seg)
+    return out
+
+
+def part_sim(seed: int = 0) -> None:
+    from flightdata import scenarios
+
+    print("=" * 78)
+    print("Part 1. Simulated ardrone scenario, the paper's split")
+    print("=" * 78)
+    t0 = time.perf_counter()
+    flights = scenarios.ardrone(seed=seed)
+    splits = {str(f.meta.get("split")) for f in flights}
+    if {"train", "test"} <= splits:
+        train_f = [f for f in flights if f.meta.get("split") == "train"]
+        test_f = [f for f in flights if f.meta.get("split") == "test"]
+    else:
+        half = len(flights) // 2
+        train_f, test_f = flights[:half], flights[half:]
+    train = _subsample(train_f, PAPER_TRAIN, seed)
+    test = _subsample(test_f, PAPER_TEST, seed + 1)
+    n_tr = {c: sum(len(f.window_array(1.0)) for f in train if f.label == c) for c in PAPER_TRAIN}
+    n_te = {c: sum(len(f.window_array(1.0)) for f in test if f.label == c) for c in PAPER_TEST}
+    print(
+        f"scenarios.ardrone(seed={seed}): {len(flights)} flights, "
+        f"{time.perf_counter() - t0:.1f} s to simulate"
+    )
+    print(f"train windows {n_tr}; test windows {n_te}")
+    healthy = [f for f in train if f.label == HEALTHY]
+    faulty = [f for f in train if f.label != HEALTHY]
+    rows = []
+    for name, det in (
+        ("LSTM x", WaveletLSTMDetector(axes=("x",), seed=seed)),
+        ("LSTM x+y", WaveletLSTMDetector(axes=("x", "y"), seed=seed)),
+        ("LSTM x+y+z", WaveletLSTMDetector(axes=("x", "y", "z"), seed=seed)),
+        ("BP x+y+z", BPDetector(axes=("x", "y", "z"), seed=seed)),
+    ):
+        t1 = time.perf_counter()
+        det.fit(healthy, faulty)
+        truth, pred = _decide_all(det, test, 1.0, 1.0)
+        acc = 100 * float(np.mean(truth == pred))
+        rows.append((name, acc, _recalls(truth, pred), time.perf_counter() - t1))
+    print(
+        f"\n{'method':<12} {'ours %':>7} {'paper %':>8}   recall healthy/broken5/broken15"
+        f"   fit+test s"
+    )
+    for name, acc, rec, secs in rows:
+        r = "/".join(f"{100 * rec.get(c, np.nan):.0f}" for c in PAPER_TEST)
+        print(f"{name:<12} {acc:7.2f} {PAPER_ACC[name]:8.2f}   {r:<30} {secs:8.1f}")
+    lstm3 = rows[2][1]
+    bp = rows[3][1]
+    print(
+        f"\nLSTM x+y+z >= 96 %: {'yes' if lstm3 >= 96 else 'NO'} ({lstm3:.2f} %); "
+        f"beats BP: {'yes' if lstm3 > bp else 'NO'} ({lstm3:.2f} vs {bp:.2f} %)"
+    )
+
+
+# ---------------------------------------------------------------------------- part 2
+def _crazypad_flights() -> list[tuple[str, str, str, list[Flight]]]:
+    """(condition, aircraft, log, airborne segments at 100 Hz) of every CrazyPAD log."""
+    manifest = SHARED / "manifest.csv"
+    if not manifest.is_file():
+        raise SystemExit(f"real flight logs not found at {SHARED} (set FDI_SHARED_DATA)")
+    with open(manifest, newline="") as fh:
+        rows = [r for r in csv.DictReader(fh) if r["dataset"] == "crazypad"]
+    out = []
+    for r in rows:
+        f = read_log(SHARED / r["path"])
+        label = HEALTHY if r["healthy"] == "1" else r["condition"]
+        segs = []
+        for k, s in enumerate(f.airborne_segments()):
+            s = s.resample(100.0)
+            s = s.replace(label=label, meta={**s.meta, "name": f"{r['path']}#{k}"})
+            segs.append(s)
+        out.append((label, r["aircraft"], r["path"], segs))
+    return out
+
+
+def _as_fault(f: Flight) -> Flight:
+    """The flight relabelled for detection: healthy stays, every fault becomes "fault"."""
+    return f if f.label == HEALTHY else f.replace(label="fault")
+
+
+def _lofo(data, window_s: float, step_s: float, task: str, lstm_kw: dict):
+    """Leave-one-flight-out truth/pred over all logs for one task."""
+    truth, pred = [], []
+    for k in range(len(data)):
+        train = [s for j, d in enumerate(data) if j != k for s in d[3]]
+        test = data[k][3]
+        if task == "detection":
+            train = [_as_fault(f) for f in train]
+            test = [_as_fault(f) for f in test]
+        det = WaveletLSTMDetector(
+            axes=("x", "y", "z"), seed=0, window_s=window_s, step_s=step_s, **lstm_kw
+        )
+        det.fit([f for f in train if f.label == HEALTHY], [f for f in train if f.label != HEALTHY])
+        t, p = _decide_all(det, test, window_s, step_s)
+        truth.append(t)
+        pred.append(p)
+    return np.concatenate(truth), np.concatenate(pred)
+
+
+def part_real(quick: bool = False) -> None:
+    print("=" * 78)
+    print("Part 2. Real CrazyPAD flights (Crazyflie 2.1, 100 Hz gyro), leave-one-flight-out")
+    print("=" * 78)
+    data = _crazypad_flights()
+    n_seg = sum(len(d[3]) for d in data)
+    dur = sum(s.duration_s for d in data for s in d[3])
+    print(
+        f"{len(data)} logs, {n_seg} airborne segments, {dur:.0f} s airborne in all; "
+        f"conditions: {sorted({d[0] for d in data})}"
+    )
+    print("""
+What a 100 Hz gyro can see: the log samples the rates at 100 Hz, so its Nyquist
+frequency is 50 Hz and a level-3 packet splits 0-50 Hz into 8 bands of 6.25 Hz. A
+Crazyflie's rotors turn at roughly 18,000-30,000 rpm, a once-per-revolution (1P)
+imbalance line of about 300-500 Hz and a blade-pass line of twice that. Those lines are
+far above 50 Hz: what reaches this log is only what survives the firmware's gyro low-pass
+filter, folded (aliased) to |f - k 100 Hz|, at a frequency that moves with rotor speed.
+So the features here mostly measure low-frequency control activity (how hard the
+attitude loop works around an asymmetric rotor), not the blade vibration the paper's
+200 Hz gyro records; expect weak identification of mild damage.""")
+    lengths = [1.0] if quick else [0.6, 1.0, 2.0]
+    lstm_kw = dict(max_epochs=150, patience=20)
+    step_s = 0.5
+    summary = []
+    for task in ("detection", "identification"):
+        for L in lengths:
+            t0 = time.perf_counter()
+            truth, pred = _lofo(data, L, step_s, task, lstm_kw)
+            rec = _recalls(truth, pred)
+            acc = 100 * float(np.mean(truth == pred))
+            bal = 100 * float(np.mean(list(rec.values())))
+            summary.append((task, L, acc, bal))
+            print(
+                f"\n{task}, {L:g} s windows every {step_s:g} s: {truth.size} test windows, "
+                f"accuracy {acc:.1f} %, balanced accuracy {bal:.1f} % "
+                f"(chance {100 / len(rec):.1f} %), {time.perf_counter() - t0:.0f} s"
+            )
+            for c, r in rec.items():
+                print(f"    recall {c:<14} {100 * r:5.1f} %  ({int(np.sum(truth == c))} windows)")
+    print("\nwindow length vs balanced accuracy (LSTM, x+y+z):")
+    for task in ("detection", "identification"):
+        best = max((s for s in summary if s[0] == task), key=lambda s: s[3])
+        line = ", ".join(f"{L:g} s: {bal:.1f} %" for t, L, _, bal in summary if t == task)
+        print(f"  {task:<15} {line}  -> best {best[1]:g} s")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--part", choices=["all", "real", "sim"], default="all")
+    ap.add_argument("--quick", action="store_true", help="real part: 1 s windows only")
+    args = ap.parse_args(argv)
+    if args.part in ("all", "sim"):
+        part_sim()
+    if args.part in ("all", "real"):
+        part_real(args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
