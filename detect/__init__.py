@@ -13,6 +13,7 @@ from ._kalman import KalmanInnovationDetector
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
+from ._window_stats import WindowStatsDetector
 
 __all__ = [
     "BPDetector",
@@ -22,6 +23,7 @@ __all__ = [
     "KalmanInnovationDetector",
     "MultipleModelDetector",
     "SPRTDetector",
+    "WindowStatsDetector",
     "Decision",
     "DetectionError",
     "Detector",
