@@ -120,8 +120,10 @@ def test_cut_log_keeps_exactly_the_complete_records(spec, data):
     cut = data.draw(st.integers(header + 4, len(buf) - 1))
     short = buf[:cut]
     # records that end before the new "CRC" position (last 4 bytes of the cut file)
-    sizes = {eid: 2 + (4 if version == 1 else 8) + struct.calcsize("<" + "".join(c for _, c in v))
-             for eid, _, v in events}  # fmt: skip
+    sizes = {
+        eid: 2 + (4 if version == 1 else 8) + struct.calcsize("<" + "".join(c for _, c in v))
+        for eid, _, v in events
+    }
     pos, kept = header, []
     for r in records:
         if pos + sizes[r[0]] > cut - 4:

@@ -127,9 +127,17 @@ def _motor_flight():
     on = ((t >= 10) & (t < 30)) | ((t >= 40) & (t < 45))
     pwm = np.where(on, 1500.0, 1100.0)
     u = np.column_stack([pwm, pwm + 20, pwm - 20, pwm, np.zeros_like(t)])
-    return Flight(t, np.zeros((t.size, 3)), u, u_names=["C1", "C2", "C3", "C4", "C5"],
-                  meta={"airborne_threshold": 1400, "motor_channels": ["C1", "C2", "C3", "C4"],
-                        "airborne_trim_s": [2.0, 1.0]})  # fmt: skip
+    return Flight(
+        t,
+        np.zeros((t.size, 3)),
+        u,
+        u_names=["C1", "C2", "C3", "C4", "C5"],
+        meta={
+            "airborne_threshold": 1400,
+            "motor_channels": ["C1", "C2", "C3", "C4"],
+            "airborne_trim_s": [2.0, 1.0],
+        },
+    )
 
 
 def test_airborne_segments_use_meta_threshold_and_trim():
@@ -234,15 +242,25 @@ def test_select_unknown_lists_channels_sorted():
 
 
 def test_pandas_round_trip_is_exact():
-    f = _flight(y_names=["p", "q", "r"], y_units=["rad/s"] * 3, u_units=["us"] * 4,
-                label="healthy", meta={"airframe": "mambo", "trim": [1.0, 2.0]})  # fmt: skip
+    f = _flight(
+        y_names=["p", "q", "r"],
+        y_units=["rad/s"] * 3,
+        u_units=["us"] * 4,
+        label="healthy",
+        meta={"airframe": "mambo", "trim": [1.0, 2.0]},
+    )
     df = f.to_pandas()
     assert list(df.columns) == ["t", "p", "q", "r", "u0", "u1", "u2", "u3"]
     g = Flight.from_pandas(df)
     for k in ("t", "y", "u"):
         np.testing.assert_array_equal(getattr(g, k), getattr(f, k))
     assert (g.y_units, g.u_units, g.label, g.meta, g.fs) == (
-        f.y_units, f.u_units, f.label, f.meta, f.fs)  # fmt: skip
+        f.y_units,
+        f.u_units,
+        f.label,
+        f.meta,
+        f.fs,
+    )
     h = Flight.from_pandas(df.copy(), y=["q"], u=[], label="x")
     assert h.y_names == ["q"] and h.n == 0 and h.label == "x"
     df.attrs = {}

@@ -181,9 +181,14 @@ def _flight(seed=0, n=300):
         y_units=["rad/s"] * 3,
         u_units=["us"] * 4,
         label="rotor1_tip",
-        meta={"airframe": "hexa680", "fault_onset_s": 4.5, "motor_channels": ["m1", "m2"],
-              "airborne_trim_s": [1.0, 2.0], "nested": {"a": [1, 2.5, None]}},
-    )  # fmt: skip
+        meta={
+            "airframe": "hexa680",
+            "fault_onset_s": 4.5,
+            "motor_channels": ["m1", "m2"],
+            "airborne_trim_s": [1.0, 2.0],
+            "nested": {"a": [1, 2.5, None]},
+        },
+    )
 
 
 def _same(a: Flight, b: Flight):
@@ -234,8 +239,14 @@ def test_foreign_csv_with_column_mapping_and_time_unit(tmp_path):
         }
     )
     df.to_csv(p, index=False)
-    f = read_log(p, y={"gx": "p", "gy": "q"}, u=["pwm1"], time="time_ms", time_unit="ms",
-                 y_units=["rad/s", "rad/s"])  # fmt: skip
+    f = read_log(
+        p,
+        y={"gx": "p", "gy": "q"},
+        u=["pwm1"],
+        time="time_ms",
+        time_unit="ms",
+        y_units=["rad/s", "rad/s"],
+    )
     np.testing.assert_array_equal(f.t, [0.0, 0.01, 0.02, 0.03])
     assert f.y_names == ["p", "q"] and f.u_names == ["pwm1"] and f.y_units == ["rad/s"] * 2
     np.testing.assert_array_equal(f.u[:, 0], df["pwm1"])
@@ -343,8 +354,10 @@ def test_crazyflie_logs_match_manifest(real_logs, manifest):
         assert abs(f.fs - float(r["y_rate_hz"])) <= 0.006
         segs = f.airborne_segments(trim_s=(0, 0))
         assert len(segs) == 2, r["path"]
-        want = [float(r[k]) for k in ("airborne_start_s", "airborne_end_s",
-                                      "airborne2_start_s", "airborne2_end_s")]  # fmt: skip
+        want = [
+            float(r[k])
+            for k in ("airborne_start_s", "airborne_end_s", "airborne2_start_s", "airborne2_end_s")
+        ]
         got = [*segs[0].meta["airborne"], *segs[1].meta["airborne"]]
         np.testing.assert_allclose(got, want, rtol=0, atol=0.0015, err_msg=r["path"])
 
