@@ -1,0 +1,137 @@
+"""Cascaded PID flight controller and mixer, vectorised across flights.
+
+Position (P) -> velocity (PI) -> acceleration set-point -> collective thrust and roll /
+pitch set-points -> attitude (P) -> body-rate set-points -> body rate (PI) -> moments ->
+mixer -> rotor-speed commands. This is the loop structure of ArduPilot's ``AC_PosControl``
+/ ``AC_AttitudeControl`` and of the Parrot Minidrone Simulink controller, reduced to its
+linear core (Beard & McLain, *Small Unmanned Aircraft*, ch. 6; Mahony, Kumar & Corke,
+IEEE RAM 19(3), 2012, sec. "Control").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ._airframes import Airframe, G
+from ._dynamics import euler_angles, rotation_matrices
+
+__all__ = ["CascadedPID", "Mixer"]
+
+
+class Mixer:
+    r"""Maps collective thrust and body moments to rotor-speed commands.
+
+    .. math::
+        T = A^{+} [F, M_x, M_y, M_z]^T, \qquad
+        \Omega_c = \mathrm{clip}(\sqrt{T / k_T}, \Omega_{min}, \Omega_{max})
+
+    with :math:`A^{+}` the Moore-Penrose pseudo-inverse of the nominal allocation matrix
+    (:meth:`Airframe.allocation`); for a hexa-x it spreads the load over the six rotors
+    with the least sum of squared thrusts. The mixer knows the nominal rotors only: a
+    faulty rotor is compensated by the controller's integrators, not by the mixer.
+
+    Parameters
+    ----------
+    airframe : Airframe
+        The airframe.
+    """
+
+    def __init__(self, airframe: Airframe) -> None:
+        self.pinv = np.linalg.pinv(airframe.allocation())
+        self.kT = airframe.k_thrust
+        self.T_min = airframe.k_thrust * airframe.w_min**2
+        self.w_min, self.w_max = airframe.w_min, airframe.w_max
+
+    def __call__(self, FM: np.ndarray) -> np.ndarray:
+        """Rotor-speed commands (n, B), rad/s, from ``FM`` = [F, Mx, My, Mz] of shape (4, B)."""
+        T = self.pinv @ FM
+        w = np.sqrt(np.maximum(T, self.T_min) / self.kT)
+        return np.clip(w, self.w_min, self.w_max)
+
+
+class CascadedPID:
+    """Cascaded position / attitude / rate controller for ``n_flights`` flights at once.
+
+    Parameters
+    ----------
+    airframe : Airframe
+        Gains (``airframe.gains``), mass and inertia.
+    n_flights : int
+        Number of flights B controlled in parallel.
+    dt : float
+        Control period, s.
+
+    Notes
+    -----
+    Choice: the attitude and position come from a perfect estimator (the true state);
+    the rate loop uses the measured gyro (white noise and bias), as real autopilots do,
+    so sensor noise enters the rotor commands. Roll and pitch set-points come from the
+    small-angle inversion of the horizontal acceleration set-point at the current yaw,
+    limited to ``gains.max_tilt_rad``; integrators are clamped (anti-windup).
+    """
+
+    def __init__(self, airframe: Airframe, n_flights: int, dt: float) -> None:
+        g = airframe.gains
+        c = lambda v: np.asarray(v, dtype=np.float64)[:, None]  # noqa: E731
+        self.rate_kp, self.rate_ki, self.att_kp = c(g.rate_kp), c(g.rate_ki), c(g.att_kp)
+        self.pos_kp, self.vel_kp, self.vel_ki = c(g.pos_kp), c(g.vel_kp), c(g.vel_ki)
+        self.max_tilt = g.max_tilt_rad
+        self.mass = airframe.mass_kg
+        self.J = airframe.J[:, None]
+        self.dt = dt
+        self.mixer = Mixer(airframe)
+        self.i_rate = np.zeros((3, n_flights))
+        self.i_vel = np.zeros((3, n_flights))
+        # Integrator limits: rate integrator in rad/s (times ki: 1/s^2 -> moment / J).
+        self.i_rate_max = 0.5 * airframe.arm_m * airframe.mass_kg * G / airframe.J.min()
+        self.i_rate_max = self.i_rate_max / np.asarray(g.rate_ki)[:, None]
+        self.i_vel_max = 0.3 * G / np.asarray(g.vel_ki)[:, None]
+
+    def step(
+        self,
+        X: np.ndarray,
+        gyro: np.ndarray,
+        pos_ref: np.ndarray,
+        vel_ff: np.ndarray,
+        yaw_ref: float,
+        yaw_rate_ff: float,
+    ) -> np.ndarray:
+        """One control tick: rotor-speed commands (n, B) in rad/s.
+
+        Parameters
+        ----------
+        X : ndarray of shape (13 + 2 n, B)
+            True states (position, velocity, attitude are used).
+        gyro : ndarray of shape (3, B)
+            Measured body rates, rad/s.
+        pos_ref : ndarray of shape (3, 1) or (3, B)
+            Position set-point, world NED, m.
+        vel_ff : ndarray of shape (3, 1) or (3, B)
+            Velocity feed-forward, m/s.
+        yaw_ref, yaw_rate_ff : float
+            Heading set-point (rad) and its rate (rad/s).
+        """
+        dt = self.dt
+        R = rotation_matrices(X[6:10])
+        eul = euler_angles(R)
+        # velocity set-point from the position error, then PI on velocity
+        v_sp = vel_ff + self.pos_kp * (pos_ref - X[0:3])
+        e_v = v_sp - X[3:6]
+        self.i_vel = np.clip(self.i_vel + e_v * dt, -self.i_vel_max, self.i_vel_max)
+        a_sp = self.vel_kp * e_v + self.vel_ki * self.i_vel
+        # tilt set-points: theta = -(c a_x + s a_y) / g, phi = (-s a_x + c a_y) / g
+        cy, sy = np.cos(eul[2]), np.sin(eul[2])
+        phi_sp = np.clip((-sy * a_sp[0] + cy * a_sp[1]) / G, -self.max_tilt, self.max_tilt)
+        theta_sp = np.clip(-(cy * a_sp[0] + sy * a_sp[1]) / G, -self.max_tilt, self.max_tilt)
+        # collective thrust F = m (g - a_z) / cos(tilt)
+        F = self.mass * (G - a_sp[2]) / np.maximum(R[2, 2], 0.5)
+        # attitude P to rate set-points (yaw error wrapped to [-pi, pi))
+        e_yaw = (yaw_ref - eul[2] + np.pi) % (2.0 * np.pi) - np.pi
+        e_att = np.stack([phi_sp - eul[0], theta_sp - eul[1], e_yaw])
+        rate_sp = self.att_kp * e_att
+        rate_sp[2] += yaw_rate_ff
+        # rate PI: M = J (kp e + ki int e)
+        e_r = rate_sp - gyro
+        self.i_rate = np.clip(self.i_rate + e_r * dt, -self.i_rate_max, self.i_rate_max)
+        M = self.J * (self.rate_kp * e_r + self.rate_ki * self.i_rate)
+        return self.mixer(np.concatenate([F[None, :], M]))
