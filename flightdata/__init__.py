@@ -3,6 +3,7 @@
 The bottom layer of multirotor-fdi: it never fits models.
 """
 
+from . import scenarios
 from ._errors import (
     CalibrationWarning,
     ClassificationError,
@@ -18,12 +19,20 @@ from ._errors import (
     NotFittedError,
     SimulationError,
 )
+from ._faults import RotorFault
 from ._flight import HEALTHY, Flight, Windows
 from ._readers import read_log
+from ._simulate import simulate, simulate_batch
 from ._tabular import write_csv, write_parquet
+from ._wind import Wind
 
 __all__ = [
     "HEALTHY",
+    "RotorFault",
+    "Wind",
+    "scenarios",
+    "simulate",
+    "simulate_batch",
     "CalibrationWarning",
     "ClassificationError",
     "ConfigError",
