@@ -81,6 +81,24 @@ _MOTOR_FUNCTIONS = {**{33 + k: k + 1 for k in range(8)}, **{82 + k: k + 9 for k 
 _FIELD = re.compile(r"^([A-Za-z0-9_]+)(?:\[(\d+)\])?\.([A-Za-z0-9_]+)$")
 
 
+def _indexer_class() -> type:
+    """pymavlink's binary reader without its clock set-up.
+
+    ``DFReader_binary.__init__`` indexes the file (fast, Cython) and then ``init_clock``
+    parses messages one by one looking for GPS time, which takes most of its time. This
+    module reads ``TimeUS`` itself, so the subclass installs the plain microsecond clock.
+    """
+    from pymavlink import DFReader
+
+    class _Indexer(DFReader.DFReader_binary):
+        def init_clock(self) -> None:
+            self._rewind()
+            self.init_clock_usec()
+            self._rewind()
+
+    return _Indexer
+
+
 class DataFlashLog:
     """Vectorised access to the messages of one DataFlash log.
 
@@ -99,8 +117,6 @@ class DataFlashLog:
     """
 
     def __init__(self, path: str | Path, data: bytes | None = None) -> None:
-        from pymavlink import DFReader
-
         self.path = Path(path)
         self.source = str(path)
         raw = self.path.read_bytes() if data is None else data
@@ -108,7 +124,7 @@ class DataFlashLog:
         err = io.StringIO()
         try:
             with contextlib.redirect_stderr(err), contextlib.redirect_stdout(err):
-                reader = DFReader.DFReader_binary(self.source)
+                reader = _indexer_class()(self.source)
         except Exception as exc:  # pymavlink raises bare Exceptions on corrupt input
             raise FlightDataError(
                 f"DataFlash log {self.source!r} cannot be indexed by pymavlink "
