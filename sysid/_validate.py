@@ -1,0 +1,346 @@
+"""Validation of a healthy VARX model on flights not used for estimation.
+
+The paper's criterion (Dutta et al., Method A): the residual auto- and cross-correlation
+matrix functions stay inside the 95 % band :math:`\\pm z_{1-\\alpha/2}/\\sqrt{N}` and the
+residuals are uncorrelated with the inputs. :func:`validate` computes those, the
+Ljung–Box test per residual, a multivariate portmanteau test and Ljung's residual–input
+test, and returns a verdict with reasons.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+from flightdata import Flight
+from flightdata._errors import IdentificationError
+
+from ._validation import check_alpha, check_lag
+from ._whiteness import (
+    WhitenessTest,
+    correlation_matrix_function,
+    input_correlation_test,
+    ljung_box,
+    portmanteau,
+)
+
+__all__ = ["ValidationResult", "validate", "CHECKS"]
+
+#: The checks a verdict can require.
+CHECKS = ("band", "input_band", "input_test", "ljung_box", "portmanteau")
+
+
+@dataclass(frozen=True, eq=False)
+class ValidationResult:
+    """Whiteness and input-correlation checks of a model on validation flights.
+
+    Attributes
+    ----------
+    acf : ndarray of shape (L + 1, m, m)
+        Residual auto/cross-correlation matrix function, ``acf[k, i, j]`` correlates
+        ``e_i[t]`` with ``e_j[t-k]``.
+    ccf_input : ndarray of shape (L + 1, m, n)
+        Residual–input cross-correlations, ``e_i[t]`` with ``u_j[t-k]``.
+    band : float
+        Half-width of the band, :math:`z_{1-\\alpha/2} / \\sqrt{N}`.
+    n_obs : int
+        N, the number of residuals (all flights).
+    max_lag, alpha : int, float
+        L and the significance level.
+    frac_outside, frac_outside_input : float
+        Fractions of correlation values outside the band (see :func:`validate`).
+    outside_limit, outside_limit_input : float
+        The largest fractions a white residual passes with.
+    ljung_box : DataFrame
+        Ljung–Box per residual channel.
+    portmanteau : WhitenessTest
+        Multivariate portmanteau test.
+    input_test : DataFrame
+        Ljung's residual–input test per pair, with Bonferroni-adjusted decision.
+    checks : dict of str to bool
+        Outcome of every check in :data:`CHECKS` (True = passed).
+    require : tuple of str
+        The checks that decide the verdict.
+    passed : bool
+        The verdict.
+    reasons : tuple of str
+        Why each required check failed (empty when ``passed``).
+    notes : tuple of str
+        Checks that failed but were not required.
+    y_names, u_names : list of str
+        Channel names.
+    """
+
+    acf: np.ndarray
+    ccf_input: np.ndarray
+    band: float
+    n_obs: int
+    max_lag: int
+    alpha: float
+    frac_outside: float
+    outside_limit: float
+    frac_outside_input: float
+    outside_limit_input: float
+    ljung_box: pd.DataFrame
+    portmanteau: WhitenessTest
+    input_test: pd.DataFrame
+    checks: dict[str, bool]
+    require: tuple[str, ...]
+    passed: bool
+    reasons: tuple[str, ...]
+    notes: tuple[str, ...] = ()
+    y_names: list[str] = field(default_factory=list)
+    u_names: list[str] = field(default_factory=list)
+
+    @property
+    def decision(self) -> str:
+        """``"pass"`` or ``"fail"``."""
+        return "pass" if self.passed else "fail"
+
+    @property
+    def lags(self) -> np.ndarray:
+        """Lags 0..L in samples."""
+        return np.arange(self.max_lag + 1)
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per check: statistic, threshold, p-value, passed, decides the verdict."""
+        lb_p = float(self.ljung_box["p_value"].min())
+        it_p = float(self.input_test["p_value"].min()) if len(self.input_test) else math.nan
+        rows = [
+            ("band", self.frac_outside, self.outside_limit, math.nan),
+            ("input_band", self.frac_outside_input, self.outside_limit_input, math.nan),
+            ("input_test", it_p, self._bonferroni(len(self.input_test)), it_p),
+            ("ljung_box", lb_p, self._bonferroni(len(self.ljung_box)), lb_p),
+            (
+                "portmanteau",
+                self.portmanteau.statistic,
+                self.portmanteau.threshold,
+                self.portmanteau.p_value,
+            ),
+        ]
+        return pd.DataFrame(
+            {
+                "check": [r[0] for r in rows],
+                "statistic": [r[1] for r in rows],
+                "threshold": [r[2] for r in rows],
+                "p_value": [r[3] for r in rows],
+                "passed": [self.checks[r[0]] for r in rows],
+                "required": [r[0] in self.require for r in rows],
+            }
+        )
+
+    def _bonferroni(self, k: int) -> float:
+        return self.alpha / max(k, 1)
+
+    def summary(self) -> str:
+        """The verdict, the reasons and one line per check. Deterministic text."""
+        L = self.max_lag
+        lines = [
+            f"Validation: {self.decision.upper()} (N = {self.n_obs} residuals, lags 1..{L}, "
+            f"alpha = {self.alpha:g}, band = +/-{self.band:.4f})",
+            f"  band: {100 * self.frac_outside:.2f} % of residual auto/cross-correlations "
+            f"outside (limit {100 * self.outside_limit:.2f} %)"
+            + ("" if self.checks["band"] else "  FAILED"),
+            f"  input_band: {100 * self.frac_outside_input:.2f} % of residual-input "
+            f"correlations at lags 0..{L} outside (limit {100 * self.outside_limit_input:.2f} %)"
+            + ("" if self.checks["input_band"] else "  FAILED"),
+            "  " + self.portmanteau.summary(),
+        ]
+        for r in self.ljung_box.itertuples(index=False):
+            lines.append(
+                f"  Ljung-Box {r.channel}: Q = {r.statistic:.3f} (df = {r.df}), "
+                f"p = {r.p_value:.4g}"
+            )
+        if len(self.input_test):
+            worst = self.input_test.loc[self.input_test["p_value"].idxmin()]
+            lines.append(
+                f"  input_test: smallest p = {worst.p_value:.4g} ({worst.residual} vs "
+                f"{worst.input}), Bonferroni level {self._bonferroni(len(self.input_test)):.4g}"
+            )
+        lines.append(f"  verdict decided by: {', '.join(self.require)}")
+        lines += [f"  reason: {r}" for r in self.reasons]
+        lines += [f"  note: {r}" for r in self.notes]
+        return "\n".join(lines)
+
+    def __str__(self) -> str:
+        return self.summary()
+
+
+def _outside_limit(K: int, alpha: float) -> float:
+    # largest fraction of K values outside a (1 - alpha) band that white noise reaches
+    # with probability >= 1 - alpha: binomial (1 - alpha) quantile of Binom(K, alpha)
+    return float(stats.binom.ppf(1 - alpha, K, alpha)) / K if K else 1.0
+
+
+def validate(
+    model: Any,
+    flight: Flight | Sequence[Flight] | np.ndarray,
+    max_lag: int = 20,
+    alpha: float = 0.05,
+    *,
+    u: np.ndarray | None = None,
+    require: Sequence[str] = ("band", "input_band"),
+    model_df: int = 0,
+) -> ValidationResult:
+    r"""Check that a model's residuals on new flights are white and input-independent.
+
+    .. math::
+
+        |\hat\rho_{ij}(k)| \le z_{1-\alpha/2} / \sqrt{N}, \qquad k = 1, \dots, L
+
+    for the residual correlation matrix function (paper: 95 % band, 1.96/sqrt(N)), and
+    the same band for the residual–input correlations at lags 0..L.
+
+    Parameters
+    ----------
+    model : VARX
+        A fitted model.
+    flight : Flight, list of Flight, or array_like of shape (N, m)
+        Validation data, ideally not used for estimation. Several flights are pooled
+        (correlations summed within flights, never across).
+    max_lag : int, default=20
+        L, the largest lag in samples.
+    alpha : float, default=0.05
+        Significance level of the band and of every test.
+    u : array_like of shape (N, n), optional
+        Inputs when ``flight`` is an array.
+    require : sequence of str, default=("band", "input_band")
+        The checks among :data:`CHECKS` that decide the verdict; the others are reported
+        as notes.
+    model_df : int, default=0
+        Degrees of freedom the model takes from the portmanteau and Ljung–Box tests; 0 for
+        fresh validation data, ``m**2 * na`` (and ``na`` for Ljung–Box) on estimation data.
+
+    Returns
+    -------
+    ValidationResult
+
+    Raises
+    ------
+    IdentificationError
+        Bad parameters, or flights too short for ``max_lag``.
+
+    Notes
+    -----
+    Choice: ``band`` counts the values :math:`\hat\rho_{ij}(k)`, all i, j and
+    k = 1..L (:math:`K = m^2 L` values; lag 0 is left out since :math:`\Sigma` need not
+    be diagonal); ``input_band`` counts :math:`K = m n (L + 1)` values. About a fraction
+    ``alpha`` of them fall outside for white residuals, so a check passes when the
+    fraction does not exceed the binomial limit
+    :math:`F^{-1}_{\mathrm{Bin}(K, \alpha)}(1 - \alpha) / K` (7.8 % for K = 180). The
+    tests ``input_test`` and ``ljung_box`` use a Bonferroni level ``alpha / count``.
+    """
+    if not hasattr(model, "A_"):
+        model._check_fitted()
+    L = check_lag(max_lag, "max_lag", owner="validate")
+    alpha = check_alpha(alpha, owner="validate")
+    require = tuple(require)
+    unknown = sorted(set(require) - set(CHECKS))
+    if unknown or not require:
+        raise IdentificationError(
+            f"parameter 'require' of validate must be a non-empty subset of "
+            f"{sorted(CHECKS)}, got {list(require)}"
+        )
+    flights = list(flight) if isinstance(flight, list | tuple) else [flight]
+    es, us = [], []
+    for f in flights:
+        e = model.residuals(f, u if not isinstance(f, Flight) else None)
+        if e.shape[0] <= L + 1:
+            raise IdentificationError(
+                f"validate: a flight gives only {e.shape[0]} residuals, too few for "
+                f"max_lag = {L}; it needs at least {L + 2 + model.max_lag_} samples"
+            )
+        es.append(e)
+        uu = f.u if isinstance(f, Flight) else (np.zeros((len(f), 0)) if u is None else u)
+        us.append(np.asarray(uu, dtype=np.float64)[model.max_lag_ :])
+    m, n = model.n_outputs_, model.n_inputs_
+    N = sum(e.shape[0] for e in es)
+    z = float(stats.norm.ppf(1 - alpha / 2))
+    band = z / math.sqrt(N)
+
+    acf = correlation_matrix_function(es, max_lag=L)
+    K = m * m * L
+    frac = float(np.mean(np.abs(acf[1:]) > band))
+    limit = _outside_limit(K, alpha)
+
+    has_u = n > 0 and all(x.shape[1] == n for x in us)
+    if has_u:
+        ccf = correlation_matrix_function(es, us, L)
+        frac_u = float(np.mean(np.abs(ccf) > band))
+        limit_u = _outside_limit(m * n * (L + 1), alpha)
+        it = input_correlation_test(es, us, L, e_names=model.y_names_, u_names=model.u_names_)
+        it["passed"] = it["p_value"] >= alpha / len(it)
+    else:
+        ccf = np.zeros((L + 1, m, 0))
+        frac_u, limit_u = 0.0, 1.0
+        it = pd.DataFrame(columns=["residual", "input", "statistic", "df", "p_value", "passed"])
+
+    lb_df = int(model_df) // max(m * m, 1) if model_df else 0
+    lb = ljung_box(es, L, model_df=lb_df, names=model.y_names_)
+    lb["passed"] = lb["p_value"] >= alpha / m
+    pm = portmanteau(es, L, model_df=int(model_df), alpha=alpha)
+
+    checks = {
+        "band": frac <= limit,
+        "input_band": frac_u <= limit_u,
+        "input_test": bool(it["passed"].all()) if len(it) else True,
+        "ljung_box": bool(lb["passed"].all()),
+        "portmanteau": not pm.rejected,
+    }
+    text = {
+        "band": (
+            f"{100 * frac:.2f} % of the {K} residual auto/cross-correlations at lags 1..{L} "
+            f"are outside +/-{band:.4f} (limit {100 * limit:.2f} %)"
+        ),
+        "input_band": (
+            f"{100 * frac_u:.2f} % of the {m * n * (L + 1)} residual-input correlations at "
+            f"lags 0..{L} are outside +/-{band:.4f} (limit {100 * limit_u:.2f} %)"
+        ),
+        "input_test": (
+            "residuals correlate with inputs: "
+            + ", ".join(
+                f"{r.residual}~{r.input} (p = {r.p_value:.2g})"
+                for r in it[~it["passed"].astype(bool)].itertuples()
+            )
+            if len(it)
+            else ""
+        ),
+        "ljung_box": (
+            "Ljung-Box rejects whiteness of "
+            + ", ".join(
+                f"{r.channel} (p = {r.p_value:.2g})"
+                for r in lb[~lb["passed"].astype(bool)].itertuples()
+            )
+        ),
+        "portmanteau": f"{pm.name} rejects whiteness (p = {pm.p_value:.3g})",
+    }
+    reasons = tuple(text[c] for c in CHECKS if c in require and not checks[c])
+    notes = tuple(text[c] for c in CHECKS if c not in require and not checks[c])
+    return ValidationResult(
+        acf=acf,
+        ccf_input=ccf,
+        band=band,
+        n_obs=int(N),
+        max_lag=L,
+        alpha=alpha,
+        frac_outside=frac,
+        outside_limit=limit,
+        frac_outside_input=frac_u,
+        outside_limit_input=limit_u,
+        ljung_box=lb,
+        portmanteau=pm,
+        input_test=it,
+        checks=checks,
+        require=require,
+        passed=all(checks[c] for c in require),
+        reasons=reasons,
+        notes=notes,
+        y_names=list(model.y_names_),
+        u_names=list(model.u_names_),
+    )
