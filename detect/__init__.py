@@ -10,6 +10,7 @@ from ._base import Decision, Detector
 from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
 from ._kalman import KalmanInnovationDetector
+from ._monitor import monitor
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
@@ -21,6 +22,7 @@ __all__ = [
     "ChiSquareDetector",
     "CUSUMDetector",
     "KalmanInnovationDetector",
+    "monitor",
     "MultipleModelDetector",
     "SPRTDetector",
     "WindowStatsDetector",

@@ -1,0 +1,355 @@
+"""Decision metrics as the TSNN paper defines them, with Wilson confidence intervals.
+
+* false alarms: % of decisions on healthy windows that say fault;
+* missed faults: % of decisions on faulty windows that say healthy;
+* identification confusion matrix over the faulty windows (rows decisions, columns
+  truth, in % of each true class);
+* overall accuracy; detection delay after a known fault onset; decision time per window.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from statsmodels.stats.proportion import proportion_confint
+
+from flightdata import HEALTHY
+from flightdata._errors import DetectionError
+
+from ._chi2 import FAULT
+from ._validation import check_alpha
+
+__all__ = [
+    "DetectionMetrics",
+    "confusion_matrix",
+    "detection_delay",
+    "detection_metrics",
+    "evaluate",
+    "wilson_interval",
+]
+
+
+def wilson_interval(count: int, n: int, confidence: float = 0.95) -> tuple[float, float]:
+    r"""Wilson score interval of a proportion, in %.
+
+    .. math::
+
+        \frac{\hat p + \frac{z^2}{2n} \pm z \sqrt{\frac{\hat p (1 - \hat p)}{n}
+        + \frac{z^2}{4 n^2}}}{1 + \frac{z^2}{n}}
+
+    Parameters
+    ----------
+    count : int
+        Successes (e.g. false alarms).
+    n : int
+        Trials (e.g. healthy windows); 0 gives ``(nan, nan)``.
+    confidence : float, default=0.95
+        Coverage of the interval, in (0, 1).
+
+    Returns
+    -------
+    (float, float)
+        Lower and upper bound in percent.
+
+    Notes
+    -----
+    Computed by ``statsmodels.stats.proportion.proportion_confint(method="wilson")``;
+    unlike the normal approximation it stays inside [0, 100] % and is informative at
+    0 or n successes (E. B. Wilson, *J. Am. Stat. Assoc.* 22, 209-212, 1927).
+    """
+    if n == 0:
+        return (math.nan, math.nan)
+    lo, hi = proportion_confint(int(count), int(n), alpha=1.0 - confidence, method="wilson")
+    return (100.0 * float(lo), 100.0 * float(hi))
+
+
+def _is_fault(labels: np.ndarray) -> np.ndarray:
+    return labels != HEALTHY
+
+
+def _correct(decided: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """A decision is correct when it equals the truth, or is the generic ``"fault"`` of
+    a detection-only test on a faulty window."""
+    return (decided == truth) | ((decided == FAULT) & _is_fault(truth))
+
+
+def confusion_matrix(
+    decisions: Sequence[str], truth: Sequence[str], *, classes: Sequence[str] | None = None
+) -> pd.DataFrame:
+    """Identification confusion matrix over the faulty windows, in %.
+
+    Parameters
+    ----------
+    decisions, truth : sequence of str
+        Decided and true labels, one per window.
+    classes : sequence of str, optional
+        Fault classes for the rows and columns; default all fault labels seen, sorted.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Rows: decided fault labels; columns: true fault labels; entry (r, c) is the
+        percentage of windows of true class c that were decided as r. Windows decided
+        ``"healthy"`` (missed faults) have no row, so a column sums to 100 minus that
+        class's missed-fault rate.
+    """
+    d, t = np.asarray(decisions, dtype=object), np.asarray(truth, dtype=object)
+    faulty = _is_fault(t)
+    cols = sorted(set(t[faulty])) if classes is None else list(classes)
+    rows = sorted(set(cols) | (set(d[faulty]) - {HEALTHY})) if classes is None else cols
+    out = pd.DataFrame(
+        0.0, index=pd.Index(rows, name="decision"), columns=pd.Index(cols, name="truth")
+    )
+    for c in cols:
+        sel = t == c
+        total = int(sel.sum())
+        if total == 0:
+            out[c] = math.nan
+            continue
+        for r in rows:
+            out.loc[r, c] = 100.0 * int(np.sum(d[sel] == r)) / total
+    return out
+
+
+def detection_delay(timeline: pd.DataFrame, onset_s: float | None = None) -> float:
+    """Seconds from the fault onset to the end of the first window decided faulty.
+
+    Parameters
+    ----------
+    timeline : pandas.DataFrame
+        Output of :func:`monitor` (columns ``t_end`` and ``decision``).
+    onset_s : float, optional
+        Fault onset on the flight's clock, in seconds; default
+        ``timeline.attrs["fault_onset_s"]``.
+
+    Returns
+    -------
+    float
+        The delay in seconds (a decision needs its whole window, so the delay is at least
+        the part of the first faulty window after the onset); NaN when no window ending
+        at or after the onset is decided faulty.
+
+    Raises
+    ------
+    DetectionError
+        If no onset is known.
+    """
+    if onset_s is None:
+        onset_s = timeline.attrs.get("fault_onset_s")
+    if onset_s is None:
+        raise DetectionError(
+            "detection_delay needs the fault onset: pass onset_s (seconds) or a timeline "
+            "from monitor() on a flight with meta['fault_onset_s']"
+        )
+    after = timeline[(timeline["t_end"] >= onset_s) & (timeline["decision"] != HEALTHY)]
+    return math.nan if after.empty else float(after["t_end"].iloc[0] - onset_s)
+
+
+@dataclass(frozen=True, eq=False)
+class DetectionMetrics:
+    """Decision metrics of one detector over a set of windows.
+
+    Attributes
+    ----------
+    n_windows, n_healthy, n_faulty : int
+        Windows counted (windows of unknown truth are left out).
+    false_alarms, missed_faults, accuracy : float
+        Rates in %.
+    false_alarms_ci, missed_faults_ci, accuracy_ci : (float, float)
+        Wilson intervals in %.
+    missed_by_class : dict of str to float
+        Missed-fault rate per true fault class, in %.
+    confusion : pandas.DataFrame
+        Identification confusion matrix (see :func:`confusion_matrix`).
+    detection_delays_s : tuple of float
+        Delay per faulty flight with a known onset (NaN when never detected).
+    decision_time_s : float
+        Mean wall time per decision, in seconds (NaN when not measured).
+    confidence : float
+        Coverage of the intervals.
+    """
+
+    n_windows: int
+    n_healthy: int
+    n_faulty: int
+    false_alarms: float
+    false_alarms_ci: tuple[float, float]
+    missed_faults: float
+    missed_faults_ci: tuple[float, float]
+    accuracy: float
+    accuracy_ci: tuple[float, float]
+    missed_by_class: dict[str, float] = field(default_factory=dict)
+    confusion: pd.DataFrame = field(default_factory=pd.DataFrame)
+    detection_delays_s: tuple[float, ...] = ()
+    decision_time_s: float = math.nan
+    confidence: float = 0.95
+
+    @property
+    def detection_delay_s(self) -> float:
+        """Mean delay over the detected faulty flights, in seconds (NaN if none)."""
+        d = [x for x in self.detection_delays_s if not math.isnan(x)]
+        return float(np.mean(d)) if d else math.nan
+
+    def to_frame(self) -> pd.DataFrame:
+        """One row per metric: ``metric``, ``value`` (% or s), ``ci_low``, ``ci_high``, ``n``."""
+        rows = [
+            ("false_alarms_%", self.false_alarms, *self.false_alarms_ci, self.n_healthy),
+            ("missed_faults_%", self.missed_faults, *self.missed_faults_ci, self.n_faulty),
+            ("accuracy_%", self.accuracy, *self.accuracy_ci, self.n_windows),
+        ]
+        rows += [
+            (f"missed_{c}_%", v, math.nan, math.nan, math.nan)
+            for c, v in sorted(self.missed_by_class.items())
+        ]
+        n_delay = sum(not math.isnan(x) for x in self.detection_delays_s)
+        rows.append(("detection_delay_s", self.detection_delay_s, math.nan, math.nan, n_delay))
+        rows.append(("decision_time_s", self.decision_time_s, math.nan, math.nan, self.n_windows))
+        return pd.DataFrame(rows, columns=["metric", "value", "ci_low", "ci_high", "n"])
+
+    def summary(self) -> str:
+        """A plain-text table of the metrics (byte-identical for identical inputs)."""
+        pct = f"{self.confidence:.0%}"
+        lines = [
+            f"Detection metrics over {self.n_windows} windows "
+            f"({self.n_healthy} healthy, {self.n_faulty} faulty); Wilson {pct} intervals",
+            f"  false alarms   {self.false_alarms:7.2f} %  [{self.false_alarms_ci[0]:6.2f}, "
+            f"{self.false_alarms_ci[1]:6.2f}]",
+            f"  missed faults  {self.missed_faults:7.2f} %  [{self.missed_faults_ci[0]:6.2f}, "
+            f"{self.missed_faults_ci[1]:6.2f}]",
+            f"  accuracy       {self.accuracy:7.2f} %  [{self.accuracy_ci[0]:6.2f}, "
+            f"{self.accuracy_ci[1]:6.2f}]",
+        ]
+        for c, v in sorted(self.missed_by_class.items()):
+            lines.append(f"  missed {c:<12s}{v:7.2f} %")
+        if self.detection_delays_s:
+            lines.append(
+                f"  detection delay {self.detection_delay_s:.3f} s (mean over "
+                f"{sum(not math.isnan(x) for x in self.detection_delays_s)} of "
+                f"{len(self.detection_delays_s)} faulty flights)"
+            )
+        if not math.isnan(self.decision_time_s):
+            lines.append(f"  decision time  {1e3 * self.decision_time_s:.4f} ms per window")
+        if not self.confusion.empty:
+            lines.append("  identification (% of each true class; rows decisions):")
+            lines.extend("    " + ln for ln in self.confusion.round(2).to_string().splitlines())
+        return "\n".join(lines)
+
+
+def detection_metrics(
+    decisions: Sequence[str],
+    truth: Sequence[Any],
+    *,
+    seconds: Sequence[float] | None = None,
+    delays_s: Sequence[float] = (),
+    confidence: float = 0.95,
+) -> DetectionMetrics:
+    """Metrics of decided against true labels.
+
+    Parameters
+    ----------
+    decisions : sequence of str
+        Decided labels, one per window.
+    truth : sequence of str or None
+        True labels; windows whose truth is None are left out.
+    seconds : sequence of float, optional
+        Wall time per decision, in seconds.
+    delays_s : sequence of float, default=()
+        Detection delays of faulty flights (from :func:`detection_delay`).
+    confidence : float, default=0.95
+        Coverage of the Wilson intervals, in (0, 1).
+
+    Returns
+    -------
+    DetectionMetrics
+
+    Raises
+    ------
+    DetectionError
+        If the two sequences differ in length, or no window has a known truth.
+
+    Notes
+    -----
+    Choice: a generic ``"fault"`` decision (detection-only tests) counts as correct on
+    any faulty window for the accuracy; a specific fault label must equal the truth.
+    """
+    confidence = check_alpha(confidence, "confidence", owner="detection_metrics")
+    d = np.asarray(list(decisions), dtype=object)
+    t = np.asarray(list(truth), dtype=object)
+    if d.shape != t.shape:
+        raise DetectionError(
+            f"detection_metrics got {d.size} decisions but {t.size} truth labels; pass one "
+            "truth label per decision"
+        )
+    known = np.array([x is not None for x in t], dtype=bool)
+    if not known.any():
+        raise DetectionError(
+            "detection_metrics: no window has a known truth (every truth label is None); "
+            "label the flights (Flight.label)"
+        )
+    sec = None if seconds is None else np.asarray(seconds, dtype=np.float64)[known]
+    d, t = d[known], t[known]
+    healthy = ~_is_fault(t)
+    n_h, n_f = int(healthy.sum()), int((~healthy).sum())
+    fa = int(np.sum(_is_fault(d[healthy])))
+    miss = int(np.sum(~_is_fault(d[~healthy])))
+    ok = int(np.sum(_correct(d, t)))
+    pct = lambda k, n: 100.0 * k / n if n else math.nan  # noqa: E731
+    missed_by = {
+        c: pct(int(np.sum(d[t == c] == HEALTHY)), int(np.sum(t == c)))
+        for c in sorted(set(t[~healthy]))
+    }
+    return DetectionMetrics(
+        n_windows=int(t.size),
+        n_healthy=n_h,
+        n_faulty=n_f,
+        false_alarms=pct(fa, n_h),
+        false_alarms_ci=wilson_interval(fa, n_h, confidence),
+        missed_faults=pct(miss, n_f),
+        missed_faults_ci=wilson_interval(miss, n_f, confidence),
+        accuracy=pct(ok, t.size),
+        accuracy_ci=wilson_interval(ok, t.size, confidence),
+        missed_by_class=missed_by,
+        confusion=confusion_matrix(d, t) if n_f else pd.DataFrame(),
+        detection_delays_s=tuple(float(x) for x in delays_s),
+        decision_time_s=float(np.mean(sec)) if sec is not None and sec.size else math.nan,
+        confidence=confidence,
+    )
+
+
+def evaluate(
+    timelines: pd.DataFrame | Sequence[pd.DataFrame], *, confidence: float = 0.95
+) -> DetectionMetrics:
+    """Metrics over one or more :func:`monitor` timelines (e.g. one per test flight).
+
+    Parameters
+    ----------
+    timelines : DataFrame or sequence of DataFrame
+        Outputs of :func:`monitor`. Timelines whose ``attrs["fault_onset_s"]`` is set
+        also give a detection delay.
+    confidence : float, default=0.95
+        Coverage of the Wilson intervals.
+
+    Returns
+    -------
+    DetectionMetrics
+    """
+    if isinstance(timelines, pd.DataFrame):
+        timelines = [timelines]
+    timelines = list(timelines)
+    if not timelines:
+        raise DetectionError("evaluate got no timelines; pass monitor() outputs")
+    delays = [detection_delay(tl) for tl in timelines if tl.attrs.get("fault_onset_s") is not None]
+    allt = pd.concat(timelines, ignore_index=True)
+    truth = [None if (isinstance(x, float) and math.isnan(x)) else x for x in allt["truth"]]
+    return detection_metrics(
+        allt["decision"].tolist(),
+        truth,
+        seconds=allt["seconds"].to_numpy(),
+        delays_s=delays,
+        confidence=confidence,
+    )

@@ -1,0 +1,69 @@
+"""monitor(): timeline columns, truth from the fault onset, sequential reset, batched
+decisions equal to one-at-a-time ones, bad input."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _detect_helpers import simulate_flight, true_model
+
+from detect._chi2 import ChiSquareDetector
+from detect._cusum import CUSUMDetector
+from detect._monitor import TIMELINE_COLUMNS, monitor
+from flightdata import DetectionError, NotFittedError
+
+
+@pytest.fixture(scope="module")
+def model():
+    return true_model()
+
+
+@pytest.fixture(scope="module")
+def faulty():
+    return simulate_flight(20.0, 200.0, seed=600, noise_scale=1.4, onset_s=10.0, label="rotor1")
+
+
+def test_columns_truth_and_decisions(model, faulty):
+    det = ChiSquareDetector(model).fit()
+    tl = monitor(det, faulty, window_s=1.0, step_s=1.0)
+    assert tuple(tl.columns) == TIMELINE_COLUMNS
+    assert len(tl) == 20
+    assert np.allclose(tl.t_start, np.arange(20.0))
+    assert np.allclose(tl.t_end, np.arange(20.0) + 0.995)
+    # windows ending before the 10 s onset are healthy truth
+    assert list(tl.truth) == ["healthy"] * 10 + ["rotor1"] * 10
+    assert (tl.seconds > 0).all()
+    assert tl.attrs["fault_onset_s"] == 10.0
+    ref = det.decide_batch(faulty.window_array(1.0))
+    assert list(tl.decision) == [d.label for d in ref]
+    assert np.allclose(tl.statistic, [d.statistic for d in ref])
+    # after the onset the variance inflation is detected
+    assert (tl.decision[10:] == "fault").mean() > 0.9
+
+
+def test_overlapping_windows(model, faulty):
+    tl = monitor(ChiSquareDetector(model).fit(), faulty, window_s=1.0, step_s=0.5)
+    assert len(tl) == 39
+    assert np.allclose(np.diff(tl.t_start), 0.5)
+
+
+def test_sequential_detector_is_reset_at_flight_start(model, faulty):
+    det = CUSUMDetector(model, 500.0).fit()
+    first = monitor(det, faulty)
+    second = monitor(det, faulty)  # state left over from the first run must not leak
+    assert first.drop(columns="seconds").equals(second.drop(columns="seconds"))
+    det.reset()
+    ref = [det.decide(w) for w in faulty.windows(1.0, 1.0)]
+    assert list(first.decision) == [d.label for d in ref]
+
+
+def test_bad_input(model, faulty):
+    with pytest.raises(DetectionError, match="Detector"):
+        monitor(model, faulty)
+    with pytest.raises(NotFittedError):
+        monitor(ChiSquareDetector(model), faulty)
+    det = ChiSquareDetector(model).fit()
+    with pytest.raises(DetectionError, match="shorter than one window"):
+        monitor(det, faulty.slice_time(0, 0.5), window_s=1.0)
+    with pytest.raises(DetectionError, match="step_s"):
+        monitor(det, faulty, step_s=-1)
