@@ -118,7 +118,7 @@ def _text(d: dict[str, Any]) -> str:
     lines.append(f"  default y  {', '.join(d['default_y'])}")
     lines.append(f"  default u  {', '.join(d['default_u']) or '-'}")
     for k, v in d["extra"].items():
-        lines.append(f"  {k:<10} {v}")
+        lines.append(f"  {k:<18} {v}")
     return "\n".join(lines)
 
 
