@@ -1,0 +1,255 @@
+"""reports.assess: the runner, decision metrics against independent references, determinism,
+unavailable detectors listed, atomic writes (no partial report)."""
+
+from __future__ import annotations
+
+import functools
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from sklearn.metrics import confusion_matrix
+from statsmodels.stats.proportion import proportion_confint
+
+from flightdata import Flight
+from reports import _assess as A
+from reports import assess
+from reports._config import DETECTOR_TYPES, DetectorType
+
+# A known VARX(1, 1, 0): y[t] = A y[t-1] + B u[t] + e[t]; a rotor fault halves B's column 0.
+_A = np.array([[0.6, 0.1, 0.0], [0.0, 0.5, 0.1], [0.05, 0.0, 0.4]])
+_B = 0.5 * np.array([[1, -1, -1, 1], [1, 1, -1, -1], [1, -1, 1, -1]], dtype=float)
+
+
+def synth_flight(
+    seed: int,
+    label: str = "healthy",
+    *,
+    duration_s: float = 12.0,
+    fs: float = 50.0,
+    onset_s: float | None = None,
+    loss: float = 0.6,
+    name: str | None = None,
+    y_names: tuple[str, ...] = ("p", "q", "r"),
+    u_names: tuple[str, ...] = ("m1", "m2", "m3", "m4"),
+) -> Flight:
+    """A short flight of the known VARX; faulty after ``onset_s`` when label != healthy."""
+    rng = np.random.default_rng(seed)
+    N = int(duration_s * fs)
+    t = np.arange(N) / fs
+    u = rng.standard_normal((N, 4))
+    Bf = _B.copy()
+    Bf[:, 0] *= 1 - loss
+    y = np.zeros((N, 3))
+    for k in range(1, N):
+        faulty = label != "healthy" and (onset_s is None or t[k] >= onset_s)
+        y[k] = _A @ y[k - 1] + (Bf if faulty else _B) @ u[k] + 0.3 * rng.standard_normal(3)
+    meta = {"name": name or f"{label}_{seed}"}
+    if onset_s is not None:
+        meta["fault_onset_s"] = onset_s
+    return Flight(
+        t, y, u, y_names=list(y_names), u_names=list(u_names), label=label, meta=meta, fs=fs
+    )
+
+
+def tiny_flights(**kw) -> list[Flight]:
+    """Three healthy and two faulty flights (fault from 4 s)."""
+    healthy = [synth_flight(i, name=f"healthy-{i}", **kw) for i in range(3)]
+    faulty = [
+        synth_flight(10 + i, "rotor1", onset_s=4.0, name=f"rotor1-{i}", **kw) for i in (0, 1)
+    ]
+    return healthy + faulty
+
+
+def tiny_config(seed: int = 0, flights: list[Flight] | None = None, **detectors) -> dict:
+    """A tiny leave-one-flight-out configuration on synthetic flights."""
+    return {
+        "title": "tiny assessment",
+        "seed": seed,
+        "datasets": {
+            "tiny": {
+                "source": "flights",
+                "flights": flights if flights is not None else tiny_flights(),
+                "split": "loo",
+                "windows": {"length_s": 1.0, "step_s": 1.0},
+                "model": {"na": 1, "nb": 1, "nk": 0, "max_lag": 5},
+                "detectors": detectors or {"chi2": {"alpha": 0.01}, "cusum": {}},
+            }
+        },
+    }
+
+
+@functools.lru_cache(maxsize=2)
+def tiny_assessment(seed: int = 0):
+    """The tiny assessment, computed once per session (shared by the report tests)."""
+    return assess(tiny_config(seed))
+
+
+# ---------------------------------------------------------------------- metrics
+def test_wilson_interval_matches_statsmodels():
+    for k, n in [(0, 10), (3, 10), (10, 10), (47, 200), (199, 200)]:
+        lo, hi = A.wilson_interval(k, n)
+        ref = proportion_confint(k, n, alpha=0.05, method="wilson")
+        assert lo == pytest.approx(ref[0], abs=1e-12)
+        assert hi == pytest.approx(ref[1], abs=1e-12)
+    assert all(math.isnan(v) for v in A.wilson_interval(0, 0))
+
+
+def _timeline(rng: np.random.Generator, n: int = 400) -> tuple[pd.DataFrame, list[Flight]]:
+    truth = rng.choice(["healthy", "front", "back"], size=n, p=[0.5, 0.3, 0.2])
+    flip = rng.random(n) < 0.2
+    dec = np.where(flip, rng.choice(["healthy", "front", "back"], size=n), truth)
+    flights = [
+        synth_flight(1, "front", duration_s=2, onset_s=0.0, name="F"),
+        synth_flight(2, "back", duration_s=2, onset_s=0.0, name="B"),
+    ]
+    tl = pd.DataFrame(
+        {
+            "flight": "X",
+            "t_end": np.arange(n, dtype=float),
+            "decision": dec,
+            "truth": truth,
+        }
+    )
+    return tl, flights
+
+
+def test_decision_metrics_against_sklearn_confusion_matrix():
+    rng = np.random.default_rng(3)
+    tl, flights = _timeline(rng)
+    m, conf = A.decision_metrics(tl, flights)
+    labels = ["healthy", "back", "front"]
+    ref = confusion_matrix(tl["truth"], tl["decision"], labels=labels)
+    np.testing.assert_array_equal(conf.loc[labels, labels].to_numpy(), ref)
+    truth, dec = tl["truth"].to_numpy(), tl["decision"].to_numpy()
+    assert m["accuracy"] == pytest.approx(100 * np.mean(truth == dec))
+    h = truth == "healthy"
+    assert m["false_alarm"] == pytest.approx(100 * np.mean(dec[h] != "healthy"))
+    assert m["missed"] == pytest.approx(100 * np.mean(dec[~h] == "healthy"))
+    det = ~h & (dec != "healthy")
+    assert m["identification"] == pytest.approx(100 * np.mean(dec[det] == truth[det]))
+    lo, hi = proportion_confint(int(np.sum(truth == dec)), len(truth), method="wilson")
+    assert (m["accuracy_lo"], m["accuracy_hi"]) == pytest.approx((100 * lo, 100 * hi))
+    assert m["recall[front]"] == pytest.approx(100 * np.mean(dec[truth == "front"] == "front"))
+
+
+def test_detection_only_decisions_count_as_the_single_fault_class():
+    tl = pd.DataFrame(
+        {
+            "flight": ["f"] * 6,
+            "t_end": [1.0, 2, 3, 4, 5, 6],
+            "truth": ["healthy", "healthy", "cut", "cut", "cut", "cut"],
+            "decision": ["healthy", "fault", "healthy", "healthy", "fault", "fault"],
+        }
+    )
+    f = synth_flight(0, "cut", duration_s=7, onset_s=2.5, name="f")
+    m, conf = A.decision_metrics(tl, [f])
+    assert m["accuracy"] == pytest.approx(100 * 3 / 6)
+    assert m["false_alarm"] == pytest.approx(50.0)
+    assert m["missed"] == pytest.approx(50.0)
+    assert math.isnan(m["identification"])  # one fault class: nothing to identify
+    # first faulty-decided window after the onset ends at 5 s; onset 2.5 s
+    assert m["delay_s"] == pytest.approx(2.5)
+    assert m["flights_missed"] == 0
+    assert list(conf.columns) == ["healthy", "cut", "fault"]
+
+
+# ---------------------------------------------------------------------- runner
+def test_tiny_assessment_runs_every_stage_and_folds_cover_each_flight_once():
+    a = tiny_assessment()
+    ds = a.datasets[0]
+    assert ds.status == "ok"
+    assert len(ds.folds) == len(ds.flights) == 5
+    tested = sorted(i for _tr, te in ds.folds for i in te)
+    assert tested == list(range(5))
+    for train, test in ds.folds:
+        assert not set(train) & set(test)
+    assert ds.model["status"] == "ok"
+    assert ds.model["orders"] == {"na": 1, "nb": 1, "nk": 0}
+    # the healthy model recovers the known A and B (OLS, 1800 rows)
+    model = ds.model["model"]
+    np.testing.assert_allclose(model.A_[0], _A, atol=0.08)
+    np.testing.assert_allclose(model.B_[0], _B, atol=0.05)
+    chi2 = next(r for r in ds.runs if r.name == "chi2")
+    assert chi2.ok, chi2.reason
+    # every test window of every flight is decided once
+    W = sum(len(f.window_array(1.0, 1.0)) for f in ds.flights)
+    assert chi2.metrics["windows"] == W == len(chi2.timeline)
+    # the baseline is always in the headline table, ran or listed as unavailable
+    assert "window_stats" in set(a.metrics["detector"])
+
+
+def test_chi2_false_alarms_stay_within_binomial_bound():
+    """At alpha = 0.01 the healthy windows' false-alarm count is Binomial(n, ~0.01)."""
+    from scipy.stats import binom
+
+    a = tiny_assessment()
+    m = next(r for r in a.datasets[0].runs if r.name == "chi2").metrics
+    n = m["false_alarm_n"]
+    k = round(m["false_alarm"] * n / 100)
+    assert k <= binom.ppf(0.999, n, 0.01) + 2  # + model estimation slack
+    # the fault (60 % loss of one rotor's effect) is large: most faulty windows detected
+    assert m["missed"] < 50.0
+
+
+def test_same_seed_gives_identical_metrics_and_summary():
+    a1 = assess(tiny_config(seed=5))
+    a2 = assess(tiny_config(seed=5))
+    pd.testing.assert_frame_equal(a1.metrics, a2.metrics)
+    assert a1.summary() == a2.summary()
+    assert "/" not in a1.summary().replace("RSS/SSS", "")  # no paths
+
+
+def test_unavailable_detector_is_listed_not_dropped(monkeypatch):
+    monkeypatch.setitem(
+        DETECTOR_TYPES, "cusum", DetectorType("NoSuchDetector", "statistical", "missing")
+    )
+    a = assess(tiny_config(chi2={}, cusum={}))
+    run = next(r for r in a.datasets[0].runs if r.name == "cusum")
+    assert run.status == "unavailable"
+    assert "NoSuchDetector" in run.reason
+    assert "cusum" in a.summary()
+    assert ("tiny/cusum", run.reason) in a.unavailable
+    row = a.metrics.set_index("detector").loc["cusum"]
+    assert row["status"] == "unavailable"
+
+
+def test_to_json_is_valid_and_carries_the_metrics(tmp_path):
+    a = tiny_assessment()
+    p = a.to_json(tmp_path / "r.json")
+    data = json.loads(p.read_text())
+    assert data["schema"] == "multirotor-fdi.assessment/1"
+    got = {(r["dataset"], r["detector"]): r for r in data["metrics"]}
+    for _, row in a.metrics.iterrows():
+        want = row["accuracy"]
+        have = got[(row["dataset"], row["detector"])]["accuracy"]
+        assert (have is None and math.isnan(want)) or have == pytest.approx(want)
+
+
+def test_failed_render_leaves_no_partial_report(tmp_path, monkeypatch):
+    a = tiny_assessment()
+
+    def boom(self):
+        raise RuntimeError("renderer failed")
+
+    monkeypatch.setattr(A.Assessment, "render_pdf", boom)
+    out = tmp_path / "out"
+    with pytest.raises(RuntimeError):
+        a.write(out)
+    assert not out.exists() or not any(out.iterdir())
+
+
+def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    target = tmp_path / "report.html"
+    A.atomic_write(target, b"old")
+
+    def fail(src, dst):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(A.os, "replace", fail)
+    with pytest.raises(OSError):
+        A.atomic_write(target, b"new")
+    assert target.read_bytes() == b"old"
+    assert [p.name for p in tmp_path.iterdir()] == ["report.html"]

@@ -1,0 +1,120 @@
+"""reports._html: one self-contained HTML file with every section, no external references,
+and every text from user files and logs escaped."""
+
+from __future__ import annotations
+
+import base64
+import re
+from html.parser import HTMLParser
+
+import pandas as pd
+import pytest
+from test_assess import synth_flight, tiny_assessment
+
+from reports import assess
+from reports._content import Document, Section
+from reports._html import render_html
+
+SECTIONS = ("summary", "data", "model", "detectors", "ablation", "wavelet", "config")
+EVIL_CHANNEL = '<script>alert("x")</script>'
+EVIL_FILE = "good_<script>'q\"x"
+
+
+class _Collect(HTMLParser):
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[tuple[str, dict]] = []
+        self.text: list[str] = []
+
+    def handle_starttag(self, tag, attrs):
+        self.tags.append((tag, dict(attrs)))
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+@pytest.fixture(scope="module")
+def html() -> str:
+    return tiny_assessment().render_html()
+
+
+def test_every_section_in_order(html):
+    ids = re.findall(r'<section id="([a-z]+)">', html)
+    assert tuple(ids) == SECTIONS
+    p = _Collect()
+    p.feed(html)
+    h2 = [t for t, _ in p.tags if t == "h2"]
+    assert len(h2) == len(SECTIONS) + 1  # + the table of contents
+    # the table of contents links to every section
+    hrefs = {a.get("href") for t, a in p.tags if t == "a"}
+    assert {f"#{s}" for s in SECTIONS} <= hrefs
+
+
+def test_no_external_references_and_no_scripts(html):
+    low = html.lower()
+    assert "http:" not in low and "https:" not in low
+    assert "<script" not in low
+    assert "<link" not in low and "@import" not in low and "url(" not in low
+    p = _Collect()
+    p.feed(html)
+    srcs = [a["src"] for t, a in p.tags if "src" in a]
+    assert srcs, "figures are embedded"
+    for src in srcs:
+        assert src.startswith("data:image/png;base64,")
+        png = base64.b64decode(src.split(",", 1)[1])
+        assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    assert all(not a.get("href", "#").lstrip("#").count(":") for t, a in p.tags if t == "a")
+
+
+def test_headline_numbers_appear(html):
+    a = tiny_assessment()
+    row = a.metrics.set_index("detector").loc["chi2"]
+    shown = f"{row['false_alarm']:.1f} [{row['false_alarm_lo']:.1f}, {row['false_alarm_hi']:.1f}]"
+    assert shown in html
+
+
+def test_text_is_escaped_by_the_renderer():
+    doc = Document('T <b>"x"</b>', "s & t")
+    doc.sections.append(
+        Section("one", "<i>h</i>")
+        .text("<script>alert(1)</script> & co")
+        .table(pd.DataFrame({"<th>": ['"q"']}), "<cap>")
+    )
+    out = render_html(doc)
+    assert "<script>" not in out and "<i>h</i>" not in out and '<th>"' not in out
+    assert "&lt;script&gt;alert(1)&lt;/script&gt; &amp; co" in out
+    assert "&lt;i&gt;h&lt;/i&gt;" in out
+    assert "&#34;q&#34;" in out
+
+
+def test_log_with_script_in_channel_and_file_name_is_escaped(tmp_path):
+    from flightdata._tabular import write_csv
+
+    names = ("p", EVIL_CHANNEL, "r")
+    folder = tmp_path / "logs"
+    write_csv(synth_flight(0, duration_s=6, y_names=names), folder / f"{EVIL_FILE}.csv")
+    write_csv(synth_flight(1, duration_s=6, y_names=names), folder / "good_1.csv")
+    for i in (0, 1):
+        f = synth_flight(10 + i, "cut", duration_s=6, y_names=names)
+        write_csv(f, folder / f"cut_{i}.csv")
+    cfg = {
+        "datasets": {
+            "evil": {
+                "source": "logs",
+                "split": "loo",
+                "airborne": False,
+                "logs": [
+                    {"glob": str(folder / "good_*.csv"), "label": "healthy"},
+                    {"glob": str(folder / "cut_*.csv"), "label": "cut"},
+                ],
+                "windows": {"length_s": 1.0},
+                "model": {"na": 1, "nb": 1},
+                "detectors": {"chi2": {}},
+            }
+        }
+    }
+    out = assess(cfg).render_html()
+    assert "<script" not in out.lower()
+    assert "&lt;script&gt;alert(&#34;x&#34;)&lt;/script&gt;" in out
+    assert "good_&lt;script&gt;&#39;q&#34;x.csv" in out
+    assert str(tmp_path) not in out  # no absolute paths
