@@ -339,7 +339,7 @@ def read_dataflash(
         ``airborne_trim_s = [5, 3]`` when the inputs are RCOU motor channels,
         ``motor_channels``, ``rc_range = [RC3_MIN, RC3_MAX]`` (normalise PWM as
         ``(PWM - RC3_MIN) / (RC3_MAX - RC3_MIN)``), ``params`` (frame, motor and RC
-        parameters), ``firmware``, ``frame``, ``rates_hz`` per channel and
+        parameters), ``firmware``, ``frame``, ``board``, ``rates_hz`` per channel and
         ``truncated_at_byte`` (offset of a message cut by the end of the file; ArduPilot
         logs often end so when power is removed, so this is not an error).
 
@@ -441,6 +441,11 @@ def read_dataflash(
         meta["firmware"] = fw[0]
     if frame:
         meta["frame"] = frame[0]
+    # ArduPilot writes the board id (e.g. "CUAVv5Nano 001A...") right after the OS line
+    for a, b in zip(texts, texts[1:]):
+        if a.startswith(("ChibiOS:", "NuttX:")):
+            meta["board"] = b.split(" ")[0]
+            break
     if log.truncated_at_byte is not None:
         meta["truncated_at_byte"] = log.truncated_at_byte
     if any("bad header" in ln for ln in log.messages_on_stderr):

@@ -15,6 +15,7 @@ The file suffix is never used: a ``.bin`` may be an ArduPilot or a Crazyflie log
 
 from __future__ import annotations
 
+import codecs
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -94,11 +95,14 @@ def sniff_format(path: str | Path, head: bytes | None = None) -> str:
     if head.startswith(b"PAR1"):
         return "parquet"
     try:
-        text = head.decode("utf-8")
+        # incremental decoder: a multi-byte character cut by the sniff window is fine
+        text = codecs.getincrementaldecoder("utf-8")().decode(head, final=False)
     except UnicodeDecodeError:
         text = None
-    if text is not None and all(c.isprintable() or c in "\r\n\t" for c in text):
-        return "csv"
+    if text is not None:
+        text = text.removeprefix("\ufeff")  # byte-order mark written by spreadsheets
+        if text and all(c.isprintable() or c in "\r\n\t" for c in text):
+            return "csv"
     raise FlightDataError(
         f"flight log {str(path)!r} has no known format: its first bytes are "
         f"{head[:16].hex(' ')}; expected ArduPilot DataFlash (a3 95), PX4 ULog "

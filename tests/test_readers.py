@@ -258,6 +258,18 @@ def test_foreign_csv_with_column_mapping_and_time_unit(tmp_path):
         read_log(p)
 
 
+def test_csv_with_bom_and_multibyte_header_is_sniffed(tmp_path):
+    p = tmp_path / "excel.csv"
+    col = "x" * 58 + "\u03c9"  # BOM (3) + "t," (2) + 58 bytes: the 2-byte omega is bytes 63-64
+    raw = b"\xef\xbb\xbf" + f"t,{col},pwm\n0,1,5\n1,2,5\n".encode()
+    assert raw[63:65] == "\u03c9".encode()
+    p.write_bytes(raw)
+    assert sniff_format(p) == "csv"
+    f = read_log(p, y=[col], u=["pwm"])
+    np.testing.assert_array_equal(f.t, [0.0, 1.0])
+    np.testing.assert_array_equal(f.y[:, 0], [1.0, 2.0])
+
+
 def test_foreign_parquet_with_mapping(tmp_path):
     p = tmp_path / "x.parquet"
     pd.DataFrame({"t": [0.0, 1.0, 2.0], "a": [1.0, 2.0, 3.0]}).to_parquet(p)
