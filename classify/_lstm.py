@@ -21,8 +21,16 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from flightdata._errors import ClassificationError, ModelFileError
 
-from ._bp import _check_is_fitted, _labels_to_json, _read_model_json, _sha256, _write_atomic
-from ._validation import check_int, check_labels, check_positive_float
+from ._bp import (
+    _check_is_fitted,
+    _check_X,
+    _check_y,
+    _labels_to_json,
+    _read_model_json,
+    _sha256,
+    _write_atomic,
+)
+from ._validation import check_int, check_positive_float
 
 __all__ = ["WaveletLSTM", "make_sequences"]
 
@@ -87,27 +95,48 @@ def _torch() -> Any:
     return torch
 
 
+_NET_CLASS: Any = None
+
+
+def _net_class() -> Any:
+    """The torch module class (built on first use so that torch loads lazily)."""
+    global _NET_CLASS
+    if _NET_CLASS is None:
+        nn = _torch().nn
+
+        class _Net(nn.Module):
+            def __init__(
+                self, n_features: int, hidden: int, layers: int, dropout: float, n_classes: int
+            ) -> None:
+                super().__init__()
+                self.lstm = nn.LSTM(
+                    n_features,
+                    hidden,
+                    num_layers=layers,
+                    batch_first=True,
+                    dropout=dropout if layers > 1 else 0.0,
+                )
+                self.out = nn.Linear(hidden, n_classes)
+
+            def forward(self, x):
+                h, _ = self.lstm(x)
+                return self.out(h[:, -1, :])
+
+        _Net.__module__ = __name__
+        _Net.__qualname__ = "_Net"
+        _NET_CLASS = _Net
+    return _NET_CLASS
+
+
+def __getattr__(name: str) -> Any:
+    # lets pickle (e.g. joblib workers) find the lazily built module class
+    if name == "_Net":
+        return _net_class()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
 def _build_net(n_features: int, hidden: int, layers: int, dropout: float, n_classes: int):
-    torch = _torch()
-    nn = torch.nn
-
-    class _Net(nn.Module):
-        def __init__(self) -> None:
-            super().__init__()
-            self.lstm = nn.LSTM(
-                n_features,
-                hidden,
-                num_layers=layers,
-                batch_first=True,
-                dropout=dropout if layers > 1 else 0.0,
-            )
-            self.out = nn.Linear(hidden, n_classes)
-
-        def forward(self, x):
-            h, _ = self.lstm(x)
-            return self.out(h[:, -1, :])
-
-    return _Net()
+    return _net_class()(n_features, hidden, layers, dropout, n_classes)
 
 
 @contextlib.contextmanager
@@ -273,28 +302,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
     def _sequences(self, X: Any, groups: Any, n_features: int | None) -> np.ndarray:
         """Validate ``X`` and return float64 sequences of shape (N, T, p)."""
-        try:
-            a = np.asarray(X, dtype=np.float64)
-        except (TypeError, ValueError) as exc:
-            raise ClassificationError(
-                f"X must be a numeric array of shape (n_samples, n_features) or (n_samples, "
-                f"seq_len, n_features), got {type(X).__name__}: {exc}"
-            ) from None
-        if a.ndim not in (2, 3) or a.shape[0] < 1 or a.shape[-1] < 1:
-            raise ClassificationError(
-                f"X must have shape (n_samples, n_features) (rows in time order) or "
-                f"(n_samples, seq_len, n_features), got shape {a.shape}"
-            )
-        if n_features is not None and a.shape[-1] != n_features:
-            raise ClassificationError(
-                f"X has {a.shape[-1]} features, but {type(self).__name__} was fitted with "
-                f"{n_features}; compute the features with the same axes, wavelet and level"
-            )
-        if not np.isfinite(a).all():
-            pos = tuple(int(i) for i in np.argwhere(~np.isfinite(a))[0])
-            raise ClassificationError(
-                f"X has a non-finite value at index {pos}; drop or repair that window first"
-            )
+        a = _check_X(X, type(self).__name__, n_features=n_features, allow_nd=True)
         if a.ndim == 3:
             if groups is not None:
                 raise ClassificationError(
@@ -333,7 +341,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
         self._check_params()
         S = self._sequences(X, groups, None)
-        y = check_labels(y, "y", n_samples=S.shape[0])
+        y = _check_y(y, S.shape[0], type(self).__name__)
         self.classes_, yi = np.unique(y, return_inverse=True)
         N, _, p = S.shape
         self.n_features_in_ = p

@@ -142,10 +142,10 @@ def test_bad_input_and_parameters():
         BPNet(momentum=1.0).fit(X, y)
     with pytest.raises(ClassificationError, match=r"\['sigmoid', 'tanh'\]"):
         BPNet(activation="relu").fit(X, y)
-    with pytest.raises(ClassificationError, match="single class"):
+    with pytest.raises(ClassificationError, match="one class only"):
         BPNet().fit(X, np.zeros(len(y)))
     net = BPNet(hidden=2, max_epochs=3, tol=0).fit(X, y)
-    with pytest.raises(ClassificationError, match="fitted with 5"):
+    with pytest.raises(ClassificationError, match="expecting 5 features"):
         net.predict(X[:, :4])
 
 
@@ -163,3 +163,15 @@ def test_convergence_warning_when_epochs_run_out():
         warnings.simplefilter("always")
         BPNet(hidden=3, lr=1e-4, max_epochs=20, tol=1e-12).fit(X, y)
     assert any(issubclass(w.category, ConvergenceWarning) for w in rec)
+
+
+def test_sklearn_check_estimator():
+    from sklearn.utils.estimator_checks import check_estimator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        results = check_estimator(BPNet(max_epochs=200), on_fail=None)
+    failed = [
+        (r["check_name"], str(r["exception"])[:200]) for r in results if r["status"] == "failed"
+    ]
+    assert failed == []

@@ -175,9 +175,9 @@ def test_bad_input_and_parameters(fitted):
         WaveletLSTM().predict(X)
     Xn = X.copy()
     Xn[3, 1] = np.inf
-    with pytest.raises(ClassificationError, match=r"index \(3, 1\)"):
+    with pytest.raises(ClassificationError, match="sample 3, feature 1"):
         m.predict(Xn)
-    with pytest.raises(ClassificationError, match="fitted with 4"):
+    with pytest.raises(ClassificationError, match="expecting 4 features"):
         m.predict(X[:, :3])
     with pytest.raises(ClassificationError, match="'seq_len'"):
         WaveletLSTM(seq_len=0).fit(X, y)
@@ -197,3 +197,18 @@ def test_sklearn_api_and_global_torch_state(fitted, capsys):
     assert torch.equal(torch.random.get_rng_state(), before)
     assert "WaveletLSTM" in capsys.readouterr().err
     torch.set_num_threads(1)
+
+
+@pytest.mark.slow
+def test_sklearn_check_estimator():
+    import warnings
+
+    from sklearn.utils.estimator_checks import check_estimator
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        results = check_estimator(WaveletLSTM(hidden_size=4, max_epochs=20), on_fail=None)
+    failed = [
+        (r["check_name"], str(r["exception"])[:200]) for r in results if r["status"] == "failed"
+    ]
+    assert failed == []
