@@ -133,6 +133,26 @@ def _default_u(
     return names, "us", pwm_min + 0.25 * (pwm_max - pwm_min)
 
 
+_UNITS = (
+    ("vehicle_angular_velocity.xyz", "rad/s"),
+    ("sensor_combined.gyro_rad", "rad/s"),
+    ("sensor_gyro.", "rad/s"),
+    ("sensor_combined.accelerometer_m_s2", "m/s/s"),
+    ("vehicle_attitude.q", ""),
+    ("actuator_outputs", "us"),
+    ("actuator_motors.control", "1"),
+)
+
+
+def _unit(spec: str) -> str:
+    """Unit of a channel from its topic and field name (ULog carries no units)."""
+    topic_field = re.sub(r"\[\d+\]\.", ".", spec, count=1)
+    for prefix, unit in _UNITS:
+        if topic_field.startswith(prefix):
+            return unit
+    return ""
+
+
 def _hold(t: np.ndarray, tu: np.ndarray, x: np.ndarray) -> np.ndarray:
     """Zero-order hold of (tu, x) at times t; before the first sample, the first value."""
     idx = np.clip(np.searchsorted(tu, t, side="right") - 1, 0, tu.size - 1)
@@ -208,11 +228,15 @@ def read_ulog(
     log = _open(path, None)
     topics = _topics(log)
     params = dict(log.initial_parameters)
+    if ("vehicle_angular_velocity", 0) in topics:
+        default_y = list(PX4_Y)
+    elif ("sensor_combined", 0) in topics:
+        default_y = list(PX4_Y_FALLBACK)
+    else:
+        default_y = []
     if y is None:
-        if ("vehicle_angular_velocity", 0) in topics:
-            y_specs = list(PX4_Y)
-        elif ("sensor_combined", 0) in topics:
-            y_specs = list(PX4_Y_FALLBACK)
+        if default_y:
+            y_specs = default_y
         else:
             raise FlightDataError(
                 f"ULog file {source!r} has neither vehicle_angular_velocity nor "
@@ -223,12 +247,12 @@ def read_ulog(
     threshold = None
     if u is None:
         try:
-            u_specs, u_unit, threshold = _default_u(topics, params)
+            u_specs, _, threshold = _default_u(topics, params)
         except FlightDataError as exc:
             raise FlightDataError(f"ULog file {source!r}: {exc}") from None
         motors = list(u_specs)
     else:
-        u_specs, u_unit, motors = ([u] if isinstance(u, str) else list(u)), "", []
+        u_specs, motors = ([u] if isinstance(u, str) else list(u)), []
     y_topics = {_SPEC.match(s).group(1, 2) if _SPEC.match(s) else s for s in y_specs}
     if len(y_topics) != 1:
         raise FlightDataError(
@@ -250,7 +274,7 @@ def read_ulog(
         "source": source,
         "name": path.stem,
         "format": "ulog",
-        "y_default": list(y_specs if y is None else PX4_Y),
+        "y_default": default_y,
         "u_default": list(motors),
         "rates_hz": rates,
         "sys_name": str(log.msg_info_dict.get("sys_name", "")),
@@ -280,8 +304,8 @@ def read_ulog(
         U,
         y_names=y_specs,
         u_names=u_specs,
-        y_units=["rad/s" if y is None else ""] * len(y_specs),
-        u_units=[u_unit] * len(u_specs),
+        y_units=[_unit(v) for v in y_specs],
+        u_units=[_unit(v) for v in u_specs],
         label=label,
         meta=meta,
     )

@@ -394,6 +394,17 @@ def test_px4_fixtures_match_manifest(real_logs, manifest):
 
 
 @pytest.mark.realdata
+def test_px4_user_choice_of_topics_and_instances(shared_data):
+    p = shared_data / "px4/vtol_excerpt.ulg"
+    f = read_log(p, y=["sensor_combined.gyro_rad[2]"], u=["actuator_outputs[1].output[0]"])
+    assert f.y_units == ["rad/s"] and f.u_units == ["us"] and "motor_channels" not in f.meta
+    np.testing.assert_array_equal(f.u[:, 0], 1000.0)  # instance 1 (servos) holds 1000 us
+    g = read_log(p, preset="px4-sensor-gyro")
+    assert g.n_samples == f.n_samples and g.y_names[0] == "sensor_combined.gyro_rad[0]"
+    np.testing.assert_array_equal(g.y[:, 2], f.y[:, 0])
+
+
+@pytest.mark.realdata
 def test_real_unknown_channels_list_available(shared_data):
     with pytest.raises(FlightDataError, match=r"no variable 'nope'.*'controller.accelz'"):
         read_log(shared_data / "crazypad/normal/E8_log00.bin", u=["nope"])
