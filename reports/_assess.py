@@ -252,9 +252,18 @@ class Assessment:
                     "confusion": _jsonable(r.confusion.to_dict(orient="index")),
                 }
         models = {
-            ds.name: _jsonable({k: v for k, v in ds.model.items() if _plain(v)})
+            ds.name: _jsonable(
+                {k: v for k, v in ds.model.items() if _plain(v) and k != "fold_models"}
+            )
             for ds in self.datasets
         }
+        for ds in self.datasets:
+            table = ds.model.get("order_table")
+            if isinstance(table, pd.DataFrame):
+                models[ds.name]["order_table"] = _jsonable(table.to_dict(orient="records"))
+            val = ds.model.get("validation")
+            if val is not None and hasattr(val, "summary"):
+                models[ds.name]["validation"] = val.summary()
         return {
             "schema": "multirotor-fdi.assessment/1",
             "title": self.config.title,
@@ -525,12 +534,23 @@ def _classes_check(ds: DatasetSpec, flights: Sequence[Flight], folds: list) -> N
 
 # ---------------------------------------------------------------------- healthy model
 def _identify(ds: DatasetSpec, flights: list[Flight], folds: list, clock: _Clock) -> dict:
-    """Order selection once, coefficients per fold; validation on an unused healthy flight."""
+    """Order selection once, coefficients per fold; validation on an unused healthy flight.
+
+    An identification error (data too short for the orders, rank deficiency) becomes
+    ``status = "failed"`` with the reason, so the model-free detectors still run.
+    """
     try:
         sysid = importlib.import_module("sysid")
         VARX = sysid.VARX
     except (ImportError, AttributeError) as exc:
         return {"status": "unavailable", "reason": f"sysid.VARX is not in this build ({exc})"}
+    try:
+        return _identify_with(sysid, VARX, ds, flights, folds, clock)
+    except FDIError as exc:
+        return {"status": "failed", "reason": f"identification failed: {exc}"}
+
+
+def _identify_with(sysid: Any, VARX: Any, ds, flights, folds, clock) -> dict:
     spec = ds.model
     healthy = [i for i in range(len(flights)) if flights[i].label == HEALTHY]
     train0 = [i for i in folds[0][0] if flights[i].label == HEALTHY]
@@ -541,20 +561,27 @@ def _identify(ds: DatasetSpec, flights: list[Flight], folds: list, clock: _Clock
     na, nb, nk = spec.na[0], spec.nb[0], spec.nk[0]
     sel_flights = [flights[i] for i in train0]
     if spec.searches:
-        try:
-            select_order = sysid.select_order
-        except AttributeError as exc:
+        if not hasattr(sysid, "select_order"):
             out["notes"] = [
-                f"sysid.select_order is not in this build ({exc}); "
-                f"the first candidate orders were used"
+                "sysid.select_order is not in this build; the first candidate orders were used"
             ]
         else:
             with clock.stage("identify: order selection"):
-                table = select_order(
-                    sel_flights, na=list(spec.na), nb=list(spec.nb), nk=list(spec.nk)
+                sel = sysid.select_order(
+                    sel_flights,
+                    na=list(spec.na),
+                    nb=list(spec.nb),
+                    nk=list(spec.nk),
+                    criterion=spec.criterion,
+                    progress=False,
                 )
+            table = getattr(sel, "table", sel)
+            out["order_selection"] = sel
             out["order_table"] = table
-            na, nb, nk = _best_orders(table, spec.criterion, (na, nb, nk))
+            if hasattr(sel, "order"):
+                na, nb, nk = sel.order
+            else:
+                na, nb, nk = _best_orders(table, spec.criterion, (na, nb, nk))
     out["orders"] = {"na": int(na), "nb": int(nb), "nk": int(nk)}
     models = []
     with clock.stage("identify: fit"):

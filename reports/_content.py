@@ -534,7 +534,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         mdl = ds.model
         if ds.status != "ok" or mdl.get("status") != "ok":
             why = ds.reason if ds.status != "ok" else mdl.get("reason")
-            sub.text(f"Not available in this build: {why}.")
+            sub.text(f"Not available: {why}.")
             continue
         o = mdl["orders"]
         facts = pd.DataFrame(
@@ -555,7 +555,12 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         sub.table(facts, f"Chosen healthy model of {ds.name}")
         table = mdl.get("order_table")
         if table is not None and len(table):
-            _try_figure(sub, f"Order selection for {ds.name}", "plot_order_selection", table)
+            _try_figure(
+                sub,
+                f"Order selection for {ds.name}",
+                "plot_order_selection",
+                mdl.get("order_selection", table),
+            )
             crit = ds.spec.model.criterion
             t = table.reset_index() if crit not in table.columns else table
             top = t.sort_values(crit).head(8) if crit in t.columns else t.head(8)

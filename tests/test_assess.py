@@ -253,3 +253,16 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
         A.atomic_write(target, b"new")
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]
+
+
+def test_rates_agree_with_detect_metrics():
+    """Cross-check with the detect layer's own counting (an independent implementation)."""
+    metrics = pytest.importorskip("detect.metrics")
+    rng = np.random.default_rng(11)
+    tl, flights = _timeline(rng)
+    m, _ = A.decision_metrics(tl, flights)
+    ref = metrics.detection_metrics(tl["decision"].tolist(), tl["truth"].tolist())
+    assert m["false_alarm"] == pytest.approx(ref.false_alarms)
+    assert m["missed"] == pytest.approx(ref.missed_faults)
+    assert (m["false_alarm_lo"], m["false_alarm_hi"]) == pytest.approx(ref.false_alarms_ci)
+    assert m["accuracy"] == pytest.approx(ref.accuracy)
