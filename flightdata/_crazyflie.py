@@ -146,6 +146,8 @@ class UsdLog:
         False when decoding stopped early (truncated record or unknown event id).
     stop_offset : int
         Byte offset where decoding stopped (the CRC offset when complete).
+    problems : list of str
+        What stopped decoding early, with byte offsets (empty when complete).
     """
 
     version: int

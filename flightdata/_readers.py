@@ -153,8 +153,17 @@ def read_log(
 
     Examples
     --------
-    >>> from flightdata import read_log  # doctest: +SKIP
-    >>> f = read_log("../shared/data/crazypad/normal/E8_log00.bin", label="healthy")
+    >>> import tempfile, pathlib
+    >>> import numpy as np
+    >>> from flightdata import Flight, read_log, write_csv
+    >>> t = np.arange(0, 1, 0.01)
+    >>> f = Flight(t, np.sin(t)[:, None], np.ones((100, 1)), y_names=["p"], u_names=["m1"])
+    >>> path = write_csv(f, pathlib.Path(tempfile.mkdtemp()) / "flight.csv")
+    >>> g = read_log(path, label="healthy")
+    >>> g.label, g.y_names, g.u_names, bool((g.y == f.y).all())
+    ('healthy', ['p'], ['m1'], True)
+    >>> read_log(path, y={"p": "roll_rate"}).y_names  # a foreign-CSV style column mapping
+    ['roll_rate']
     """
     path = Path(path)
     fmt = sniff_format(path)
