@@ -22,13 +22,14 @@ import csv
 import os
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import torch
 
 from detect import BPDetector, WaveletLSTMDetector
-from flightdata import HEALTHY, Flight, read_log
+from flightdata import HEALTHY, ConvergenceWarning, Flight, read_log
 
 torch.set_num_threads(1)
 
@@ -190,7 +191,7 @@ def _as_fault(f: Flight) -> Flight:
     return f if f.label == HEALTHY else f.replace(label="fault")
 
 
-def _lofo(data, window_s: float, step_s: float, task: str, lstm_kw: dict):
+def _lofo(data, window_s: float, step_s: float, task: str, lstm_kw: dict, model: str = "LSTM"):
     """Leave-one-flight-out truth/pred over all logs for one task."""
     truth, pred = [], []
     for k in range(len(data)):
@@ -199,9 +200,12 @@ def _lofo(data, window_s: float, step_s: float, task: str, lstm_kw: dict):
         if task == "detection":
             train = [_as_fault(f) for f in train]
             test = [_as_fault(f) for f in test]
-        det = WaveletLSTMDetector(
-            axes=("x", "y", "z"), seed=0, window_s=window_s, step_s=step_s, **lstm_kw
-        )
+        if model == "LSTM":
+            det = WaveletLSTMDetector(
+                axes=("x", "y", "z"), seed=0, window_s=window_s, step_s=step_s, **lstm_kw
+            )
+        else:
+            det = BPDetector(axes=("x", "y", "z"), seed=0, window_s=window_s, step_s=step_s)
         det.fit([f for f in train if f.label == HEALTHY], [f for f in train if f.label != HEALTHY])
         t, p = _decide_all(det, test, window_s, step_s)
         truth.append(t)
@@ -230,7 +234,7 @@ filter, folded (aliased) to |f - k 100 Hz|, at a frequency that moves with rotor
 So the features here mostly measure low-frequency control activity (how hard the
 attitude loop works around an asymmetric rotor), not the blade vibration the paper's
 200 Hz gyro records; expect weak identification of mild damage.""")
-    lengths = [1.0] if quick else [0.6, 1.0, 2.0]
+    lengths = [1.0] if quick else [0.6, 1.0, 2.0, 4.0]
     lstm_kw = dict(max_epochs=150, patience=20)
     step_s = 0.5
     summary = []
@@ -249,6 +253,16 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
             )
             for c, r in rec.items():
                 print(f"    recall {c:<14} {100 * r:5.1f} %  ({int(np.sum(truth == c))} windows)")
+    for task in ("detection", "identification"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            truth, pred = _lofo(data, 1.0, step_s, task, {}, model="BP")
+        rec = _recalls(truth, pred)
+        print(
+            f"\nBP baseline, {task}, 1 s windows: accuracy "
+            f"{100 * float(np.mean(truth == pred)):.1f} %, balanced accuracy "
+            f"{100 * float(np.mean(list(rec.values()))):.1f} %"
+        )
     print("\nwindow length vs balanced accuracy (LSTM, x+y+z):")
     for task in ("detection", "identification"):
         best = max((s for s in summary if s[0] == task), key=lambda s: s[3])
