@@ -141,3 +141,25 @@ def test_bad_input(toy_flights, fitted_lstm):
     unlabelled = healthy[0].replace(label=None)
     with pytest.raises(DetectionError, match="has no label"):
         BPDetector().fit([unlabelled], faulty)
+
+
+@pytest.mark.realdata
+def test_end_to_end_on_real_crazypad_logs(shared_data):
+    from flightdata import read_log
+
+    def segments(rel: str, label: str) -> list[Flight]:
+        f = read_log(shared_data / "crazypad" / rel)
+        return [s.resample(100.0).replace(label=label) for s in f.airborne_segments()]
+
+    healthy = segments("normal/E8_log00.bin", HEALTHY)
+    faulty = segments("cut_m3_3mm/E8_log00.bin", "cut_m3_3mm")
+    det = BPDetector(max_epochs=300).fit(healthy, faulty)
+    assert det.fs_ == 100.0 and det.window_length_ == 100
+    test = segments("cut_m3_3mm/E8_log01.bin", "cut_m3_3mm")[0]
+    w = test.window_array(1.0)
+    ds = det.decide_batch(w)
+    assert len(ds) == len(w) >= 5
+    assert {d.label for d in ds} <= set(det.classes_)
+    # a detector trained at 100 Hz refuses windows at another rate
+    with pytest.raises(DetectionError, match="at the training rate"):
+        det.decide_batch(test.resample(200.0).window_array(0.5))
