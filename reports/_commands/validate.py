@@ -1,0 +1,93 @@
+"""``fdi validate MODEL.json LOG...``: residual whiteness and input-correlation checks."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from flightdata._errors import ConfigError
+
+from .identify import load_flights, save_figure, scenario_flights
+
+__all__ = ["HELP", "EXAMPLE", "add_arguments", "run"]
+
+HELP = (
+    "Validate a saved VARX model on flights not used for estimation "
+    "(exit 0: all pass, 1: a flight fails)."
+)
+EXAMPLE = """\
+fdi validate healthy.json ../shared/data/ardupilot-quad-props/hover/good_2.bin
+fdi validate mambo.json --scenario mambo --quick
+fdi validate healthy.json flight.bin --strict --max-lag 20 --plot corr.png"""
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    """Add the ``validate`` arguments to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        The sub-command's parser.
+    """
+    parser.add_argument("model", metavar="MODEL", help="model file written by fdi identify")
+    parser.add_argument("logs", nargs="*", metavar="LOG", help="validation flight log(s)")
+    parser.add_argument("--scenario", help="validate on a simulated scenario's test flights")
+    parser.add_argument("--seed", type=int, default=1, help="scenario seed (default 1)")
+    parser.add_argument("--quick", action="store_true", help="the scenario's small version")
+    parser.add_argument("--max-lag", type=int, default=20, help="lags L (default 20)")
+    parser.add_argument("--alpha", type=float, default=0.05, help="significance (default 0.05)")
+    parser.add_argument(
+        "--require",
+        default="variance",
+        help="comma-separated checks deciding the verdict among band, input_band, "
+        "input_test, ljung_box, portmanteau, variance (default variance)",
+    )
+    parser.add_argument(
+        "--strict", action="store_true", help="the paper's criterion: --require band,input_band"
+    )
+    parser.add_argument("--pool", action="store_true", help="one verdict over all flights")
+    parser.add_argument("--whole", action="store_true", help="no airborne trimming")
+    parser.add_argument("--plot", help="correlation figure (default MODEL_correlation.png)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``fdi validate``; returns 0 when every verdict passes, 1 otherwise."""
+    import math
+
+    from reports.figures import plot_correlation_matrix
+    from sysid import VARX, validate
+
+    if bool(args.logs) == bool(args.scenario):
+        raise ConfigError("fdi validate needs either LOG files or --scenario NAME (not both)")
+    model = VARX.load(args.model)
+    fs = None if math.isnan(model.fs_) else model.fs_
+    if args.scenario:
+        flights = scenario_flights(args.scenario, args.seed, args.quick, "test")
+        if fs is not None and any(abs(f.fs - fs) > 1e-6 * fs for f in flights):
+            flights = [f.resample(fs) for f in flights]
+    else:
+        flights = load_flights(args.logs, fs=fs, airborne=not args.whole)
+    require = (
+        ("band", "input_band")
+        if args.strict
+        else tuple(r.strip() for r in args.require.split(",") if r.strip())
+    )
+    groups = [flights] if args.pool else [[f] for f in flights]
+    results = []
+    for g in groups:
+        r = validate(model, g, max_lag=args.max_lag, alpha=args.alpha, require=require)
+        name = "pooled" if args.pool else g[0].name
+        label = "" if args.pool or g[0].label is None else f" [{g[0].label}]"
+        print(f"== {name}{label}")
+        print(r.summary())
+        results.append(r)
+    n_pass = sum(r.passed for r in results)
+    print(f"verdict: {n_pass} of {len(results)} pass")
+    plot = (
+        Path(args.plot)
+        if args.plot
+        else Path(args.model).with_name(Path(args.model).stem + "_correlation.png")
+    )
+    save_figure(plot_correlation_matrix(results[0]), plot)
+    print(f"saved {plot} ({'pooled' if args.pool else groups[0][0].name})")
+    return 0 if n_pass == len(results) else 1
