@@ -271,7 +271,7 @@ class SPRTDetector(SequentialResidualDetector):
             for w in self._calibration(healthy_flights):
                 self.reset()
                 maxima.extend(_run_maxima(np.concatenate(self._stream(w)), self.lower_threshold_))
-            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner)
+            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit="test runs")
         self.reset()
         return self
 

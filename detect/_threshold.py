@@ -39,7 +39,9 @@ __all__ = [
 THRESHOLD_KINDS = ("empirical", "theoretical")
 
 
-def empirical_threshold(statistics: Any, alpha: float, *, owner: str = "") -> float:
+def empirical_threshold(
+    statistics: Any, alpha: float, *, owner: str = "", unit: str = "windows"
+) -> float:
     r"""The ``1 - alpha`` quantile of healthy calibration statistics.
 
     .. math:: T = s_{(k)}, \qquad k = \lceil (n + 1)(1 - \alpha) \rceil
@@ -55,6 +57,8 @@ def empirical_threshold(statistics: Any, alpha: float, *, owner: str = "") -> fl
         Target false-alarm probability per window, in (0, 1).
     owner : str, default=""
         Name of the calling detector, for messages.
+    unit : str, default="windows"
+        What one statistic is computed on (``"windows"``, ``"test runs"``), for messages.
 
     Returns
     -------
@@ -80,14 +84,14 @@ def empirical_threshold(statistics: Any, alpha: float, *, owner: str = "") -> fl
     if n == 0 or not np.isfinite(s).all():
         raise DetectionError(
             f"{where}the empirical threshold needs finite statistics on healthy calibration "
-            f"windows, got {n} value(s) with {int((~np.isfinite(s)).sum())} non-finite"
+            f"{unit}, got {n} value(s) with {int((~np.isfinite(s)).sum())} non-finite"
         )
     k = math.ceil((n + 1) * (1.0 - alpha))
     if k > n:
         need = math.ceil(1.0 / alpha) - 1
         raise DetectionError(
             f"{where}threshold='empirical' at alpha = {alpha} needs at least {need} healthy "
-            f"calibration windows, got {n}; pass more or longer healthy flights, a shorter "
+            f"calibration {unit}, got {n}; pass more or longer healthy flights, a shorter "
             "step_s, or a larger alpha"
         )
     return float(s[k - 1])

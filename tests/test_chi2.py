@@ -11,6 +11,7 @@ from scipy import stats
 from detect._chi2 import ChiSquareDetector
 from detect._threshold import empirical_threshold
 from flightdata import CalibrationWarning, DetectionError, NotFittedError
+from sysid import VARX
 
 ALPHA = 0.05
 
@@ -158,3 +159,90 @@ def test_bad_input(model):
     emp = ChiSquareDetector(model, threshold="empirical", window_s=0.5, step_s=0.05).fit([f])
     with pytest.raises(DetectionError, match="calibrated on windows of 100 samples"):
         emp.decide(f.slice_time(0, 0.999))
+
+
+# ---------------------------------------------------------------------------- simulator
+SEVERITIES = (0.005, 0.01, 0.1, 0.2)  # thrust loss of rotor 1
+
+
+@pytest.fixture(scope="module")
+def mambo_set():
+    """Simulated Mambo hovers: 8 calm healthy, 2 gusty healthy, one per thrust loss."""
+    from flightdata import RotorFault, Wind, simulate_batch
+
+    calm = Wind(mean_speed=0.5, turbulence=0.3)
+    gusty = Wind(
+        mean_speed=0.5,
+        turbulence=0.3,
+        gust_rate_per_min=30,
+        gust_amplitude=3.0,
+        gust_duration_s=1.0,
+    )
+    faults = [None] * 10 + [RotorFault(rotor=1, onset_s=6.0, thrust_loss=s) for s in SEVERITIES]
+    winds = [calm] * 8 + [gusty] * 2 + [calm] * len(SEVERITIES)
+    flights = simulate_batch("mambo", 14.0, 200.0, "hover", winds, faults, list(range(700, 714)))
+    flights = [f.slice_time(1.0, None) for f in flights]  # controller start-up
+    model = VARX(2, 2).fit(flights[:1])
+    return {
+        "model": model,
+        "calib": flights[1:5],
+        "test": flights[5:8],
+        "gusty": flights[8:10],
+        "faulty": dict(zip(SEVERITIES, flights[10:])),
+    }
+
+
+def fault_rate(det, flight, window_s=1.0):
+    from detect._monitor import monitor
+
+    tl = monitor(det, flight, window_s, window_s)
+    sel = tl.truth != "healthy" if (tl.truth != "healthy").any() else slice(None)
+    return float((tl.decision[sel] != "healthy").mean()), tl
+
+
+def test_empirical_threshold_on_simulated_hover(mambo_set):
+    s = mambo_set
+    det = ChiSquareDetector(s["model"], ALPHA, threshold="empirical", step_s=0.25).fit(s["calib"])
+    n_cal = det.calibration_statistics_.size
+    rates = [fault_rate(det, f) for f in s["test"]]
+    n = sum(len(tl) for _, tl in rates)
+    k = sum(r * len(tl) for r, tl in rates)
+    lo, hi = binomial_interval(n, ALPHA)
+    slack = 2.58 * np.sqrt(ALPHA * (1 - ALPHA) / n_cal)
+    assert lo - slack <= k / n <= hi + slack
+    # the theoretical chi2(N m) threshold is far off on the simulator's healthy flights
+    with pytest.warns(CalibrationWarning):
+        theo = ChiSquareDetector(s["model"], ALPHA).fit(s["calib"])
+    assert theo.healthy_false_alarm_ > hi + slack
+
+
+def test_power_rises_with_thrust_loss(mambo_set):
+    s = mambo_set
+    det = ChiSquareDetector(s["model"], ALPHA, threshold="empirical", window_s=0.25)
+    det.fit(s["calib"])
+    rates, medians = [], []
+    for sev in SEVERITIES:
+        r, tl = fault_rate(det, s["faulty"][sev], window_s=0.25)
+        rates.append(r)
+        medians.append(float(tl.statistic[tl.truth != "healthy"].median()))
+    # the simulated 10 % loss is already caught in (nearly) every window, so the rate
+    # saturates; the statistic keeps growing with the loss (about x5 from 10 to 20 %)
+    assert all(a <= b for a, b in zip(rates, rates[1:]))
+    assert rates[0] < rates[-1]
+    assert all(a < b for a, b in zip(medians, medians[1:]))
+    assert rates[-1] > 0.95
+
+
+def test_gusts_raise_false_alarms(mambo_set):
+    s = mambo_set
+    det = ChiSquareDetector(s["model"], ALPHA, threshold="empirical", step_s=0.25).fit(s["calib"])
+    calm = [fault_rate(det, f) for f in s["test"]]
+    gust = [fault_rate(det, f) for f in s["gusty"]]
+    n_c, k_c = sum(len(t) for _, t in calm), sum(r * len(t) for r, t in calm)
+    n_g, k_g = sum(len(t) for _, t in gust), sum(r * len(t) for r, t in gust)
+    # direction, with the 99 % Wilson intervals apart
+    from statsmodels.stats.proportion import proportion_confint
+
+    _, hi_calm = proportion_confint(round(k_c), n_c, alpha=0.01, method="wilson")
+    lo_gust, _ = proportion_confint(round(k_g), n_g, alpha=0.01, method="wilson")
+    assert lo_gust > hi_calm
