@@ -12,10 +12,14 @@ of a plain pymavlink loop (see ``benchmarks/bench_readers.py``).
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import io
+import os
 import re
+import sys
+import tempfile
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +85,34 @@ _MOTOR_FUNCTIONS = {**{33 + k: k + 1 for k in range(8)}, **{82 + k: k + 9 for k 
 _FIELD = re.compile(r"^([A-Za-z0-9_]+)(?:\[(\d+)\])?\.([A-Za-z0-9_]+)$")
 
 
+@contextlib.contextmanager
+def _quiet_c_output() -> Iterator[None]:
+    """Send file descriptors 1 and 2 to a scratch file while pymavlink's C indexer runs.
+
+    Its Cython indexer prints one ``bad header`` line per corrupt byte with C ``printf``,
+    which ``contextlib.redirect_stdout`` cannot catch. Corruption is reported instead by a
+    warning built from the message offsets (:meth:`DataFlashLog._skipped_regions`).
+    """
+    saved: list[tuple[int, int]] = []
+    with tempfile.TemporaryFile() as scratch:
+        try:
+            for fd in (1, 2):
+                with contextlib.suppress(Exception):
+                    (sys.stdout if fd == 1 else sys.stderr).flush()
+                saved.append((fd, os.dup(fd)))
+                os.dup2(scratch.fileno(), fd)
+        except OSError:
+            pass  # no real descriptors (embedded interpreter): leave output alone
+        try:
+            yield
+        finally:
+            with contextlib.suppress(Exception):
+                ctypes.CDLL(None).fflush(None)
+            for fd, copy in saved:
+                os.dup2(copy, fd)
+                os.close(copy)
+
+
 def _indexer_class() -> type:
     """pymavlink's binary reader without its clock set-up.
 
@@ -123,7 +155,11 @@ class DataFlashLog:
         self.buf = np.frombuffer(raw, dtype=np.uint8)
         err = io.StringIO()
         try:
-            with contextlib.redirect_stderr(err), contextlib.redirect_stdout(err):
+            with (
+                _quiet_c_output(),
+                contextlib.redirect_stderr(err),
+                contextlib.redirect_stdout(err),
+            ):
                 reader = _indexer_class()(self.source)
         except Exception as exc:  # pymavlink raises bare Exceptions on corrupt input
             raise FlightDataError(
@@ -142,6 +178,7 @@ class DataFlashLog:
             with contextlib.suppress(Exception):
                 reader.close()
         self.messages_on_stderr = [ln for ln in err.getvalue().splitlines() if ln.strip()]
+        self.skipped = self._skipped_regions()
         # A message cut by the end of the file (ArduPilot logs often end so).
         self.truncated_at_byte: int | None = None
         for name, offs in self.offsets.items():
@@ -153,6 +190,23 @@ class DataFlashLog:
                 f"DataFlash log {self.source!r} holds no message formats (FMT) in its "
                 f"{self.buf.size} bytes; the file is empty, truncated or not a DataFlash log"
             )
+
+    def _skipped_regions(self) -> list[tuple[int, int]]:
+        """``(offset, n_bytes)`` of every stretch the indexer skipped as corrupt.
+
+        Messages are back to back in a sound log, so each one starts where the previous one
+        ends; a gap between them is bytes that did not parse as a message.
+        """
+        known = [n for n in self.offsets if n in self.formats]
+        if not known:
+            return []
+        starts = np.concatenate([self.offsets[n] for n in known])
+        ends = np.concatenate([self.offsets[n] + self.formats[n].len for n in known])
+        order = np.argsort(starts, kind="stable")
+        starts, ends = starts[order], ends[order]
+        prev_end = np.concatenate([[0], ends[:-1]])
+        gap = starts - prev_end
+        return [(int(a), int(g)) for a, g in zip(prev_end[gap > 0], gap[gap > 0])]
 
     def names(self) -> list[str]:
         """Message types that occur in the log, sorted."""
@@ -448,16 +502,17 @@ def read_dataflash(
             break
     if log.truncated_at_byte is not None:
         meta["truncated_at_byte"] = log.truncated_at_byte
-    if any("bad header" in ln for ln in log.messages_on_stderr):
-        n_bad = sum("bad header" in ln for ln in log.messages_on_stderr)
-        first = next(ln for ln in log.messages_on_stderr if "bad header" in ln)
+    if log.skipped:
+        n_bad = sum(n for _, n in log.skipped)
         warnings.warn(
-            f"DataFlash log {source!r}: pymavlink skipped {n_bad} corrupt byte(s) ({first}); "
-            "the messages around them may be missing",
+            f"DataFlash log {source!r}: {n_bad} corrupt byte(s) in {len(log.skipped)} "
+            f"stretch(es) were skipped, the first at byte {log.skipped[0][0]}; the messages "
+            "there are missing, the rest of the log is read",
             FDIWarning,
             stacklevel=2,
         )
         meta["corrupt_bytes"] = n_bad
+        meta["corrupt_at_byte"] = log.skipped[0][0]
     return Flight(
         t[keep],
         Y[keep],

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flightdata import Flight, FlightDataError, read_log, write_csv, write_parquet
+from flightdata import FDIWarning, Flight, FlightDataError, read_log, write_csv, write_parquet
 from flightdata._readers import PRESETS, sniff_format
 
 # ------------------------------------------------------------- a tiny DataFlash encoder
@@ -117,6 +117,22 @@ def test_dataflash_cut_in_half_reads_shorter_and_says_where(df_file, tmp_path):
     assert 0 < f.meta["truncated_at_byte"] < cut
     assert f.n_samples < full.n_samples
     np.testing.assert_array_equal(f.y, full.y[: f.n_samples])
+
+
+def test_dataflash_corrupt_bytes_warn_with_offset_and_stay_quiet(df_file, tmp_path, capfd):
+    raw = bytearray(df_file.read_bytes())
+    full = read_log(df_file)
+    at = raw.find(b"\xa3\x95\x67", len(raw) // 2)  # a RATE message in the middle
+    raw[at : at + 40] = b"\x00" * 40
+    p = tmp_path / "corrupt.bin"
+    p.write_bytes(bytes(raw))
+    with pytest.warns(FDIWarning, match=r"corrupt byte\(s\).*first at byte \d+"):
+        f = read_log(p)
+    assert f.meta["corrupt_at_byte"] == at and f.meta["corrupt_bytes"] >= 40
+    # that RATE sample is lost, and at most one more whose RCOU partner was overwritten
+    assert 1 <= full.n_samples - f.n_samples <= 2
+    out, err = capfd.readouterr()
+    assert "bad header" not in out + err  # pymavlink's C indexer output is kept off
 
 
 def test_dataflash_cut_before_any_sample_raises(df_file, tmp_path):
