@@ -119,7 +119,13 @@ class UsdEvent:
     variables: list[tuple[str, str]]
 
     def record_dtype(self, version: int) -> np.dtype:
-        """Packed record dtype: ``id``, ``timestamp``, then the variables."""
+        """Packed record dtype: ``id``, ``timestamp``, then the variables.
+
+        Parameters
+        ----------
+        version : int
+            Format version: 1 has a uint32 millisecond timestamp, 2 a uint64 microsecond one.
+        """
         fields = [("id", "<u2"), ("timestamp", _STAMP[version][0])]
         fields += [(name, _TYPES[c]) for name, c in self.variables]
         return np.dtype(fields)
@@ -164,7 +170,18 @@ class UsdLog:
         return sorted(v for ev in self.events for v, _ in ev.variables)
 
     def event_of(self, variable: str) -> str:
-        """Name of the event type that holds ``variable``."""
+        """Name of the event type that holds ``variable``.
+
+        Parameters
+        ----------
+        variable : str
+            Full variable name, e.g. ``"controller.r_roll"``.
+
+        Raises
+        ------
+        KeyError
+            If no event type has it.
+        """
         for ev in self.events:
             if any(v == variable for v, _ in ev.variables):
                 return ev.name

@@ -213,11 +213,25 @@ class DataFlashLog:
         return sorted(n for n in self.offsets if n in self.formats)
 
     def columns(self, name: str) -> list[str]:
-        """Field names of message type ``name``."""
+        """Field names of message type ``name``.
+
+        Parameters
+        ----------
+        name : str
+            Message type, e.g. ``"RATE"``.
+        """
         return list(self.formats[name].columns)
 
     def unit(self, name: str, col: str) -> str:
-        """Unit of a field from FMTU/UNIT, or ``""``."""
+        """Unit of a field from FMTU/UNIT, or ``""``.
+
+        Parameters
+        ----------
+        name : str
+            Message type, e.g. ``"RATE"``.
+        col : str
+            Field name, e.g. ``"R"`` (unit ``"deg/s"``).
+        """
         f = self.formats[name]
         units = getattr(f, "units", None)
         if not units:
@@ -226,7 +240,13 @@ class DataFlashLog:
         return "" if i >= len(units) or units[i] is None else str(units[i])
 
     def dtype(self, name: str) -> np.dtype:
-        """Packed dtype of the message body (after the 3-byte header)."""
+        """Packed dtype of the message body (after the 3-byte header).
+
+        Parameters
+        ----------
+        name : str
+            Message type; its FMT format string gives one field per letter.
+        """
         f = self.formats[name]
         fields = []
         for col, c in zip(f.columns, f.format):
@@ -239,7 +259,14 @@ class DataFlashLog:
         return np.dtype(fields)
 
     def records(self, name: str) -> np.ndarray:
-        """All complete messages of type ``name`` as one structured array (no scaling)."""
+        """All complete messages of type ``name`` as one structured array (no scaling).
+
+        Parameters
+        ----------
+        name : str
+            Message type. Its messages are gathered with one fancy index at the offsets
+            from pymavlink's index; a message cut by the end of the file is left out.
+        """
         if name in self._cache:
             return self._cache[name]
         dt = self.dtype(name)
@@ -258,7 +285,23 @@ class DataFlashLog:
         return rec
 
     def field(self, name: str, col: str, instance: int | None = None) -> tuple[np.ndarray, ...]:
-        """``(time_s, values)`` of one field, scaled like pymavlink, for one instance."""
+        """``(time_s, values)`` of one field, scaled like pymavlink, for one instance.
+
+        Parameters
+        ----------
+        name : str
+            Message type.
+        col : str
+            Field name.
+        instance : int, optional
+            Instance number for message types with instances (default 0).
+
+        Returns
+        -------
+        (ndarray, ndarray)
+            ``TimeUS / 1e6`` in seconds since boot, and the values as float64 with the
+            format letter's multiplier applied (c/C/e/E: 0.01, L: 1e-7).
+        """
         rec = self.select_instance(name, instance)
         f = self.formats[name]
         c = f.format[f.columns.index(col)]
@@ -269,7 +312,13 @@ class DataFlashLog:
         return rec["TimeUS"].astype(np.float64) * 1e-6, x
 
     def instance_field(self, name: str) -> str | None:
-        """The field that numbers instances of ``name`` (e.g. ``I`` for IMU), if any."""
+        """The field that numbers instances of ``name`` (e.g. ``I`` for IMU), if any.
+
+        Parameters
+        ----------
+        name : str
+            Message type.
+        """
         f = self.formats[name]
         inst = getattr(f, "instance_field", None)
         if inst:
@@ -277,7 +326,15 @@ class DataFlashLog:
         return "I" if "I" in f.columns and f.format[f.columns.index("I")] == "B" else None
 
     def select_instance(self, name: str, instance: int | None) -> np.ndarray:
-        """Messages of ``name`` of one instance (default 0 when the type has instances)."""
+        """Messages of ``name`` of one instance (default 0 when the type has instances).
+
+        Parameters
+        ----------
+        name : str
+            Message type.
+        instance : int or None
+            Instance number; ignored for message types without instances.
+        """
         rec = self.records(name)
         inst = self.instance_field(name)
         if inst is None:
