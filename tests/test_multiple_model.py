@@ -119,3 +119,29 @@ def test_bad_input(bank):
         det.decide(f.slice_time(0, 0.01))
     with pytest.raises(DetectionError, match="outputs"):
         det.decide_batch(Windows.stack([f.select(y=["y0"])]))
+
+
+@pytest.mark.slow
+def test_identifies_the_faulty_rotor_of_the_hexacopter_scenario():
+    from flightdata import scenarios
+
+    flights = scenarios.hexacopter(seed=0, quick=True)  # 1 train + 1 test flight per class
+    train = [f for f in flights if f.meta["split"] == "train"]
+    test = [f for f in flights if f.meta["split"] == "test"]
+    healthy = [f for f in train if f.label == "healthy"]
+    model = VARX(2, 2, trend="c").fit(healthy)
+    det = MultipleModelDetector(model, 0.05, window_s=10.0)
+    det.fit(healthy, [f for f in train if f.label != "healthy"])
+    assert det.classes_ == ["healthy", "back", "front", "side"]
+    truth, decided = [], []
+    for f in test:
+        for d in det.decide_batch(f.window_array(10.0, 1.0)):
+            truth.append(f.label)
+            decided.append(d.label)
+    truth, decided = np.array(truth), np.array(decided)
+    faulty = truth != "healthy"
+    k, n = int(np.sum(truth[faulty] == decided[faulty])), int(faulty.sum())
+    lo, _ = proportion_confint(k, n, alpha=0.01, method="wilson")
+    # chance among the three rotors is 1/3; stated margin: the 99 % Wilson lower bound of
+    # the identification rate over the faulty test windows is at least 0.75
+    assert lo >= 0.75
