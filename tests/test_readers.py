@@ -9,6 +9,8 @@ import warnings
 import numpy as np
 import pandas as pd
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from flightdata import FDIWarning, Flight, FlightDataError, read_log, write_csv, write_parquet
 from flightdata._readers import PRESETS, sniff_format
@@ -227,6 +229,32 @@ def test_round_trip_is_exact(writer, tmp_path):
     _same(f, read_log(p))
     assert read_log(p, label="healthy").label == "healthy"
     assert [x.name for x in p.parent.iterdir()] == ["flight.dat"]  # no temp file left
+
+
+@settings(
+    max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(
+    n=st.integers(1, 40),
+    m=st.integers(1, 3),
+    k=st.integers(0, 3),
+    values=st.lists(st.floats(allow_nan=False, allow_infinity=False, width=64), min_size=1),
+    label=st.one_of(st.none(), st.text(min_size=1, max_size=10)),
+)
+def test_round_trip_property(tmp_path, n, m, k, values, label):
+    vals = np.resize(np.array(values, dtype=np.float64), n * (m + k))
+    t = np.cumsum(np.full(n, 0.013)) + 1e3
+    f = Flight(
+        t,
+        vals[: n * m].reshape(n, m),
+        vals[n * m :].reshape(n, k) if k else None,
+        y_names=[f"y,{i}" if i == 1 else f"y{i}" for i in range(m)],  # a comma in a name
+        label=label,
+        meta={"x": [1, "a"], "\u00e9": None},
+        fs=None if n > 1 else 50.0,
+    )
+    for writer, name in ((write_parquet, "f.parquet"), (write_csv, "f.csv")):
+        _same(f, read_log(writer(f, tmp_path / name)))
 
 
 def test_atomic_write_leaves_old_file_on_failure(tmp_path, monkeypatch):
