@@ -161,11 +161,17 @@ class Airframe:
         IMU; it shapes the vibration the gyro records.
     ctrl_hz : float
         Controller (and gyro sampling) rate, Hz.
+    outer_hz : float
+        Rate of the position / velocity loop, Hz.
+    gyro_lpf_hz : float
+        Cut-off of the controller's second-order gyro low-pass, Hz.
     u_kind : {"rotor_speed", "pwm"}
         What the log records as inputs: commanded rotor speed in rad/s, or PWM in
         microseconds through ``pwm_range``.
     pwm_range : tuple of 2 float
         PWM at ``w_min`` and at ``w_max``, us (linear map).
+    imu_hz : float
+        Raw IMU sample rate, Hz; the controller averages the raw samples of each tick.
     gyro_noise_density : float
         In-flight gyro white-noise density (sensor plus broadband vibration),
         rad/s/sqrt(Hz).
@@ -202,8 +208,11 @@ class Airframe:
     mode_hz: float = 150.0
     mode_damping: float = 0.05
     ctrl_hz: float = 200.0
+    outer_hz: float = 50.0
+    gyro_lpf_hz: float = 40.0
     u_kind: str = "rotor_speed"
     pwm_range: tuple[float, float] = (1100.0, 1900.0)
+    imu_hz: float = 1000.0
     gyro_noise_density: float = 1.0e-3
     gyro_bias_walk: float = 1.0e-5
     accel_noise_density: float = 4.0e-3
@@ -304,7 +313,7 @@ def _mambo() -> Airframe:
         blade_mass_kg=0.0004,
         mode_hz=180.0,
         ctrl_hz=200.0,
-        gyro_noise_density=1.0e-3,
+        gyro_noise_density=4.0e-4,
         gains=_gains_for(tau),
     )
 
@@ -332,9 +341,12 @@ def _ardrone() -> Airframe:
         rot_damping=tuple(j / 0.5 for j in J),
         rotor_height_m=0.02,
         blade_mass_kg=0.0025,
-        mode_hz=110.0,
+        # Choice: the AR.Drone navigation board sits on foam; its isolation mode (30 Hz)
+        # lies below the rotor frequency and attenuates the 1P vibration.
+        mode_hz=30.0,
+        mode_damping=0.1,
         ctrl_hz=200.0,
-        gyro_noise_density=1.0e-3,
+        gyro_noise_density=4.0e-4,
         gains=_gains_for(tau),
     )
 
@@ -368,8 +380,9 @@ def _hexa680() -> Airframe:
         # Choice: 250 Hz (ArduPilot runs 400 Hz) so that a 500 Hz integration grid holds
         # whole control periods; the log is decimated to 10 Hz anyway.
         ctrl_hz=250.0,
+        gyro_lpf_hz=20.0,
         u_kind="pwm",
-        gyro_noise_density=1.5e-3,
+        gyro_noise_density=6.0e-4,
         gains=_gains_for(tau),
     )
 

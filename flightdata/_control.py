@@ -11,6 +11,7 @@ IEEE RAM 19(3), 2012, sec. "Control").
 from __future__ import annotations
 
 import numpy as np
+from scipy import signal
 
 from ._airframes import Airframe, G
 from ._dynamics import euler_angles, rotation_matrices
@@ -55,22 +56,29 @@ class CascadedPID:
     Parameters
     ----------
     airframe : Airframe
-        Gains (``airframe.gains``), mass and inertia.
+        Gains (``airframe.gains``), mass, inertia and gyro filter cut-off.
     n_flights : int
         Number of flights B controlled in parallel.
     dt : float
-        Control period, s.
+        Control (rate-loop) period, s.
+    outer_every : int, default=1
+        Run the position / velocity loop once every ``outer_every`` ticks (ArduPilot runs
+        its position controller at 50-100 Hz, below the rate loop).
 
     Notes
     -----
-    Choice: the attitude and position come from a perfect estimator (the true state);
-    the rate loop uses the measured gyro (white noise and bias), as real autopilots do,
-    so sensor noise enters the rotor commands. Roll and pitch set-points come from the
+    Choice: the attitude and position come from a perfect estimator (the true state).
+    The rate loop uses the measured gyro (white noise and bias) after a second-order
+    Butterworth low-pass at ``airframe.gyro_lpf_hz`` (ArduPilot's ``INS_GYRO_FILTER``),
+    so gyro noise below the cut-off enters the rotor commands while the raw logged gyro
+    keeps its full-band noise and rotor vibration. Roll and pitch set-points come from the
     small-angle inversion of the horizontal acceleration set-point at the current yaw,
     limited to ``gains.max_tilt_rad``; integrators are clamped (anti-windup).
     """
 
-    def __init__(self, airframe: Airframe, n_flights: int, dt: float) -> None:
+    def __init__(
+        self, airframe: Airframe, n_flights: int, dt: float, *, outer_every: int = 1
+    ) -> None:
         g = airframe.gains
         c = lambda v: np.asarray(v, dtype=np.float64)[:, None]  # noqa: E731
         self.rate_kp, self.rate_ki, self.att_kp = c(g.rate_kp), c(g.rate_ki), c(g.att_kp)
@@ -79,13 +87,37 @@ class CascadedPID:
         self.mass = airframe.mass_kg
         self.J = airframe.J[:, None]
         self.dt = dt
+        self.outer_every = max(1, int(outer_every))
         self.mixer = Mixer(airframe)
-        self.i_rate = np.zeros((3, n_flights))
-        self.i_vel = np.zeros((3, n_flights))
-        # Integrator limits: rate integrator in rad/s (times ki: 1/s^2 -> moment / J).
-        self.i_rate_max = 0.5 * airframe.arm_m * airframe.mass_kg * G / airframe.J.min()
-        self.i_rate_max = self.i_rate_max / np.asarray(g.rate_ki)[:, None]
-        self.i_vel_max = 0.3 * G / np.asarray(g.vel_ki)[:, None]
+        B = n_flights
+        self.i_rate = np.zeros((3, B))
+        self.i_vel = np.zeros((3, B))
+        # integrator limits: the rate integrator may command up to half the moment of
+        # the weight on one arm; the velocity integrator up to 0.3 g
+        m_max = 0.5 * airframe.arm_m * airframe.mass_kg * G / airframe.J
+        self.i_rate_max = (m_max / np.asarray(g.rate_ki))[:, None]
+        self.i_vel_max = (0.3 * G / np.asarray(g.vel_ki))[:, None]
+        # gyro low-pass, direct form II transposed
+        b, a = signal.butter(2, airframe.gyro_lpf_hz, fs=1.0 / dt)
+        self.b, self.a = b, a
+        self.z1 = np.zeros((3, B))
+        self.z2 = np.zeros((3, B))
+        self.sp = np.zeros((3, B))  # roll, pitch set-points and collective thrust
+        self.sp[2] = airframe.mass_kg * G
+        self.tick = 0
+
+    def _outer(self, X: np.ndarray, R: np.ndarray, yaw: np.ndarray, pos_ref, vel_ff) -> None:
+        dt = self.dt * self.outer_every
+        # velocity set-point from the position error, then PI on velocity
+        e_v = vel_ff + self.pos_kp * (pos_ref - X[0:3]) - X[3:6]
+        self.i_vel = np.minimum(np.maximum(self.i_vel + e_v * dt, -self.i_vel_max), self.i_vel_max)
+        a_sp = self.vel_kp * e_v + self.vel_ki * self.i_vel
+        # tilt set-points: phi = (-s a_x + c a_y) / g, theta = -(c a_x + s a_y) / g
+        cy, sy = np.cos(yaw), np.sin(yaw)
+        tilt = np.stack([-sy * a_sp[0] + cy * a_sp[1], -(cy * a_sp[0] + sy * a_sp[1])]) / G
+        self.sp[:2] = np.clip(tilt, -self.max_tilt, self.max_tilt)
+        # collective thrust F = m (g - a_z) / cos(tilt)
+        self.sp[2] = self.mass * (G - a_sp[2]) / np.maximum(R[2, 2], 0.5)
 
     def step(
         self,
@@ -100,10 +132,10 @@ class CascadedPID:
 
         Parameters
         ----------
-        X : ndarray of shape (13 + 2 n, B)
-            True states (position, velocity, attitude are used).
+        X : ndarray of shape (13, B)
+            True rigid-body states (position, velocity and attitude are used).
         gyro : ndarray of shape (3, B)
-            Measured body rates, rad/s.
+            Measured body rates, rad/s (filtered here before use).
         pos_ref : ndarray of shape (3, 1) or (3, B)
             Position set-point, world NED, m.
         vel_ff : ndarray of shape (3, 1) or (3, B)
@@ -111,27 +143,25 @@ class CascadedPID:
         yaw_ref, yaw_rate_ff : float
             Heading set-point (rad) and its rate (rad/s).
         """
-        dt = self.dt
+        b, a = self.b, self.a
+        gf = b[0] * gyro + self.z1
+        self.z1 = b[1] * gyro - a[1] * gf + self.z2
+        self.z2 = b[2] * gyro - a[2] * gf
         R = rotation_matrices(X[6:10])
         eul = euler_angles(R)
-        # velocity set-point from the position error, then PI on velocity
-        v_sp = vel_ff + self.pos_kp * (pos_ref - X[0:3])
-        e_v = v_sp - X[3:6]
-        self.i_vel = np.clip(self.i_vel + e_v * dt, -self.i_vel_max, self.i_vel_max)
-        a_sp = self.vel_kp * e_v + self.vel_ki * self.i_vel
-        # tilt set-points: theta = -(c a_x + s a_y) / g, phi = (-s a_x + c a_y) / g
-        cy, sy = np.cos(eul[2]), np.sin(eul[2])
-        phi_sp = np.clip((-sy * a_sp[0] + cy * a_sp[1]) / G, -self.max_tilt, self.max_tilt)
-        theta_sp = np.clip(-(cy * a_sp[0] + sy * a_sp[1]) / G, -self.max_tilt, self.max_tilt)
-        # collective thrust F = m (g - a_z) / cos(tilt)
-        F = self.mass * (G - a_sp[2]) / np.maximum(R[2, 2], 0.5)
+        if self.tick % self.outer_every == 0:
+            self._outer(X, R, eul[2], pos_ref, vel_ff)
+        self.tick += 1
         # attitude P to rate set-points (yaw error wrapped to [-pi, pi))
-        e_yaw = (yaw_ref - eul[2] + np.pi) % (2.0 * np.pi) - np.pi
-        e_att = np.stack([phi_sp - eul[0], theta_sp - eul[1], e_yaw])
+        e_att = -eul
+        e_att[:2] += self.sp[:2]
+        e_att[2] = (e_att[2] + (yaw_ref + np.pi)) % (2.0 * np.pi) - np.pi
         rate_sp = self.att_kp * e_att
         rate_sp[2] += yaw_rate_ff
         # rate PI: M = J (kp e + ki int e)
-        e_r = rate_sp - gyro
-        self.i_rate = np.clip(self.i_rate + e_r * dt, -self.i_rate_max, self.i_rate_max)
+        e_r = rate_sp - gf
+        self.i_rate = np.minimum(
+            np.maximum(self.i_rate + e_r * self.dt, -self.i_rate_max), self.i_rate_max
+        )
         M = self.J * (self.rate_kp * e_r + self.rate_ki * self.i_rate)
-        return self.mixer(np.concatenate([F[None, :], M]))
+        return self.mixer(np.concatenate([self.sp[2:], M]))

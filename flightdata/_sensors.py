@@ -3,11 +3,12 @@
 Gyro (and accelerometer) samples are
 
 .. math:: \\tilde\\omega_k = \\omega(t_k) + b(t_k) + n_k + \\omega_{vib}(t_k),
-    \\qquad n_k \\sim N(0, N_g^2 f_s / 2), \\qquad b_{k+1} = b_k + N_b \\sqrt{\\Delta t}\\, w_k
+    \\qquad n_k \\sim N(0, N_g^2 f_{imu} / 2), \\qquad b_{k+1} = b_k + N_b \\sqrt{\\Delta t}\\, w_k
 
 with the noise density :math:`N_g` and bias random-walk density :math:`N_b` of the
 airframe (IEEE Std 952-1997 noise terms; the white noise band-limited to the Nyquist
-frequency of the sampling). The gyro is calibrated at arming, so the bias starts at 0.
+frequency of the raw IMU rate :math:`f_{imu}`, 1 kHz). The gyro is calibrated at arming,
+so the bias starts at 0.
 
 Rotor vibration is not integrated (rotor frequencies are hundreds of Hz). Instead the
 airframe's linear response to each rotor's static imbalance :math:`\\epsilon_i`
@@ -39,9 +40,19 @@ __all__ = ["imu_noise", "imbalance", "vibration", "decimate"]
 
 
 def imu_noise(
-    density: float, walk: float, n_samples: int, fs: float, rng: np.random.Generator
-) -> np.ndarray:
-    """White noise plus bias random walk on three axes, shape (n_samples, 3).
+    density: float,
+    walk: float,
+    n_samples: int,
+    fs: float,
+    rng: np.random.Generator,
+    *,
+    oversample: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """White noise plus bias random walk on three axes, as logged and as averaged.
+
+    The IMU samples at ``oversample * fs``; the logger keeps the last raw sample of each
+    period ``1 / fs`` and the controller the mean of the ``oversample`` raw samples (the
+    IMU FIFO averaging of ArduPilot and PX4). Both share the bias.
 
     Parameters
     ----------
@@ -50,16 +61,27 @@ def imu_noise(
     walk : float
         Bias random-walk density, units/s/sqrt(Hz).
     n_samples : int
-        Number of samples.
+        Number of periods.
     fs : float
-        Sample rate, Hz.
+        Rate of the periods (controller rate), Hz.
     rng : numpy.random.Generator
         Random source.
+    oversample : int, default=1
+        Raw IMU samples per period.
+
+    Returns
+    -------
+    logged, averaged : ndarray of shape (n_samples, 3)
+        Noise of the logged raw sample and of the controller's averaged sample.
     """
-    white = rng.standard_normal((n_samples, 3)) * (density * math.sqrt(fs / 2.0))
+    m = max(1, int(oversample))
+    sigma = density * math.sqrt(m * fs / 2.0)
+    last = rng.standard_normal((n_samples, 3)) * sigma
+    others = rng.standard_normal((n_samples, 3)) * (sigma * math.sqrt(m - 1))
     steps = rng.standard_normal((n_samples, 3)) * (walk / math.sqrt(fs))
     steps[0] = 0.0
-    return white + np.cumsum(steps, axis=0)
+    bias = np.cumsum(steps, axis=0)
+    return last + bias, (last + others) / m + bias
 
 
 def imbalance(

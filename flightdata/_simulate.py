@@ -21,7 +21,7 @@ import numpy as np
 
 from ._airframes import Airframe, get_airframe
 from ._control import CascadedPID
-from ._dynamics import Plant, hover_state, rk4_step
+from ._dynamics import Plant, hover_state
 from ._errors import SimulationError
 from ._faults import RotorFault, fault_arrays, fault_meta, fault_onset
 from ._flight import HEALTHY, Flight
@@ -262,7 +262,6 @@ def simulate_batch(
     ctrl_hz = dec * fs
     sub = max(1, int(math.ceil(integration_hz / ctrl_hz - 1e-9)))
     dtc = 1.0 / ctrl_hz
-    h = dtc / sub
     N = int(round(duration_s * fs))
     if N < 2:
         raise SimulationError(
@@ -277,13 +276,17 @@ def simulate_batch(
     wind_v = np.empty((K, 3, B))
     wind_w = np.empty((K, 3, B))
     gnoise = np.empty((K, 3, B))
+    gctrl = np.empty((K, 3, B))
+    over = max(1, int(round(af.imu_hz / ctrl_hz)))
     eps_base = np.empty((n, B), complex)
     eps_fault = np.empty((n, B), complex)
     for b, ss in enumerate(seqs):
         r_wind, r_gyro, r_vib, _r_accel = (np.random.default_rng(c) for c in _children(ss, 4))
         v, om = wind_field(winds[b], K, ctrl_hz, altitude_m, span, r_wind)
         wind_v[:, :, b], wind_w[:, :, b] = v, om
-        gnoise[:, :, b] = imu_noise(af.gyro_noise_density, af.gyro_bias_walk, K, ctrl_hz, r_gyro)
+        gnoise[:, :, b], gctrl[:, :, b] = imu_noise(
+            af.gyro_noise_density, af.gyro_bias_walk, K, ctrl_hz, r_gyro, oversample=over
+        )
         eps_base[:, b], eps_fault[:, b] = imbalance(af, fa.mass_loss[:, b], r_vib)
 
     pos_ref, vel_ff, yaw_ref, yaw_rate = _reference(
@@ -292,8 +295,8 @@ def simulate_batch(
 
     # ---- closed loop
     plant = Plant(af)
-    ctrl = CascadedPID(af, B, dtc)
-    X = hover_state(af, B, altitude_m)
+    ctrl = CascadedPID(af, B, dtc, outer_every=max(1, int(round(ctrl_hz / af.outer_hz))))
+    X, w, angle = hover_state(af, B, altitude_m)
     kT0 = np.full((n, B), af.k_thrust)
     kQ0 = np.full((n, B), af.k_torque)
     sf, kT, kQ = np.ones((n, B)), kT0, kQ0
@@ -315,16 +318,15 @@ def simulate_batch(
             sf = np.where(active, fa.speed_factor, 1.0)
             kT = kT0 * np.where(active, fa.kt_factor, 1.0)
             kQ = kQ0 * np.where(active, fa.kq_factor, 1.0)
-        gy = X[10:13] + gnoise[k]
-        wc = ctrl.step(X, gy, pos_ref[k][:, None], vel_ff[k][:, None], yaw_ref[k], yaw_rate[k])
-        Y[k] = gy
+        om = X[10:13]
+        wc = ctrl.step(
+            X, om + gctrl[k], pos_ref[k][:, None], vel_ff[k][:, None], yaw_ref[k], yaw_rate[k]
+        )
+        Y[k] = om + gnoise[k]
         U[k] = wc
-        W[k] = X[13 : 13 + n]
-        A[k] = X[13 + n :]
-        we = wc * sf
-        wv, ww = wind_v[k], wind_w[k]
-        for _ in range(sub):
-            X = rk4_step(plant, X, h, we, kT, kQ, wv, ww)
+        W[k] = w
+        A[k] = angle
+        X, w, angle = plant.advance(X, w, angle, wc * sf, kT, kQ, wind_v[k], wind_w[k], dtc, sub)
         if bar is not None and (k + 1) % 1000 == 0:
             bar.update(1000)
     if bar is not None:

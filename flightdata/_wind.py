@@ -22,6 +22,7 @@ white noise of variance :math:`\\pi / \\Delta t` (unit one-sided spectral densit
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -111,8 +112,15 @@ def dryden_scales(altitude_m: float, sigma_u: float) -> tuple[float, float, floa
     return L_u, L_u, L_w, sigma_u * base**0.4
 
 
+@functools.lru_cache(maxsize=256)
+def _bilinear(
+    b: tuple[float, ...], a: tuple[float, ...], fs: float
+) -> tuple[np.ndarray, np.ndarray]:
+    return signal.bilinear(b, a, fs)
+
+
 def _filter(b: list[float], a: list[float], fs: float, x: np.ndarray) -> np.ndarray:
-    bz, az = signal.bilinear(b, a, fs)
+    bz, az = _bilinear(tuple(b), tuple(a), fs)
     return signal.lfilter(bz, az, x)
 
 
