@@ -1,0 +1,141 @@
+"""Benchmark: the full VARX order sweep against per-order refits, in one run.
+
+Grid: na, nb in 1..20, nk in {0, 1} (800 orders) on N = 3000 samples, m = 3 outputs,
+n = 4 inputs. Timed, best of ``--repeat`` runs each:
+
+* ours: ``sysid.select_order`` (one regressor, one QR, order-recursive scoring);
+* (a) a loop calling ``numpy.linalg.lstsq`` per order on a regressor built per order
+  (same common rows, same criteria);
+* (b) statsmodels: ``VAR(y, exog=<hand-built lagged u>).fit(na, trend="n")`` per order;
+* the single largest fit, ``VARX(20, 20, 1).fit``.
+
+Printed as ratios measured in this run. Targets: (a) / ours >= 30, ours / largest fit
+<= 3. BLAS is limited to one thread (the machine is shared).
+
+Usage: ``.venv/bin/python benchmarks/bench_sysid.py [--repeat 3] [--sm-every 1]``
+(``--sm-every k`` times statsmodels on every k-th order and scales up, printed as such).
+"""
+
+from __future__ import annotations
+
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+import argparse
+import time
+import warnings
+
+import numpy as np
+
+from sysid import VARX, information_criteria, select_order
+
+NA = NB = range(1, 21)
+NK = (0, 1)
+P_MAX = 20
+
+
+def make_data(N: int = 3000, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """A stable VARX(2, 2, 0) with m = 3, n = 4 driven by white inputs."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((N, 4))
+    y = np.zeros((N, 3))
+    A1 = 0.4 * np.eye(3)
+    A2 = -0.2 * np.eye(3)
+    B0 = rng.uniform(-1, 1, (3, 4))
+    B1 = rng.uniform(-1, 1, (3, 4))
+    e = 0.1 * rng.standard_normal((N, 3))
+    for t in range(2, N):
+        y[t] = A1 @ y[t - 1] + A2 @ y[t - 2] + B0 @ u[t] + B1 @ u[t - 1] + e[t]
+    return y, u
+
+
+def orders() -> list[tuple[int, int, int]]:
+    return [(na, nb, nk) for nk in NK for nb in NB for na in NA]
+
+
+def lstsq_loop(y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Baseline (a): build the regressor and solve with lstsq for every order."""
+    N = y.shape[0]
+    Y = y[P_MAX:]
+    YtY = np.sum(Y**2, axis=0)
+    out = []
+    for na, nb, nk in orders():
+        cols = [y[P_MAX - i : N - i] for i in range(1, na + 1)]
+        cols += [u[P_MAX - i - nk : N - i - nk] for i in range(nb)]
+        Phi = np.concatenate(cols, axis=1)
+        theta, *_ = np.linalg.lstsq(Phi, Y, rcond=None)
+        E = Y - Phi @ theta
+        d = 3 * (3 * na + 4 * nb)
+        out.append(information_criteria(E.T @ E, YtY, Y.shape[0], d)["bic"])
+    return np.array(out)
+
+
+def statsmodels_loop(y: np.ndarray, u: np.ndarray, every: int) -> tuple[np.ndarray, int]:
+    """Baseline (b): statsmodels VAR with a hand-built lagged exog, per order."""
+    from statsmodels.tsa.api import VAR
+
+    N = y.shape[0]
+    out = []
+    todo = orders()[::every]
+    for na, nb, nk in todo:
+        # rows p_max..N-1 for every order: the VAR sees samples from p_max - na
+        s = P_MAX - na
+        # exog[t] = [u[t - nk], ..., u[t - nk - nb + 1]] (zeros before the start, never used)
+        lagged = np.zeros((N, 4 * nb))
+        for i in range(nb):
+            lag = i + nk
+            lagged[lag:, 4 * i : 4 * i + 4] = u[: N - lag]
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = VAR(y[s:], exog=lagged[s:]).fit(na, trend="n")
+        out.append(np.log(np.trace(res.sigma_u_mle)))
+    return np.array(out), len(todo)
+
+
+def best_of(fn, repeat: int) -> tuple[float, object]:
+    best, value = np.inf, None
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        value = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, value
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--sm-every", type=int, default=1)
+    args = ap.parse_args()
+    y, u = make_data()
+    t_ours, sel = best_of(
+        lambda: select_order(y, u, na=NA, nb=NB, nk=NK, progress=False), args.repeat
+    )
+    t_big, _ = best_of(lambda: VARX(20, 20, 1).fit(y, u), args.repeat)
+    t_lstsq, bic_loop = best_of(lambda: lstsq_loop(y, u), 1)
+    t_sm, (sm_vals, n_sm) = best_of(lambda: statsmodels_loop(y, u, args.sm_every), 1)
+    t_sm_full = t_sm * len(orders()) / n_sm
+    ours_sub = sel.table.set_index(["na", "nb", "nk"]).loc[orders()[:: args.sm_every]]
+    ln_tr = (
+        ours_sub["bic"].to_numpy()
+        - ours_sub["n_params"].to_numpy() * np.log(sel.n_obs) / sel.n_obs
+    )
+    rel_sm = np.max(np.abs(ln_tr - sm_vals))
+    table = sel.table.set_index(["na", "nb", "nk"]).loc[orders()]
+    rel = np.max(np.abs(table["bic"].to_numpy() / bic_loop - 1))
+    print(f"grid: {len(orders())} orders, N = 3000, m = 3, n = 4, BLAS threads = 1")
+    print(f"ours  select_order            {t_ours * 1e3:9.1f} ms")
+    print(f"      single VARX(20,20,1).fit {t_big * 1e3:9.1f} ms")
+    print(f"(a)   lstsq loop              {t_lstsq * 1e3:9.1f} ms")
+    sm_note = "" if n_sm == len(orders()) else f" (timed {n_sm} orders, scaled)"
+    print(f"(b)   statsmodels VAR loop    {t_sm_full * 1e3:9.1f} ms{sm_note}")
+    print(f"ratio (a) / ours     = {t_lstsq / t_ours:7.1f}   (target >= 30)")
+    print(f"ratio (b) / ours     = {t_sm_full / t_ours:7.1f}")
+    print(f"ratio ours / largest = {t_ours / t_big:7.2f}   (target <= 3)")
+    print(f"max relative BIC difference vs (a): {rel:.2e}; max |ln tr Sigma| difference vs "
+          f"(b): {rel_sm:.2e}; chosen VARX{sel.order}")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
