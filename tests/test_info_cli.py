@@ -25,7 +25,7 @@ def parquet_log(tmp_path_factory):
         u_names=["m1", "m2", "m3", "m4"],
         y_units=["rad/s"] * 3,
         u_units=["us"] * 4,
-        meta={"airborne_threshold": 1400.0, "format": "parquet", "source": "sim"},
+        meta={"airborne_threshold": 1400.0, "format": "simulated", "source": "sim"},
     )
     return write_parquet(f, tmp_path_factory.mktemp("info") / "sim.parquet")
 

@@ -8,6 +8,7 @@ import math
 from typing import Any
 
 from flightdata import Flight, FlightDataError, read_log
+from flightdata._readers import sniff_format
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "describe"]
 
@@ -41,13 +42,15 @@ def _num(x: Any) -> Any:
     return x
 
 
-def describe(flight: Flight) -> dict[str, Any]:
+def describe(flight: Flight, file_format: str | None = None) -> dict[str, Any]:
     """A JSON-ready description of a flight as read from its log.
 
     Parameters
     ----------
     flight : Flight
         A flight from :func:`flightdata.read_log`.
+    file_format : str, optional
+        The log's format as detected from its content; default ``meta["format"]``.
 
     Returns
     -------
@@ -78,7 +81,7 @@ def describe(flight: Flight) -> dict[str, Any]:
             "airborne_threshold", "motor_channels", "rc_range", "sys_name", "ver_hw")  # fmt: skip
     return {
         "file": flight.meta.get("source", flight.name),
-        "format": flight.meta.get("format", ""),
+        "format": file_format or flight.meta.get("format", ""),
         "samples": flight.n_samples,
         "t_first_s": round(float(flight.t[0]), 6),
         "duration_s": round(flight.duration_s, 3),
@@ -135,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
     int
         0.
     """
-    out = [describe(read_log(p, preset=args.preset)) for p in args.logs]
+    out = [describe(read_log(p, preset=args.preset), sniff_format(p)) for p in args.logs]
     if args.json:
         print(json.dumps(out, indent=2, default=str))
     else:
