@@ -67,3 +67,63 @@ def test_bad_input(model, faulty):
         monitor(det, faulty.slice_time(0, 0.5), window_s=1.0)
     with pytest.raises(DetectionError, match="step_s"):
         monitor(det, faulty, step_s=-1)
+
+
+# ---------------------------------------------------------------------------- fdi monitor
+@pytest.fixture(scope="module")
+def cli_files(tmp_path_factory):
+    from flightdata import write_csv
+    from sysid import VARX
+
+    d = tmp_path_factory.mktemp("monitor")
+    healthy = simulate_flight(20.0, 100.0, seed=610)
+    VARX(2, 2).fit(healthy).save(d / "healthy.json")
+    write_csv(simulate_flight(20.0, 100.0, seed=611), d / "calib.csv")
+    write_csv(
+        simulate_flight(20.0, 100.0, seed=612, noise_scale=1.5, onset_s=10.0, label="rotor1"),
+        d / "faulty.csv",
+    )
+    return d
+
+
+@pytest.mark.parametrize("detector", ["chi2", "chi2-mean", "sprt", "cusum", "kalman"])
+def test_cli_monitor_writes_the_timeline(cli_files, detector, capsys):
+    import pandas as pd
+
+    from reports._cli import main
+
+    out = cli_files / f"{detector}.csv"
+    code = main(
+        [
+            "monitor",
+            str(cli_files / "healthy.json"),
+            str(cli_files / "faulty.csv"),
+            "--detector",
+            detector,
+            "--whole",
+            "--out",
+            str(out),
+        ]
+    )
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "windows" in text and "missed faults" in text
+    tl = pd.read_csv(out)
+    assert tuple(tl.columns) == TIMELINE_COLUMNS
+    assert len(tl) == 20
+    assert list(tl.truth) == ["healthy"] * 10 + ["rotor1"] * 10
+    if detector != "chi2-mean":  # a variance fault: the mean test is not built for it
+        assert (tl.decision[10:] != "healthy").mean() > 0.8
+
+
+def test_cli_monitor_empirical_and_errors(cli_files, capsys):
+    from reports._cli import main
+
+    args = ["monitor", str(cli_files / "healthy.json"), str(cli_files / "faulty.csv"), "--whole"]
+    assert main([*args, "--calibrate", str(cli_files / "calib.csv"), "--step", "0.5"]) == 0
+    assert "empirical from 1 healthy log" in capsys.readouterr().out
+    assert main([*args, "--alpha", "1.5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "alpha" in err
+    assert main([*args, "--window", "0.01"]) == 2
+    assert "max_lag_" in capsys.readouterr().err
