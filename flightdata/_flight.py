@@ -467,10 +467,16 @@ class Flight:
         return [self.label if te >= onset else HEALTHY for te in t_end]
 
     def windows(self, length_s: float = 1.0, step_s: float | None = None) -> Iterator[Flight]:
-        """Iterate over full windows as :class:`Flight` objects (see :meth:`window_array`)."""
+        """Iterate over full windows as :class:`Flight` objects (see :meth:`window_array`).
+
+        Each window's ``label`` is its truth, as in :meth:`window_array`: with
+        ``meta["fault_onset_s"]`` set, windows ending before the onset are ``"healthy"``.
+        """
         L, S = self._window_geometry(length_s, step_s)
         for i0 in range(0, self.n_samples - L + 1, S):
-            yield self._take(slice(i0, i0 + L))
+            w = self._take(slice(i0, i0 + L))
+            (truth,) = self._window_truth(w.t[-1:])
+            yield w if truth == w.label else w.replace(label=truth)
 
     # ------------------------------------------------------------------ pandas
     def to_pandas(self) -> pd.DataFrame:

@@ -178,6 +178,8 @@ def test_window_array_shapes_content_and_truth():
     assert w.labels == [HEALTHY if te < 1.0 else "rotor1" for te in w.t_end]
     assert w.labels.count(HEALTHY) == 3
     assert [x.n_samples for x in f.windows(0.5, 0.25)] == [L] * 9
+    # iterating gives the same per-window truth as the array form
+    assert [x.label for x in f.windows(0.5, 0.25)] == w.labels == [x.label for x in w]
 
 
 def test_windows_require_uniform_sampling_and_a_sample():
