@@ -71,6 +71,12 @@ def _recalls(truth: np.ndarray, pred: np.ndarray) -> dict[str, float]:
 
 
 # ---------------------------------------------------------------------------- part 1
+def _count(flights: list[Flight]) -> dict[str, int]:
+    """One-second windows per class (per-window truth)."""
+    by = _windows_by_class(flights, 1.0)
+    return {c: len(by.get(c, [])) for c in PAPER_TRAIN}
+
+
 def _subsample(flights: list[Flight], counts: dict[str, int], seed: int) -> list[Flight]:
     """Flights cut to the windows of the paper's split: ``counts[c]`` 1 s windows of c.
 
@@ -119,23 +125,57 @@ def part_sim(seed: int = 0) -> None:
     print("Part 1. Simulated ardrone scenario, the paper's split")
     print("=" * 78)
     t0 = time.perf_counter()
-    flights = scenarios.ardrone(seed=seed)
+    flights = [f.airborne() for f in scenarios.ardrone(seed=seed)]
     splits = {str(f.meta.get("split")) for f in flights}
     if {"train", "test"} <= splits:
-        train_f = [f for f in flights if f.meta.get("split") == "train"]
-        test_f = [f for f in flights if f.meta.get("split") == "test"]
+        train = [f for f in flights if f.meta.get("split") == "train"]
+        test = [f for f in flights if f.meta.get("split") == "test"]
     else:
         half = len(flights) // 2
-        train_f, test_f = flights[:half], flights[half:]
-    train = _subsample(train_f, PAPER_TRAIN, seed)
-    test = _subsample(test_f, PAPER_TEST, seed + 1)
-    n_tr = {c: sum(len(f.window_array(1.0)) for f in train if f.label == c) for c in PAPER_TRAIN}
-    n_te = {c: sum(len(f.window_array(1.0)) for f in test if f.label == c) for c in PAPER_TEST}
+        train, test = flights[:half], flights[half:]
+    # cut to the paper's window counts when the scenario gives more
+    if _count(train) != PAPER_TRAIN:
+        train = _subsample(train, PAPER_TRAIN, seed)
+    if _count(test) != PAPER_TEST:
+        test = _subsample(test, PAPER_TEST, seed + 1)
+    n_tr, n_te = _count(train), _count(test)
     print(
         f"scenarios.ardrone(seed={seed}): {len(flights)} flights, "
         f"{time.perf_counter() - t0:.1f} s to simulate"
     )
     print(f"train windows {n_tr}; test windows {n_te}")
+    rows = _fusion_table(train, test, seed)
+    print(
+        f"\n{'method':<12} {'ours %':>7} {'paper %':>8}   recall healthy/broken5/broken15"
+        f"   fit+test s"
+    )
+    for name, acc, rec, secs in rows:
+        r = "/".join(f"{100 * rec.get(c, np.nan):.0f}" for c in PAPER_TEST)
+        print(f"{name:<12} {acc:7.2f} {PAPER_ACC[name]:8.2f}   {r:<30} {secs:8.1f}")
+    lstm3 = rows[2][1]
+    bp = rows[3][1]
+    verdict = "yes" if lstm3 > bp else ("tie" if lstm3 == bp else "NO")
+    print(
+        f"\nLSTM x+y+z >= 96 %: {'yes' if lstm3 >= 96 else 'NO'} ({lstm3:.2f} %); "
+        f"beats BP: {verdict} ({lstm3:.2f} vs {bp:.2f} %)"
+    )
+    print(
+        "\nStress test (not in the paper): white noise of standard deviation sigma added to"
+        "\nevery gyro sample of the same flights (train and test, seed 123), same models:"
+    )
+    print(f"{'sigma rad/s':<12}" + "".join(f"{name:>12}" for name, *_ in rows))
+    for sigma in (0.1, 0.2):
+        rng = np.random.default_rng(123)
+        noisy = [
+            [f.replace(y=f.y + sigma * rng.standard_normal(f.y.shape)) for f in part]
+            for part in (train, test)
+        ]
+        accs = [acc for _, acc, _, _ in _fusion_table(noisy[0], noisy[1], seed)]
+        print(f"{sigma:<12g}" + "".join(f"{a:12.2f}" for a in accs))
+
+
+def _fusion_table(train: list[Flight], test: list[Flight], seed: int) -> list[tuple]:
+    """(name, accuracy %, recalls, seconds) of LSTM x, x+y, x+y+z and BP x+y+z."""
     healthy = [f for f in train if f.label == HEALTHY]
     faulty = [f for f in train if f.label != HEALTHY]
     rows = []
@@ -146,23 +186,13 @@ def part_sim(seed: int = 0) -> None:
         ("BP x+y+z", BPDetector(axes=("x", "y", "z"), seed=seed)),
     ):
         t1 = time.perf_counter()
-        det.fit(healthy, faulty)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ConvergenceWarning)
+            det.fit(healthy, faulty)
         truth, pred = _decide_all(det, test, 1.0, 1.0)
         acc = 100 * float(np.mean(truth == pred))
         rows.append((name, acc, _recalls(truth, pred), time.perf_counter() - t1))
-    print(
-        f"\n{'method':<12} {'ours %':>7} {'paper %':>8}   recall healthy/broken5/broken15"
-        f"   fit+test s"
-    )
-    for name, acc, rec, secs in rows:
-        r = "/".join(f"{100 * rec.get(c, np.nan):.0f}" for c in PAPER_TEST)
-        print(f"{name:<12} {acc:7.2f} {PAPER_ACC[name]:8.2f}   {r:<30} {secs:8.1f}")
-    lstm3 = rows[2][1]
-    bp = rows[3][1]
-    print(
-        f"\nLSTM x+y+z >= 96 %: {'yes' if lstm3 >= 96 else 'NO'} ({lstm3:.2f} %); "
-        f"beats BP: {'yes' if lstm3 > bp else 'NO'} ({lstm3:.2f} vs {bp:.2f} %)"
-    )
+    return rows
 
 
 # ---------------------------------------------------------------------------- part 2
