@@ -450,9 +450,10 @@ def read_dataflash(
         ``airborne_trim_s = [5, 3]`` when the inputs are RCOU motor channels,
         ``motor_channels``, ``rc_range = [RC3_MIN, RC3_MAX]`` (normalise PWM as
         ``(PWM - RC3_MIN) / (RC3_MAX - RC3_MIN)``), ``params`` (frame, motor and RC
-        parameters), ``firmware``, ``frame``, ``board``, ``rates_hz`` per channel and
-        ``truncated_at_byte`` (offset of a message cut by the end of the file; ArduPilot
-        logs often end so when power is removed, so this is not an error).
+        parameters), ``firmware``, ``frame``, ``board``, ``rates_hz`` per channel,
+        ``dropped_unpaired``, ``pair_max_offset_s`` (largest RATE-to-RCOU time, nearest
+        pairing) and ``truncated_at_byte`` (offset of a message cut by the end of the
+        file; ArduPilot logs often end so when power is removed, so this is not an error).
 
     Raises
     ------
@@ -497,6 +498,7 @@ def read_dataflash(
     rates = {s: _median_rate(t) for s in y_specs}
     keep = np.ones(t.size, dtype=bool)
     U_cols = []
+    offsets: list[np.ndarray] = []
     for spec, (msg, inst, col) in zip(u_specs, us):
         tu, x = log.field(msg, col, inst)
         rates[spec] = _median_rate(tu)
@@ -518,6 +520,7 @@ def read_dataflash(
             pick = np.where(np.abs(t - tu[left]) <= np.abs(tu[right] - t), left, right)
             half = 0.5 / rates[y_specs[0]] if np.isfinite(rates[y_specs[0]]) else np.inf
             keep &= np.abs(tu[pick] - t) <= half
+            offsets.append(np.abs(tu[pick] - t))
             U_cols.append(x[pick])
         else:
             keep &= (t >= tu[0]) & (t <= tu[-1])
@@ -538,6 +541,9 @@ def read_dataflash(
         "params": {k: params[k] for k in _PARAMS_OF_INTEREST if k in params},
         "dropped_unpaired": int((~keep).sum()),
     }
+    if offsets and keep.any():
+        # largest time between an output sample and the input message paired with it
+        meta["pair_max_offset_s"] = float(max(o[keep].max() for o in offsets))
     motor_u = [s for s in u_specs if s in motors]
     if motor_u:
         meta["motor_channels"] = motor_u

@@ -72,6 +72,7 @@ def test_dataflash_pairs_nearest_rcou_and_drops_unpaired(df_file):
     np.testing.assert_array_equal(f.u[:, 0], 1000 + k)
     assert f.u_names == ["RCOU.C1", "RCOU.C2", "RCOU.C3", "RCOU.C4"]
     assert f.meta["dropped_unpaired"] == 1 and f.label == "healthy"
+    assert f.meta["pair_max_offset_s"] == pytest.approx(0.0005, abs=1e-9)
     assert f.meta["rc_range"] == [1021.0, 1990.0] and f.meta["airborne_threshold"] == 1400.0
     assert f.meta["motor_channels"] == f.u_names and f.meta["name"] == "synthetic"
     assert f.meta["params"]["MOT_THST_HOVER"] == pytest.approx(0.37, rel=1e-6)
@@ -379,6 +380,7 @@ def test_ardupilot_logs_match_manifest(real_logs, manifest):
         assert abs(f.duration_s - float(r["duration_s"])) <= 1.5 / rate, r["path"]
         assert f.n_samples + f.meta["dropped_unpaired"] == int(r["n_y"]), r["path"]
         assert f.meta["dropped_unpaired"] <= 1
+        assert f.meta["pair_max_offset_s"] < 0.001  # README: RCOU < 1 ms after RATE
         seg = max(f.airborne_segments(trim_s=(0, 0)), key=lambda s: s.duration_s)
         a, b = seg.meta["airborne"]
         # manifest times are rounded to 1 ms
