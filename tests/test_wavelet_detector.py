@@ -163,3 +163,29 @@ def test_end_to_end_on_real_crazypad_logs(shared_data):
     # a detector trained at 100 Hz refuses windows at another rate
     with pytest.raises(DetectionError, match="at the training rate"):
         det.decide_batch(test.resample(200.0).window_array(0.5))
+
+
+@pytest.fixture(scope="module")
+def ardrone_small():
+    scenarios = pytest.importorskip("flightdata.scenarios")
+    flights = [f.airborne() for f in scenarios.ardrone(seed=0, quick=True)]
+    train = [f for f in flights if f.meta["split"] == "train"]
+    test = [f for f in flights if f.meta["split"] == "test"]
+    return train, test
+
+
+def test_end_to_end_on_the_simulated_ardrone_scenario(ardrone_small):
+    train, test = ardrone_small
+    healthy = [f for f in train if f.label == HEALTHY]
+    faulty = [f for f in train if f.label != HEALTHY]
+    det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    assert det.classes_ == ["healthy", "broken15", "broken5"]
+    n = sum(len(f.window_array(1.0)) for f in test)
+    acc = _accuracy(det, test)
+    # the paper's LSTM reaches 96 %; at a true accuracy of 0.9 the chance of scoring
+    # below 0.7 on n >= 30 windows is under 1e-3 (binomial tail)
+    assert n >= 30
+    assert acc >= 0.7
+    again = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    w = test[0].window_array(1.0)
+    assert [d.score for d in again.decide_batch(w)] == [d.score for d in det.decide_batch(w)]
