@@ -174,6 +174,7 @@ def trainbr(
     space: str = "auto",
     n_inner: int = 1,
     beta_max: float = 1e3,
+    damping: float = 0.5,
 ) -> TrainBRResult:
     r"""Bayesian regularisation by Levenberg-Marquardt, as MATLAB's ``trainbr``.
 
@@ -273,8 +274,8 @@ def trainbr(
                 alpha, beta = alpha_fp, beta_fp
             else:
                 # damped in log space against the oscillation of the raw fixed point
-                alpha = math.sqrt(alpha * alpha_fp)
-                beta = math.sqrt(beta * beta_fp)
+                alpha = alpha ** (1.0 - damping) * alpha_fp**damping
+                beta = beta ** (1.0 - damping) * beta_fp**damping
         F = beta * ED + alpha * EW
         # half gradient of F: beta J'r + alpha w
         g = beta * problem.vjp(state, r) + alpha * w
