@@ -235,12 +235,12 @@ class VARX(BaseEstimator):
     >>> import numpy as np
     >>> from sysid import VARX
     >>> rng = np.random.default_rng(0)
-    >>> y = np.zeros((500, 2))
-    >>> for t in range(1, 500):
+    >>> y = np.zeros((2000, 2))
+    >>> for t in range(1, 2000):
     ...     y[t] = 0.5 * y[t - 1] + rng.standard_normal(2)
     >>> model = VARX(1).fit(y)
-    >>> np.round(np.diag(model.A_[0]), 1)
-    array([0.5, 0.5])
+    >>> bool(np.all(np.abs(model.A_[0] - 0.5 * np.eye(2)) < 4 * model.stderr_A_[0]))
+    True
     >>> model.n_params_
     4
     """

@@ -45,6 +45,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--strict", action="store_true", help="the paper's criterion: --require band,input_band"
     )
+    parser.add_argument(
+        "--max-variance-ratio",
+        type=float,
+        default=3.0,
+        help="limit of the variance check (default 3)",
+    )
     parser.add_argument("--pool", action="store_true", help="one verdict over all flights")
     parser.add_argument("--whole", action="store_true", help="no airborne trimming")
     parser.add_argument("--plot", help="correlation figure (default MODEL_correlation.png)")
@@ -75,7 +81,14 @@ def run(args: argparse.Namespace) -> int:
     groups = [flights] if args.pool else [[f] for f in flights]
     results = []
     for g in groups:
-        r = validate(model, g, max_lag=args.max_lag, alpha=args.alpha, require=require)
+        r = validate(
+            model,
+            g,
+            max_lag=args.max_lag,
+            alpha=args.alpha,
+            require=require,
+            max_variance_ratio=args.max_variance_ratio,
+        )
         name = "pooled" if args.pool else g[0].name
         label = "" if args.pool or g[0].label is None else f" [{g[0].label}]"
         print(f"== {name}{label}")
