@@ -107,3 +107,21 @@ def test_identify_real_ardupilot_hover(shared_data, tmp_path, capsys):
     val = shared_data / "ardupilot-quad-props" / "hover" / "good_2.bin"
     rc = main(["validate", str(out), str(val)])
     assert "Validation:" in capsys.readouterr().out and rc in (0, 1)
+
+
+def test_figures_from_results():
+    from reports.figures import plot_correlation_matrix, plot_order_selection
+    from sysid import select_order, validate
+
+    f = flight(5, N=600)
+    sel = select_order(f, na=range(1, 4), nb=range(1, 3), nk=[0, 1], progress=False)
+    fig = plot_order_selection(sel)
+    assert fig.axes and "chosen VARX" in " ".join(
+        t.get_text() for t in fig.axes[0].get_legend().get_texts()
+    )
+    res = validate(VARX(*sel.order).fit(f), flight(6, N=600), max_lag=5)
+    fig = plot_correlation_matrix(res)
+    assert len(fig.axes) == 4
+    fig = plot_correlation_matrix(res, which="input")
+    lines = [ln for ln in fig.axes[0].get_lines() if len(set(ln.get_ydata())) == 1]
+    assert {round(abs(float(ln.get_ydata()[0])), 12) for ln in lines} >= {round(res.band, 12)}

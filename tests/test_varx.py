@@ -330,3 +330,17 @@ def test_inputs_required_for_nb(sys3x4):
         VARX(-1).fit(y)
     with pytest.raises(IdentificationError, match="'method'"):
         VARX(1).fit(y, method="gls")
+
+
+def test_var_model_on_flights_with_inputs_filters_windows(sys3x4):
+    _, _, _, y, u = sys3x4
+    f = Flight(np.arange(len(y)) / 200.0, y, u)
+    model = VARX(2).fit(f)  # plain VAR: the inputs are carried but unused
+    assert model.B_.shape == (0, 3, 4) and model.n_inputs_ == 4
+    Y = y[:600].reshape(6, 100, 3)
+    np.testing.assert_allclose(
+        model.residuals_batch(Y), model.residuals_batch(Y, u[:600].reshape(6, 100, 4))
+    )
+    np.testing.assert_allclose(model.residuals_batch(Y)[2], model.residuals(Y[2]), atol=1e-12)
+    with pytest.raises(IdentificationError, match="too short"):
+        model.residuals_batch(Y[:, :2])
