@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import glob as _glob
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -122,7 +123,8 @@ _SPLITS = ("assigned", "auto", "loo", "meta")
 _LOG_SPLITS = ("test", "train")
 _CRITERIA = ("aic", "bic", "bic_det")
 _SOURCES = ("flights", "logs", "scenario")
-_TOP_KEYS = ("datasets", "detectors", "model", "seed", "title", "windows")
+_TOP_KEYS = ("datasets", "detectors", "model", "report", "seed", "title", "windows")
+_REPORT_KEYS = ("figures", "max_timelines")
 _DATASET_KEYS = (
     "airborne",
     "detectors",
@@ -161,7 +163,10 @@ class LogSpec:
     paths : tuple of str
         Matching files, sorted, as absolute paths (never shown in reports).
     shown : tuple of str
-        The same files relative to the configuration folder, for reports.
+        The same files as reports name them: relative to the configuration folder, or
+        to the parent of the dataset's common folder (never absolute).
+    glob_shown : str
+        The pattern as reports show it (an absolute pattern made relative the same way).
     """
 
     key: str
@@ -170,6 +175,7 @@ class LogSpec:
     split: str | None
     paths: tuple[str, ...]
     shown: tuple[str, ...]
+    glob_shown: str = ""
 
 
 @dataclass(frozen=True)
@@ -256,7 +262,7 @@ class DatasetSpec:
             out["options"] = dict(self.options)
         if self.logs:
             out["logs"] = [
-                {"glob": s.glob, "label": s.label, "split": s.split, "files": list(s.shown)}
+                {"glob": s.glob_shown, "label": s.label, "split": s.split, "files": list(s.shown)}
                 for s in self.logs
             ]
         if self.flights:
@@ -298,12 +304,19 @@ class AssessConfig:
         The datasets, in configuration order.
     source : str
         Where the configuration came from: the file name (no folder), or ``"<dict>"``.
+    figures : bool
+        ``report.figures``: draw figures (default True; False makes a quick text report).
+    max_timelines : int
+        ``report.max_timelines``: monitoring timelines drawn per detector (one flight per
+        class, at most this many; default 3).
     """
 
     title: str
     seed: int
     datasets: tuple[DatasetSpec, ...]
     source: str = "<dict>"
+    figures: bool = True
+    max_timelines: int = 3
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description (no absolute paths, no clock times)."""
@@ -311,6 +324,7 @@ class AssessConfig:
             "title": self.title,
             "seed": self.seed,
             "source": self.source,
+            "report": {"figures": self.figures, "max_timelines": self.max_timelines},
             "datasets": {d.name: d.describe() for d in self.datasets},
         }
 
@@ -478,25 +492,38 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             lsplit = _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
         elif lsplit is not None:
             _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
-        shown = tuple(_relative(p, base) for p in paths)
-        specs.append(LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), shown))
-    return tuple(specs)
+        specs.append(LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), ()))
+    everything = [p for s in specs for p in s.paths]
+    return tuple(
+        LogSpec(
+            s.key,
+            s.glob,
+            s.label,
+            s.split,
+            s.paths,
+            tuple(_shown(p, base, everything) for p in s.paths),
+            _shown(s.glob, base, everything) if Path(s.glob).is_absolute() else s.glob,
+        )
+        for s in specs
+    )
 
 
 def _shown_base(base: Path) -> str:
     return "the configuration's folder"
 
 
-def _relative(path: str, base: Path) -> str:
-    p = Path(path).resolve()
+def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
+    """How a file is named in reports: relative to the configuration folder when it lies
+    inside it, else relative to the parent of the dataset's common folder (never an
+    absolute path)."""
+    p = Path(os.path.abspath(path))
     try:
         return p.relative_to(base.resolve()).as_posix()
     except ValueError:
         pass
+    common = Path(os.path.commonpath([os.path.dirname(os.path.abspath(q)) for q in everything]))
     try:
-        import os
-
-        return Path(os.path.relpath(p, base.resolve())).as_posix()
+        return p.relative_to(common.parent).as_posix()
     except ValueError:
         return p.name
 
@@ -693,4 +720,19 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
             "[datasets.<name>] table with a scenario or logs"
         )
     datasets = tuple(_dataset(str(name), ds, raw, base) for name, ds in datasets_raw.items())
-    return AssessConfig(title=title, seed=seed, datasets=datasets, source=source)
+    report = _table(raw.get("report"), "report")
+    _check_keys(report, _REPORT_KEYS, "report")
+    figures = report.get("figures", True)
+    if not isinstance(figures, bool):
+        raise ConfigError(
+            f"configuration key 'report.figures' must be true or false, got {figures!r}"
+        )
+    max_tl = _int(report.get("max_timelines", 3), "report.max_timelines", minimum=0)
+    return AssessConfig(
+        title=title,
+        seed=seed,
+        datasets=datasets,
+        source=source,
+        figures=figures,
+        max_timelines=max_tl,
+    )

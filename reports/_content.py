@@ -380,13 +380,15 @@ def summary_lines(assessment: Any) -> list[str]:
 
 
 def _png(fig: Any, dpi: int = 80) -> bytes:
+    """PNG bytes of a figure (no software/date metadata, so identical runs give identical
+    bytes); a pyplot-managed figure is closed."""
     import io
-
-    import matplotlib.pyplot as plt
+    import sys
 
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    plt.close(fig)
+    if "matplotlib.pyplot" in sys.modules:
+        sys.modules["matplotlib.pyplot"].close(fig)
     return buf.getvalue()
 
 
@@ -429,6 +431,11 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         The tables shown, by name (for ``Assessment.tables``).
     """
     cfg = assessment.config
+
+    def figure(section: Section, caption: str, name: str, *args: Any, **kw: Any) -> None:
+        if cfg.figures:
+            _try_figure(section, caption, name, *args, **kw)
+
     results = assessment.datasets
     tables: dict[str, pd.DataFrame] = {}
     names = ", ".join(d.name for d in results)
@@ -457,6 +464,8 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         )
     else:
         s.text("Every configured detector ran.")
+    if not cfg.figures:
+        s.text("Figures are off in this report (report.figures = false).")
     doc.sections.append(s)
 
     # 2. data
@@ -511,7 +520,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             if f is not None:
                 shown.append(f)
         for f in shown[:4]:
-            _try_figure(
+            figure(
                 sub,
                 f"Time history of {f.name} ({f.label})",
                 "plot_time_history",
@@ -555,7 +564,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         sub.table(facts, f"Chosen healthy model of {ds.name}")
         table = mdl.get("order_table")
         if table is not None and len(table):
-            _try_figure(
+            figure(
                 sub,
                 f"Order selection for {ds.name}",
                 "plot_order_selection",
@@ -585,11 +594,18 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
                     sub.table(vt.head(30), "Validation tests", index=False)
             except Exception:
                 pass
-            _try_figure(
+            figure(
                 sub,
-                f"Residual correlation functions with 95 % bands ({ds.name})",
+                f"Residual auto/cross-correlation functions with the band ({ds.name})",
                 "plot_correlation_matrix",
                 val,
+            )
+            figure(
+                sub,
+                f"Residual-input cross-correlation functions with the band ({ds.name})",
+                "plot_correlation_matrix",
+                val,
+                which="input",
             )
         else:
             sub.text(
@@ -655,7 +671,7 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             if len(r.confusion):
                 tables[f"confusion/{ds.name}/{r.name}"] = r.confusion
                 sub.table(r.confusion, f"Confusion matrix of {r.name} (windows)", index=True)
-                _try_figure(
+                figure(
                     sub,
                     f"Confusion matrix of {r.name} on {ds.name}",
                     "plot_confusion_matrix",
@@ -669,9 +685,9 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
                 hit = next((n for n in names if n in set(tl["flight"])), None)
                 if hit is not None:
                     picks.append(hit)
-            for name in picks[:3]:
+            for name in picks[: cfg.max_timelines]:
                 g = tl[tl["flight"] == name]
-                _try_figure(
+                figure(
                     sub,
                     f"Online monitoring of {name} by {r.name}",
                     "plot_monitoring_timeline",

@@ -63,11 +63,15 @@ def tiny_flights(**kw) -> list[Flight]:
     return healthy + faulty
 
 
-def tiny_config(seed: int = 0, flights: list[Flight] | None = None, **detectors) -> dict:
-    """A tiny leave-one-flight-out configuration on synthetic flights."""
+def tiny_config(
+    seed: int = 0, flights: list[Flight] | None = None, *, figures: bool = False, **detectors
+) -> dict:
+    """A tiny leave-one-flight-out configuration on synthetic flights (figures off unless
+    asked: they dominate the run time and most tests only need the numbers)."""
     return {
         "title": "tiny assessment",
         "seed": seed,
+        "report": {"figures": figures, "max_timelines": 2},
         "datasets": {
             "tiny": {
                 "source": "flights",
@@ -84,7 +88,7 @@ def tiny_config(seed: int = 0, flights: list[Flight] | None = None, **detectors)
 @functools.lru_cache(maxsize=2)
 def tiny_assessment(seed: int = 0):
     """The tiny assessment, computed once per session (shared by the report tests)."""
-    return assess(tiny_config(seed))
+    return assess(tiny_config(seed, figures=True))
 
 
 # ---------------------------------------------------------------------- metrics

@@ -46,6 +46,7 @@ def _write_logs(folder: Path) -> None:
 
 TOML = """
 title = "cli"
+report = {{ figures = false }}
 [datasets.d]
 source = "logs"
 split = "loo"

@@ -98,6 +98,7 @@ def test_log_with_script_in_channel_and_file_name_is_escaped(tmp_path):
         f = synth_flight(10 + i, "cut", duration_s=6, y_names=names)
         write_csv(f, folder / f"cut_{i}.csv")
     cfg = {
+        "report": {"figures": False},
         "datasets": {
             "evil": {
                 "source": "logs",
@@ -111,7 +112,7 @@ def test_log_with_script_in_channel_and_file_name_is_escaped(tmp_path):
                 "model": {"na": 1, "nb": 1},
                 "detectors": {"chi2": {}},
             }
-        }
+        },
     }
     out = assess(cfg).render_html()
     assert "<script" not in out.lower()
