@@ -1,0 +1,125 @@
+"""Decisions per second of every statistical detector, batched and one window at a time.
+
+Two geometries (DESIGN.md): the quad, 1 s windows at 200 Hz, m = 3, n = 4, VARX(12, 12, 0);
+the hexa, 10 s windows at 10 Hz, m = 3, n = 6, VARX(3, 3, 0). Each detector decides the
+same windows twice in one run: through ``decide_batch`` on a ``Windows`` batch, and one
+``decide`` call per window. The named baseline for the chi-square test is a plain loop
+(``VARX.residuals`` and ``numpy.linalg.solve`` per window); ratios are printed against it.
+Target: at least 20,000 chi-square decisions/s batched on one core.
+
+Rates are per CPU second of this process (``time.process_time``, best of 3), one BLAS
+thread: on a shared machine wall time measures the neighbours, not the code.
+
+Run: ``.venv/bin/python benchmarks/bench_detect.py [--windows 2000]``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _v in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_v, "1")
+
+import argparse  # noqa: E402
+import time  # noqa: E402
+import warnings  # noqa: E402
+from typing import Any  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from detect import (  # noqa: E402
+    ChiSquareDetector,
+    CUSUMDetector,
+    KalmanInnovationDetector,
+    MultipleModelDetector,
+    SPRTDetector,
+    WindowStatsDetector,
+)
+from flightdata import Flight, Windows  # noqa: E402
+from sysid import VARX  # noqa: E402
+
+GEOMETRIES = {
+    "quad 1 s @ 200 Hz, m=3 n=4, VARX(12,12,0)": dict(fs=200.0, L=200, n=4, order=(12, 12, 0)),
+    "hexa 10 s @ 10 Hz, m=3 n=6, VARX(3,3,0)": dict(fs=10.0, L=100, n=6, order=(3, 3, 0)),
+}
+
+
+def _flight(N: int, fs: float, n: int, seed: int, label: str = "healthy") -> Flight:
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((N, n))
+    y = np.zeros((N, 3))
+    e = rng.standard_normal((N, 3))
+    for t in range(1, N):
+        y[t] = 0.5 * y[t - 1] + 0.1 * u[t, :3] + e[t]
+    return Flight(np.arange(N) / fs, y, u, label=label, fs=fs)
+
+
+def _rate(fn, n_items: int, repeat: int = 3) -> float:
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.process_time()
+        fn()
+        best = min(best, time.process_time() - t0)
+    return n_items / best
+
+
+def bench_geometry(title: str, g: dict, W: int, n_single: int) -> None:
+    """Print decisions per second of every detector for one window geometry."""
+    fs, L, n = g["fs"], g["L"], g["n"]
+    train = _flight(20 * L, fs, n, 0)
+    model = VARX(*g["order"]).fit(train)
+    test = _flight(W * L, fs, n, 1)
+    batch = test.window_array(L / fs)
+    singles = [batch[i] for i in range(min(n_single, W))]
+    one_batches = [Windows.stack([w]) for w in singles]
+    faulty = [_flight(10 * L, fs, n, 2, "rotor1"), _flight(10 * L, fs, n, 3, "rotor2")]
+    dets = {
+        "chi2 nis": ChiSquareDetector(model).fit(),
+        "chi2 mean": ChiSquareDetector(model, mode="mean").fit(),
+        "sprt variance": SPRTDetector(model).fit(),
+        "cusum variance": CUSUMDetector(model).fit(),
+        "kalman (filterpy)": KalmanInnovationDetector(model).fit(),
+        "multiple-model": MultipleModelDetector(model).fit(None, faulty),
+        "window-stats": WindowStatsDetector(L / fs).fit([train], faulty),
+    }
+
+    def baseline() -> None:
+        for i in range(len(singles)):
+            e = model.residuals(batch.y[i], batch.u[i])
+            float(np.einsum("ti,ti->", e, np.linalg.solve(model.sigma_, e.T).T))
+
+    base = _rate(baseline, len(singles))
+    print(f"\n== {title}: {W} windows batched, {len(singles)} one at a time")
+    print(f"   baseline (loop: VARX.residuals + linalg.solve per window): {base:12,.0f} /s")
+    print(f"   {'detector':<20s}{'batched /s':>14s}{'single /s':>14s}{'batch/base':>12s}")
+    for name, det in dets.items():
+        # the filterpy loop is slow: time it on the first windows only
+        wb = Windows.stack(singles) if name.startswith("kalman") else batch
+
+        def run_batch(det: Any = det, wb: Windows = wb) -> None:
+            det.reset()
+            det.decide_batch(wb)
+
+        def run_single(det: Any = det) -> None:
+            det.reset()
+            for w in one_batches:
+                det.decide_batch(w)
+
+        rb = _rate(run_batch, len(wb))
+        rs = _rate(run_single, len(one_batches))
+        print(f"   {name:<20s}{rb:14,.0f}{rs:14,.0f}{rb / base:12.1f}")
+
+
+def main() -> None:
+    """Run the benchmark for both geometries."""
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--windows", type=int, default=2000, help="windows per batch (2000)")
+    ap.add_argument("--single", type=int, default=100, help="windows decided one at a time")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    for title, g in GEOMETRIES.items():
+        bench_geometry(title, g, args.windows, args.single)
+
+
+if __name__ == "__main__":
+    main()
