@@ -13,6 +13,7 @@ from ._kalman import KalmanInnovationDetector
 from ._monitor import monitor
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
+from ._tsnn import TSNNDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
 from ._window_stats import WindowStatsDetector
 
@@ -25,6 +26,7 @@ __all__ = [
     "monitor",
     "MultipleModelDetector",
     "SPRTDetector",
+    "TSNNDetector",
     "WindowStatsDetector",
     "Decision",
     "DetectionError",
