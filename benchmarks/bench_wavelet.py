@@ -5,7 +5,8 @@ run, on this machine:
 
 1. windows/s of :func:`classify.wpd_features` on a batch of 1 s, 200 Hz, 3-axis windows,
    against the baseline of a per-window, per-axis ``pywt.WaveletPacket`` loop (the same
-   numbers, checked exactly); target >= 5,000 windows/s batched.
+   numbers, checked exactly); best of 3 runs each, as the machine is shared; target
+   >= 5,000 windows/s batched.
 2. seconds to train :class:`detect.WaveletLSTMDetector` on the ``ardrone`` training
    protocol (277/91/77 one-second windows; the scenario's training flights when
    ``flightdata.scenarios.ardrone`` is available, else synthetic vibration flights of
@@ -28,6 +29,7 @@ torch.set_num_threads(1)
 
 N_WINDOWS = 3000
 N_LOOP = 300
+REPEATS = 3
 FS = 200.0
 
 
@@ -44,15 +46,21 @@ def _loop_features(x: np.ndarray) -> np.ndarray:
     return out
 
 
+def _best_of(fn, x: np.ndarray, repeats: int) -> tuple[float, np.ndarray]:
+    """Shortest wall time of ``repeats`` calls (the machine is shared), and the result."""
+    best, out = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        out = fn(x)
+        best = min(best, time.perf_counter() - t0)
+    return best, out
+
+
 def bench_features() -> tuple[float, float]:
     x = np.random.default_rng(0).standard_normal((N_WINDOWS, 200, 3))
     wpd_features(x[:10])  # warm-up
-    t0 = time.perf_counter()
-    batched = wpd_features(x)
-    t_batch = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    loop = _loop_features(x[:N_LOOP])
-    t_loop = time.perf_counter() - t0
+    t_batch, batched = _best_of(wpd_features, x, REPEATS)
+    t_loop, loop = _best_of(_loop_features, x[:N_LOOP], REPEATS)
     if not np.array_equal(batched[:N_LOOP], loop):
         raise SystemExit("batched features differ from the pywt.WaveletPacket loop")
     return N_WINDOWS / t_batch, N_LOOP / t_loop
@@ -62,7 +70,7 @@ def _training_flights() -> tuple[list[Flight], list[Flight], str]:
     try:
         from flightdata import scenarios
 
-        flights = scenarios.ardrone(seed=0)
+        flights = [f.airborne() for f in scenarios.ardrone(seed=0)]
     except (ImportError, AttributeError):
         flights = None
     if flights:

@@ -212,23 +212,23 @@ def wpd_features(
             "drop or interpolate such samples before computing wavelet features"
         )
 
-    # nodes: (W, n_nodes, samples, axes), kept in frequency order at every level
-    nodes = a[:, None, :, :]
+    # nodes: (W, axes, n_nodes, samples), samples contiguous, frequency order at each level
+    nodes = np.ascontiguousarray(a.transpose(0, 2, 1))[:, :, None, :]
     for _ in range(level):
-        cA, cD = pywt.dwt(nodes, w, mode=mode, axis=2)
-        pair = np.stack([cA, cD], axis=2)  # (W, n, 2, L', a)
+        cA, cD = pywt.dwt(nodes, w, mode=mode, axis=-1)
+        pair = np.stack([cA, cD], axis=3)  # (W, a, n, 2, L')
         # children of an odd band come out mirrored: (d, a) is the low-to-high order there
-        pair[:, 1::2] = pair[:, 1::2, ::-1]
-        nodes = pair.reshape(W, -1, pair.shape[3], n_axes)
+        pair[:, :, 1::2] = pair[:, :, 1::2, ::-1]
+        nodes = pair.reshape(W, n_axes, -1, pair.shape[-1])
 
-    # (W, n, L', a) -> (W, a, n, L'): each node's coefficients contiguous, axis-major
-    c = np.ascontiguousarray(nodes.transpose(0, 3, 1, 2))
+    c = nodes
     if stat == "std":
         feats = c.std(axis=3, ddof=1)
     elif stat == "energy":
         feats = np.sum(c * c, axis=3)
     else:
         feats = np.sqrt(np.mean(c * c, axis=3))
+    # (W, a, n) -> (W, a * n): axis-major
     out = feats.reshape(W, -1)
     if ndim == 3:
         return out
