@@ -365,6 +365,19 @@ class TSNNDetector(Detector):
         return self
 
     # ------------------------------------------------------------------ decide
+    def decide_batch(self, windows: Windows | Sequence[Flight]) -> list[Decision]:
+        """Decide many equal-length windows at once (one feature and network pass).
+
+        Raises
+        ------
+        DetectionError
+            If the windows differ in length or channels, or do not fit the detector.
+        """
+        try:
+            return super().decide_batch(windows)
+        except FlightDataError as exc:
+            raise DetectionError(f"{type(self).__name__}: {exc}") from None
+
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
         """Class probabilities per window, columns in the order of ``classes_``.
 
@@ -380,7 +393,10 @@ class TSNNDetector(Detector):
         from ._base import as_windows, check_is_fitted
 
         check_is_fitted(self)
-        w = as_windows(windows)
+        try:
+            w = as_windows(windows)
+        except FlightDataError as exc:
+            raise DetectionError(f"{type(self).__name__}: {exc}") from None
         self._check_windows(w)
         P = self.classifier_.predict_proba(self._features(w, self.healthy_model_))
         order = [list(self.classifier_.classes_).index(c) for c in self.classes_]
@@ -436,7 +452,7 @@ class TSNNDetector(Detector):
         self.healthy_model_.save(varx_path)
         params = {
             k: v
-            for k, v in self.get_params().items()
+            for k, v in self.get_params(deep=False).items()
             if k not in ("healthy_model", "model_flights")
         }
         extra = {
