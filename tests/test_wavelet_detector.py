@@ -189,3 +189,17 @@ def test_end_to_end_on_the_simulated_ardrone_scenario(ardrone_small):
     again = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
     w = test[0].window_array(1.0)
     assert [d.score for d in again.decide_batch(w)] == [d.score for d in det.decide_batch(w)]
+
+
+def test_monitor_timeline_with_a_sequential_lstm(toy_flights):
+    from detect import monitor
+
+    healthy, faulty, test = toy_flights
+    det = WaveletLSTMDetector(seq_len=2, **LSTM_SMALL).fit(healthy, faulty)
+    f = test[1]
+    tl = monitor(det, f, window_s=1.0, step_s=1.0)
+    det.reset()
+    ds = det.decide_batch(f.window_array(1.0))
+    assert list(tl["decision"]) == [d.label for d in ds]
+    np.testing.assert_allclose(tl["statistic"], [d.statistic for d in ds], rtol=0, atol=1e-12)
+    assert list(tl["truth"]) == ["broken5"] * len(ds)
