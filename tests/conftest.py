@@ -6,6 +6,11 @@ import os
 from pathlib import Path
 
 import pytest
+from threadpoolctl import threadpool_limits
+
+# The test problems are small: one BLAS thread is faster than two fighting over the cores
+# CI has, and keeps timings comparable between a busy developer machine and CI.
+threadpool_limits(limits=1)
 
 #: Where the developer flight logs are; override with FDI_SHARED_DATA.
 SHARED_DATA = Path(
