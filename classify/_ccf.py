@@ -93,26 +93,30 @@ def ccf_batch(x: Any, max_lag: int, *, two_sided: bool = False) -> np.ndarray:
     scale = np.max(np.abs(xa), axis=1)  # (W, c)
     flat = sd <= 1e-12 * np.maximum(scale, 1e-300)
     inv = np.where(flat, 0.0, 1.0 / np.where(flat, 1.0, sd))
-    # normalise first: then the FFT sums are already correlations times N
-    z = xc * inv[:, None, :]
+    # normalise first: then the FFT sums are already correlations times N; FFT axis last
+    z = (xc * inv[:, None, :]).transpose(0, 2, 1)  # (W, c, N)
     nfft = sfft.next_fast_len(N + L, real=True)
+    # gamma_ji[k] = gamma_ij[-k]: transform only the pairs i <= j, read both signs of lag
+    I, J = np.triu_indices(c)
     lags = 2 * L + 1 if two_sided else L + 1
     out = np.empty((W, c, c, lags))
     for a in range(0, W, _BLOCK):
         b = min(W, a + _BLOCK)
-        Z = sfft.rfft(z[a:b], n=nfft, axis=1)  # (w, F, c)
-        # cross-spectrum S_ij = Z_i conj(Z_j) -> r_ij[k] = sum_t z_i[t+k] z_j[t]
-        S = Z[:, :, :, None] * np.conj(Z[:, :, None, :])  # (w, F, c, c)
-        r = sfft.irfft(S, n=nfft, axis=1)  # (w, nfft, c, c)
-        pos = r[:, : L + 1]  # lags 0..L
+        Z = sfft.rfft(z[a:b], n=nfft, axis=-1)  # (w, c, F)
+        # cross-spectrum S_ij = Z_i conj(Z_j) -> r_ij[k] = sum_t z_i[t + k] z_j[t]
+        r = sfft.irfft(Z[:, I] * np.conj(Z[:, J]), n=nfft, axis=-1) / N  # (w, pairs, nfft)
+        # index nfft - k holds lag -k (no wrap for k <= L thanks to the padding)
+        neg = r[..., nfft - 1 : nfft - L - 1 : -1] if L > 0 else r[..., :0]  # lags -1..-L
         if two_sided:
-            # r[-k] sits at index nfft - k (circular, no wrap thanks to the padding)
-            # indices nfft-L..nfft-1 hold lags -L..-1
-            neg = r[:, nfft - L :] if L > 0 else r[:, :0]
-            full = np.concatenate([neg, pos], axis=1)
-            out[a:b] = np.moveaxis(full, 1, 3) / N
+            out[a:b, I, J, L:] = r[..., : L + 1]
+            out[a:b, I, J, :L] = neg[..., ::-1]
+            out[a:b, J, I, L] = r[..., 0]
+            out[a:b, J, I, L + 1 :] = neg
+            out[a:b, J, I, :L] = r[..., L:0:-1]
         else:
-            out[a:b] = np.moveaxis(pos, 1, 3) / N
+            out[a:b, I, J] = r[..., : L + 1]
+            out[a:b, J, I, 0] = r[..., 0]
+            out[a:b, J, I, 1:] = neg
     return out
 
 
