@@ -10,7 +10,11 @@ Target: at least 20,000 chi-square decisions/s batched on one core.
 Rates are per CPU second of this process (``time.process_time``, best of 3), one BLAS
 thread: on a shared machine wall time measures the neighbours, not the code.
 
-Run: ``.venv/bin/python benchmarks/bench_detect.py [--windows 2000]``.
+With ``--gap`` it also prints how far the theoretical chi-square threshold is off on
+healthy flights (model mismatch), against the empirical one, on simulated Mambo hovers
+(calm and gusty) and on the real ArduPilot hover logs in ``../shared/data``.
+
+Run: ``.venv/bin/python benchmarks/bench_detect.py [--windows 2000] [--gap]``.
 """
 
 from __future__ import annotations
@@ -110,15 +114,84 @@ def bench_geometry(title: str, g: dict, W: int, n_single: int) -> None:
         print(f"   {name:<20s}{rb:14,.0f}{rs:14,.0f}{rb / base:12.1f}")
 
 
+def _fa(det: Any, flights: list[Flight], window_s: float) -> tuple[float, int]:
+    from detect import monitor
+
+    tls = [monitor(det, f, window_s, window_s) for f in flights]
+    n = sum(len(t) for t in tls)
+    return 100.0 * sum(int((t.decision != "healthy").sum()) for t in tls) / n, n
+
+
+def calibration_gap() -> None:
+    """Print false alarms of theoretical vs empirical chi-square thresholds on healthy data."""
+    from pathlib import Path
+
+    from flightdata import RotorFault, Wind, read_log, simulate_batch
+
+    alpha = 0.05
+    calm = Wind(mean_speed=0.5, turbulence=0.3)
+    gusty = Wind(
+        mean_speed=0.5,
+        turbulence=0.3,
+        gust_rate_per_min=30,
+        gust_amplitude=3.0,
+        gust_duration_s=1.0,
+    )
+    sev = (0.005, 0.01, 0.1, 0.2)
+    faults = [None] * 10 + [RotorFault(rotor=1, onset_s=6.0, thrust_loss=s) for s in sev]
+    winds = [calm] * 8 + [gusty] * 2 + [calm] * len(sev)
+    fl = simulate_batch("mambo", 14.0, 200.0, "hover", winds, faults, list(range(700, 714)))
+    fl = [f.slice_time(1.0, None) for f in fl]
+    model = VARX(2, 2).fit(fl[:1])
+    print(f"\n== false alarms at alpha = {alpha}, chi2 nis, 1 s windows (%, windows)")
+    print("   simulated Mambo hover, VARX(2,2) fitted on 1 flight, calibration on 4, test on 3")
+    for kind in ("theoretical", "empirical"):
+        det = ChiSquareDetector(model, alpha, threshold=kind, step_s=0.25).fit(fl[1:5])
+        fa_t, n_t = _fa(det, fl[5:8], 1.0)
+        fa_g, n_g = _fa(det, fl[8:10], 1.0)
+        print(
+            f"   {kind:<12s} calibration {100 * det.healthy_false_alarm_:6.1f}  "
+            f"unseen calm {fa_t:6.1f} (n={n_t})  unseen gusty {fa_g:6.1f} (n={n_g})"
+        )
+        from detect import monitor
+
+        power = []
+        for s, f in zip(sev, fl[10:]):
+            tl = monitor(det, f, 1.0, 1.0)
+            sel = tl.truth != "healthy"
+            power.append(f"{s:.1%}: {100 * (tl.decision[sel] != 'healthy').mean():.0f}")
+        print(f"   {'':<12s} detection after onset by thrust loss: {', '.join(power)}")
+    root = Path(__file__).resolve().parents[2] / "shared" / "data" / "ardupilot-quad-props"
+    if not root.is_dir():
+        print("   (real logs not found: skipped)")
+        return
+    print("   real ArduPilot hover, VARX(2,2) fitted on good_1, 2 s windows at 10 Hz")
+    for regime in ("hover", "straight"):
+        a, b = (
+            read_log(root / regime / f"good_{i}.bin").airborne().resample(10.0) for i in (1, 2)
+        )
+        m = VARX(2, 2).fit(a)
+        for kind in ("theoretical", "empirical"):
+            det = ChiSquareDetector(m, alpha, threshold=kind, window_s=2.0, step_s=0.5).fit([a])
+            fa, n = _fa(det, [b], 2.0)
+            print(
+                f"   {regime:<9s}{kind:<12s} good_1 {100 * det.healthy_false_alarm_:6.1f}  "
+                f"good_2 {fa:6.1f} (n={n})"
+            )
+
+
 def main() -> None:
     """Run the benchmark for both geometries."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--windows", type=int, default=2000, help="windows per batch (2000)")
     ap.add_argument("--single", type=int, default=100, help="windows decided one at a time")
+    ap.add_argument("--gap", action="store_true", help="also the calibration-gap table")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     for title, g in GEOMETRIES.items():
         bench_geometry(title, g, args.windows, args.single)
+    if args.gap:
+        calibration_gap()
 
 
 if __name__ == "__main__":
