@@ -25,7 +25,9 @@ bit-identical for a given seed.
 
 from __future__ import annotations
 
+import json
 import math
+from collections import OrderedDict
 from collections.abc import Sequence
 from typing import Any
 
@@ -50,6 +52,7 @@ __all__ = [
     "fault_segment",
     "steady_segment",
     "split",
+    "clear_cache",
 ]
 
 #: The healthy steady segment of the Mambo protocol, s (half-open, 1000 samples at 200 Hz).
@@ -149,6 +152,33 @@ def split(flights: Sequence[Flight], which: str) -> list[Flight]:
     return [f for f in flights if f.meta.get("split") == which]
 
 
+#: Flights of earlier calls, by call arguments (most recent last).
+_CACHE: OrderedDict[str, list[Flight]] = OrderedDict()
+_CACHE_SIZE = 8
+
+
+def _key(*args: Any) -> str:
+    return json.dumps(args, sort_keys=True, default=repr)
+
+
+def _copies(flights: list[Flight]) -> list[Flight]:
+    # arrays are read-only and shared; meta is deep-copied by Flight.replace
+    return [f.replace() for f in flights]
+
+
+def _store(key: str, flights: list[Flight]) -> list[Flight]:
+    _CACHE[key] = flights
+    _CACHE.move_to_end(key)
+    while len(_CACHE) > _CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    return _copies(flights)
+
+
+def clear_cache() -> None:
+    """Forget the flights kept from earlier scenario calls."""
+    _CACHE.clear()
+
+
 def _tag(flights: list[Flight], scenario: str, seed: int) -> list[Flight]:
     for f in flights:
         f.meta["scenario"] = scenario
@@ -165,6 +195,7 @@ def mambo(
     quick: bool = False,
     onset_s: float | None = None,
     progress: bool = False,
+    cache: bool = True,
 ) -> list[Flight]:
     """The TSNN quad protocol: Parrot Mambo class hover, front-rotor speed loss at 20 s.
 
@@ -185,6 +216,9 @@ def mambo(
         Fault onset, s; default 20 (10 when ``quick``).
     progress : bool, default=False
         Show a progress bar.
+    cache : bool, default=True
+        Reuse the flights of an identical earlier call in this process (copies are
+        returned, so callers may edit ``meta``); ``False`` always simulates.
 
     Returns
     -------
@@ -201,6 +235,9 @@ def mambo(
     (['front', 'healthy'], 200.0)
     """
     seed = _check_seed(seed, "mambo")
+    key = _key("mambo", seed, duration_s, n_flights, quick, onset_s)
+    if cache and key in _CACHE:
+        return _copies(_CACHE[key])
     n_flights = _check_count(n_flights, "n_flights", "mambo")
     if quick:
         counts = {"healthy": (1, 1), "front10": (1, 1), "front20": (0, 1)}
@@ -248,7 +285,7 @@ def mambo(
         metas=metas,
         progress=progress,
     )
-    return _tag(flights, "mambo", seed)
+    return _store(key, _tag(flights, "mambo", seed))
 
 
 # --------------------------------------------------------------------------- hexacopter
@@ -265,6 +302,7 @@ def hexacopter(
     n_days: int = 5,
     tip_loss: float = 1.0 / 6.0,
     progress: bool = False,
+    cache: bool = True,
 ) -> list[Flight]:
     """The TSNN hexa protocol: 60 s hovers of a hexa-x at 10 Hz, tip loss on one rotor.
 
@@ -285,6 +323,9 @@ def hexacopter(
         Fraction of the faulty propeller's diameter lost (16.67 %).
     progress : bool, default=False
         Show a progress bar.
+    cache : bool, default=True
+        Reuse the flights of an identical earlier call in this process (copies are
+        returned, so callers may edit ``meta``); ``False`` always simulates.
 
     Returns
     -------
@@ -300,6 +341,9 @@ def hexacopter(
     class are assigned to days in turn, so no class is tied to one day.
     """
     seed = _check_seed(seed, "hexacopter")
+    key = _key("hexacopter", seed, duration_s, n_flights, quick, n_days, tip_loss)
+    if cache and key in _CACHE:
+        return _copies(_CACHE[key])
     n_flights = _check_count(n_flights, "n_flights", "hexacopter")
     if not isinstance(n_days, (int, np.integer)) or n_days < 1:
         raise SimulationError(
@@ -356,7 +400,7 @@ def hexacopter(
         ],
         progress=progress,
     )
-    return _tag(flights, "hexacopter", seed)
+    return _store(key, _tag(flights, "hexacopter", seed))
 
 
 # --------------------------------------------------------------------------- ardrone
@@ -378,6 +422,7 @@ def ardrone(
     windows_per_flight: int = 20,
     quick: bool = False,
     progress: bool = False,
+    cache: bool = True,
 ) -> list[Flight]:
     """The wavelet-packet + LSTM protocol: AR.Drone class hover, broken blades.
 
@@ -396,6 +441,9 @@ def ardrone(
         split), at most 10 per flight.
     progress : bool, default=False
         Show a progress bar.
+    cache : bool, default=True
+        Reuse the flights of an identical earlier call in this process (copies are
+        returned, so callers may edit ``meta``); ``False`` always simulates.
 
     Returns
     -------
@@ -405,6 +453,9 @@ def ardrone(
         ``meta["n_windows"]`` one-second windows.
     """
     seed = _check_seed(seed, "ardrone")
+    key = _key("ardrone", seed, windows, windows_per_flight, quick)
+    if cache and key in _CACHE:
+        return _copies(_CACHE[key])
     wpf = _check_count(windows_per_flight, "windows_per_flight", "ardrone")
     spec = ARDRONE_WINDOWS if windows is None else windows
     if quick and windows is None:
@@ -458,7 +509,7 @@ def ardrone(
         ],
         progress=progress,
     )
-    return _tag(flights, "ardrone", seed)
+    return _store(key, _tag(flights, "ardrone", seed))
 
 
 #: The scenarios by name.

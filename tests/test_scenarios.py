@@ -169,13 +169,20 @@ def test_split_helper(mambo_short):
 
 
 def test_same_seed_same_scenario_other_seed_other_flights(mambo_short):
-    again = scenarios.mambo(seed=0, duration_s=2.0)
+    again = scenarios.mambo(seed=0, duration_s=2.0, cache=False)
     assert all(np.array_equal(a.y, b.y) and a.meta == b.meta for a, b in zip(mambo_short, again))
-    other = scenarios.mambo(seed=1, duration_s=2.0)
+    other = scenarios.mambo(seed=1, duration_s=2.0, cache=False)
     assert not np.array_equal(mambo_short[0].y, other[0].y)
     # flights within a scenario use independent sub-seeds
     assert not np.array_equal(mambo_short[0].y, mambo_short[1].y)
     assert len(mambo_short) == 32 and mambo_short[0].n_samples == 400
+
+
+def test_cache_returns_equal_independent_copies(mambo_short):
+    a = scenarios.mambo(seed=0, duration_s=2.0)
+    assert all(np.array_equal(p.y, q.y) and p.meta == q.meta for p, q in zip(a, mambo_short))
+    a[0].meta["split"] = "edited"
+    assert scenarios.mambo(seed=0, duration_s=2.0)[0].meta["split"] == "train"
 
 
 def test_unknown_scenario_lists_the_known_ones():
