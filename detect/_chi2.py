@@ -12,7 +12,7 @@ from scipy import stats
 from flightdata import HEALTHY, Flight, Windows
 from flightdata._errors import CalibrationWarning, DetectionError
 
-from ._base import Decision, check_flights
+from ._base import Decision, as_windows, check_flights, check_is_fitted
 from ._threshold import (
     THRESHOLD_KINDS,
     ResidualDetector,
@@ -222,8 +222,6 @@ class ChiSquareDetector(ResidualDetector):
         -------
         ndarray of shape (W,)
         """
-        from ._base import as_windows, check_is_fitted
-
         check_is_fitted(self)
         return self._statistic(as_windows(windows))[0]
 

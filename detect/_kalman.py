@@ -12,6 +12,7 @@ from flightdata import Flight, Windows
 
 from ._base import as_windows, check_is_fitted
 from ._chi2 import ChiSquareDetector
+from ._validation import check_windows_for_model
 
 __all__ = ["KalmanInnovationDetector", "companion_form"]
 
@@ -194,8 +195,6 @@ class KalmanInnovationDetector(ChiSquareDetector):
         return self._filter(np.asarray(w.y[0], float), np.asarray(w.u[0], float))
 
     def _check(self, windows: Windows) -> None:
-        from ._validation import check_windows_for_model
-
         check_windows_for_model(windows, self.model, type(self).__name__)
 
     def _statistic(self, windows: Windows) -> tuple[np.ndarray, int]:

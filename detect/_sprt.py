@@ -16,7 +16,7 @@ import numpy as np
 from flightdata import HEALTHY, Flight, Windows
 from flightdata._errors import DetectionError
 
-from ._base import Decision
+from ._base import Decision, check_flights
 from ._chi2 import FAULT
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive, check_vector
@@ -91,8 +91,6 @@ class SequentialResidualDetector(ResidualDetector):
         if self.shift is not None:
             self.shift_ = check_vector(self.shift, "shift", self.n_outputs_, owner=owner)
         else:
-            from ._base import check_flights
-
             flights = check_flights(faulty_flights, "faulty_flights", allow_empty=True)
             batches = []
             for f in flights:

@@ -12,7 +12,7 @@ from sklearn.preprocessing import StandardScaler
 from flightdata import HEALTHY, Flight, Windows
 from flightdata._errors import DetectionError
 
-from ._base import Decision, Detector, check_flights
+from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
 from ._validation import check_positive
 
 __all__ = ["WindowStatsDetector", "window_stats_features"]
@@ -175,8 +175,6 @@ class WindowStatsDetector(Detector):
 
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
         """Class probabilities of each window, columns in the order of ``classes_``."""
-        from ._base import as_windows, check_is_fitted
-
         check_is_fitted(self)
         w = as_windows(windows)
         self._check(w)
