@@ -298,6 +298,14 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
         best = max((s for s in summary if s[0] == task), key=lambda s: s[3])
         line = ", ".join(f"{L:g} s: {bal:.1f} %" for t, L, _, bal in summary if t == task)
         print(f"  {task:<15} {line}  -> best {best[1]:g} s")
+    print(
+        "Longer windows give steadier node standard deviations, so within the 6-7 s steady"
+        "\nsegments the longest window works best; windows overlap (step 0.5 s), so windows"
+        "\nof one segment are correlated and the recalls are less certain than their counts"
+        "\nsuggest. Healthy recall is low partly because 6 of the 24 logs are healthy (the"
+        "\nnetwork is trained on the class frequencies), partly because the two airframes'"
+        "\ntrims differ more than the mild faults do."
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
