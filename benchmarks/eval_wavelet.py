@@ -303,8 +303,8 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
         "\nsegments the longest window works best; windows overlap (step 0.5 s), so windows"
         "\nof one segment are correlated and the recalls are less certain than their counts"
         "\nsuggest. Healthy recall is low partly because 6 of the 24 logs are healthy (the"
-        "\nnetwork is trained on the class frequencies), partly because the two airframes'"
-        "\ntrims differ more than the mild faults do."
+        "\nnetwork is trained on the class frequencies); the data README also warns that the"
+        "\ntwo airframes and their sessions differ, which 24 logs cannot average out."
     )
 
 
