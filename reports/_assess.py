@@ -48,6 +48,9 @@ __all__ = [
 #: Parameters the runner fills from the configuration when a detector accepts them.
 _FILLED = ("window_s", "step_s", "seed")
 
+#: Names the first constructor parameter of a model-based detector may have.
+_MODEL_PARAMS = ("healthy_model", "model")
+
 #: Names of parameters consumed by the runner, never passed to a detector.
 _RUNNER_PARAMS = ("axes_study",)
 
@@ -368,6 +371,7 @@ class _Resolved:
     reason: str
     needs_model: bool
     params: dict[str, Any]
+    accepted: frozenset[str] = frozenset()
 
 
 def _resolve(spec: DetectorSpec, ds: DatasetSpec, seed: int) -> _Resolved:
@@ -386,7 +390,7 @@ def _resolve(spec: DetectorSpec, ds: DatasetSpec, seed: int) -> _Resolved:
     except (TypeError, ValueError):
         sig = None
     names = [] if sig is None else [p for p in sig.parameters if p != "self"]
-    needs_model = bool(names) and names[0] == "model"
+    needs_model = bool(names) and names[0] in _MODEL_PARAMS
     accepted = set(names)
     for k, v in entry.fixed.items():
         if k not in accepted:
@@ -407,13 +411,13 @@ def _resolve(spec: DetectorSpec, ds: DatasetSpec, seed: int) -> _Resolved:
             raise ConfigError(
                 f"configuration key '{spec.key}.{unknown[0]}' is not a parameter of "
                 f"{entry.class_name}; its parameters are "
-                f"{sorted(accepted - {'model'})}"
+                f"{sorted(accepted - set(_MODEL_PARAMS))}"
             )
     fill = {"window_s": ds.windows.length_s, "step_s": ds.windows.step_s, "seed": seed}
     for k in _FILLED:
         if k in accepted and k not in params:
             params[k] = fill[k]
-    return _Resolved(spec, cls, "", needs_model, params)
+    return _Resolved(spec, cls, "", needs_model, params, frozenset(accepted))
 
 
 def _check_scenario(ds: DatasetSpec) -> str:
@@ -702,7 +706,10 @@ def _run_detector(
             healthy = [flights[i] for i in train if flights[i].label == HEALTHY]
             faulty = [flights[i] for i in train if flights[i].label != HEALTHY]
             args = (model["fold_models"][k],) if res.needs_model else ()
-            det = res.cls(*args, **params)
+            kw = dict(params)
+            if res.needs_model and "model_flights" in res.accepted and "model_flights" not in kw:
+                kw["model_flights"] = healthy  # the flights the fold's model was fitted on
+            det = res.cls(*args, **kw)
             t0 = time.perf_counter()
             with clock.stage(f"detect: {name}"):
                 det.fit(healthy, faulty)
@@ -853,16 +860,27 @@ def _versions() -> dict[str, str]:
     return out
 
 
+def _axes_of(res: _Resolved) -> tuple[str, ...] | None:
+    """The axes the detector runs on as configured (its default when not given)."""
+    if res.cls is None or "axes" not in res.accepted:
+        return None
+    if "axes" in res.params:
+        return tuple(res.params["axes"])
+    default = inspect.signature(res.cls.__init__).parameters["axes"].default
+    return None if default is inspect.Parameter.empty else tuple(default)
+
+
 def _axis_variants(res: _Resolved) -> list[tuple[str, dict[str, Any]]]:
-    """The wavelet-LSTM axis-fusion study: x, x+y, x+y+z (when the detector has ``axes``)."""
+    """The wavelet-LSTM axis-fusion study: the x, x+y, x+y+z runs other than the base run."""
     if not res.spec.params.get("axes_study") or res.cls is None:
         return []
-    sig = inspect.signature(res.cls.__init__)
-    if "axes" not in sig.parameters:
+    if "axes" not in res.accepted:
         return [("axes", {"_missing": True})]
+    base = _axes_of(res)
     return [
         (f"{res.spec.name}[{'+'.join(ax)}]", {"axes": ax})
         for ax in (("x",), ("x", "y"), ("x", "y", "z"))
+        if ax != base
     ]
 
 
@@ -962,12 +980,22 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list
     clock.tick(f"load: {ds.name}", 1, 1)
     if split != ds.split:
         notes.append(f"split {ds.split!r} resolved to {split!r}")
-    model = _identify(ds, flights, folds, clock)
+    if any(r.needs_model for r in resolved):
+        model = _identify(ds, flights, folds, clock)
+    else:
+        model = {
+            "status": "skipped",
+            "reason": "no detector of this dataset uses a healthy model",
+        }
     notes.extend(model.pop("notes", []) if isinstance(model, dict) else [])
     clock.tick(f"identify: {ds.name}", 1, 1)
     runs = []
     for res in resolved:
-        runs.append(_run_detector(res, ds, flights, folds, model, clock))
+        label = None
+        base_axes = _axes_of(res) if res.spec.params.get("axes_study") else None
+        if base_axes:
+            label = f"{res.spec.name}[{'+'.join(base_axes)}]"
+        runs.append(_run_detector(res, ds, flights, folds, model, clock, label))
         for label, extra in _axis_variants(res):
             if extra.get("_missing"):
                 notes.append(

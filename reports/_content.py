@@ -344,6 +344,8 @@ def summary_lines(assessment: Any) -> list[str]:
             rss = mdl.get("rss_sss")
             rss_txt = f", RSS/SSS {rss:.3g} %" if rss is not None else ""
             lines.append(f"  Healthy model VARX({o['na']}, {o['nb']}, {o['nk']}){rss_txt}.")
+        elif mdl.get("status") == "skipped":
+            lines.append(f"  No healthy model: {mdl.get('reason')}.")
         else:
             lines.append(f"  Healthy model not available: {mdl.get('reason')}.")
         ok = [r for r in ds.runs if r.ok]

@@ -57,11 +57,14 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         mambo_model = {"na": 4, "nb": 4, "nk": 0}
         hexa_model = {"na": 3, "nb": 3, "nk": 0}
         lstm: dict[str, Any] = {"axes_study": True}
+        # one healthy training flight per quick scenario: no cross-fitting; short training
+        tsnn: dict[str, Any] = {"cross_fit": False, "n_restarts": 1, "max_iter": 30}
     else:
         mambo_opts, hexa_opts, ardrone_opts = {}, {}, {}
         mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
         hexa_model = {"na": [1, 2, 3, 4], "nb": [1, 2, 3, 4], "nk": 0}
         lstm = {"axes_study": True}
+        tsnn = {}
     return {
         "title": "multirotor-fdi demo" + (" (quick)" if quick else ""),
         "seed": seed,
@@ -74,8 +77,8 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
                 "model": mambo_model,
                 "detectors": {
                     **stat,
-                    "tsnn": {"hidden": 8, "max_lag": 20},
-                    "tsnn_signal": {"hidden": 8, "max_lag": 20},
+                    "tsnn": {"hidden": 8, "max_lag": 20, **tsnn},
+                    "tsnn_signal": {"hidden": 8, "max_lag": 20, **tsnn},
                 },
             },
             "hexacopter": {
@@ -86,8 +89,8 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
                 "model": hexa_model,
                 "detectors": {
                     **stat,
-                    "tsnn": {"hidden": 2, "max_lag": 5},
-                    "tsnn_signal": {"hidden": 2, "max_lag": 5},
+                    "tsnn": {"hidden": 2, "max_lag": 5, **tsnn},
+                    "tsnn_signal": {"hidden": 2, "max_lag": 5, **tsnn},
                 },
             },
             "ardrone": {
