@@ -249,9 +249,9 @@ def plot_monitoring_timeline(
     ax.set_xlabel("time, end of window (s)", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=6, loc="upper left", frameon=False, ncol=3)
+    ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=3)
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=9, loc="left")
     return fig
 
 
