@@ -16,6 +16,7 @@ from ._base import Decision, as_windows, check_flights, check_is_fitted
 from ._threshold import (
     THRESHOLD_KINDS,
     ResidualDetector,
+    atomic_fit,
     empirical_p_value,
     empirical_threshold,
 )
@@ -135,6 +136,7 @@ class ChiSquareDetector(ResidualDetector):
         self.window_s = window_s
         self.step_s = step_s
 
+    @atomic_fit
     def fit(
         self,
         healthy_flights: Sequence[Flight] | None = None,
@@ -261,5 +263,5 @@ def _warn_if_miscalibrated(owner: str, kind: str, alpha: float, rate: float, n: 
             f"[{lo:.1%}, {hi:.1%}] for alpha = {alpha}; the residuals are not white "
             "Gaussian with covariance sigma_. Use threshold='empirical'.",
             CalibrationWarning,
-            stacklevel=3,
+            stacklevel=4,
         )

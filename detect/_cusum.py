@@ -15,7 +15,7 @@ from flightdata._errors import DetectionError
 from ._base import Decision
 from ._chi2 import FAULT
 from ._sprt import SequentialResidualDetector
-from ._threshold import THRESHOLD_KINDS, empirical_threshold
+from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
 
 __all__ = ["CUSUMDetector", "cusum_scan", "siegmund_arl", "cusum_threshold"]
@@ -226,6 +226,7 @@ class CUSUMDetector(SequentialResidualDetector):
         self.window_s = window_s
         self.step_s = step_s
 
+    @atomic_fit
     def fit(
         self,
         healthy_flights: Sequence[Flight] | None = None,

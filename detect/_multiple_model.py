@@ -12,7 +12,7 @@ from flightdata._errors import DetectionError, FDIError
 
 from ._base import Decision, check_flights
 from ._chi2 import FAULT, ChiSquareDetector
-from ._threshold import THRESHOLD_KINDS, ResidualDetector
+from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit
 from ._validation import check_alpha, check_model, check_option, check_windows_for_model
 
 __all__ = ["MultipleModelDetector"]
@@ -102,6 +102,7 @@ class MultipleModelDetector(ResidualDetector):
         self.window_s = window_s
         self.step_s = step_s
 
+    @atomic_fit
     def fit(
         self,
         healthy_flights: Sequence[Flight] | None,

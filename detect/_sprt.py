@@ -18,7 +18,7 @@ from flightdata._errors import DetectionError
 
 from ._base import Decision, check_flights
 from ._chi2 import FAULT
-from ._threshold import THRESHOLD_KINDS, ResidualDetector, empirical_threshold
+from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive, check_vector
 
 __all__ = ["SPRTDetector", "llr_increments", "scan_crossings"]
@@ -229,6 +229,7 @@ class SPRTDetector(SequentialResidualDetector):
         self.window_s = window_s
         self.step_s = step_s
 
+    @atomic_fit
     def fit(
         self,
         healthy_flights: Sequence[Flight] | None = None,

@@ -15,9 +15,10 @@ far the healthy model is from the truth.
 
 from __future__ import annotations
 
+import functools
 import math
-from collections.abc import Sequence
-from typing import Any
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -33,7 +34,32 @@ __all__ = [
     "empirical_p_value",
     "calibration_windows",
     "ResidualDetector",
+    "atomic_fit",
 ]
+
+_F = TypeVar("_F", bound=Callable[..., Any])
+
+
+def _clear_fitted(est: Any) -> None:
+    for k in [k for k in vars(est) if k.endswith("_") and not k.startswith("__")]:
+        delattr(est, k)
+
+
+def atomic_fit(fit: _F) -> _F:
+    """Decorate ``fit`` so that it starts from an unfitted estimator and, when it raises,
+    leaves the estimator unfitted (never half fitted)."""
+
+    @functools.wraps(fit)
+    def wrapper(self: Any, *args: Any, **kwargs: Any) -> Any:
+        _clear_fitted(self)
+        try:
+            return fit(self, *args, **kwargs)
+        except BaseException:
+            _clear_fitted(self)
+            raise
+
+    return wrapper  # type: ignore[return-value]
+
 
 #: The threshold kinds every statistical detector accepts.
 THRESHOLD_KINDS = ("empirical", "theoretical")

@@ -156,6 +156,12 @@ def test_bad_input(model):
         ChiSquareDetector(model).decide(f)
     with pytest.raises(NotFittedError):
         ChiSquareDetector(KnownVARX(2, 2)).fit()
+    # a failed refit leaves the detector unfitted, never half fitted
+    det.set_params(threshold="empirical")
+    with pytest.raises(DetectionError):
+        det.fit()
+    with pytest.raises(NotFittedError):
+        det.decide(f)
     emp = ChiSquareDetector(model, threshold="empirical", window_s=0.5, step_s=0.05).fit([f])
     with pytest.raises(DetectionError, match="calibrated on windows of 100 samples"):
         emp.decide(f.slice_time(0, 0.999))
