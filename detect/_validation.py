@@ -164,10 +164,18 @@ def check_windows_for_model(windows: Windows, model: Any, owner: str) -> None:
     Raises
     ------
     DetectionError
-        If the numbers of outputs or inputs differ from the model's, or the windows
-        hold no more samples than the model's start-up lag ``max_lag_``.
+        If the numbers of outputs or inputs differ from the model's, the windows hold no
+        more samples than the model's start-up lag ``max_lag_``, or they are sampled at
+        another rate than the model's estimation flights (``fs_``, when known).
     """
     m, n, p = int(model.n_outputs_), int(model.n_inputs_), int(model.max_lag_)
+    fs_model = float(getattr(model, "fs_", float("nan")))
+    if np.isfinite(fs_model) and abs(windows.fs - fs_model) > 1e-3 * fs_model:
+        raise DetectionError(
+            f"{owner}: the windows are sampled at {windows.fs:.6g} Hz but the healthy model "
+            f"was estimated at {fs_model:.6g} Hz, so its lags mean other delays; resample "
+            f"the flight with Flight.resample({fs_model:.6g})"
+        )
     got_m, got_n = windows.y.shape[2], windows.u.shape[2]
     if got_m != m or got_n != n:
         raise DetectionError(

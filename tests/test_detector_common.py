@@ -38,6 +38,16 @@ from sysid import VARX
 pytestmark = pytest.mark.filterwarnings("ignore::flightdata.ConvergenceWarning")
 
 
+@pytest.fixture(scope="module", autouse=True)
+def _one_torch_thread():
+    """The LSTM detector uses torch: one thread on the shared machine."""
+    torch = pytest.importorskip("torch")
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @dataclass(frozen=True)
 class Case:
     name: str

@@ -82,3 +82,5 @@ def test_bad_input(flight):
         det.innovations(flight.select(u=["u0", "u1"]))
     with pytest.raises(DetectionError, match="alpha"):
         KalmanInnovationDetector(model, alpha=1).fit()
+    with pytest.raises(DetectionError, match="resample"):
+        det.decide(flight.resample(50.0).slice_time(0.0, 1.99))
