@@ -9,13 +9,15 @@ Python loop, for the same flights (same seeds, winds and log rates). Ours: one
 ``simulate_batch`` call over all flights, vectorised across flights. Both are timed in
 this one run; the ratio baseline / ours is printed with the flight-seconds per
 wall-second of each. Then each scenario (``scenarios.mambo``, ``hexacopter``,
-``ardrone``) is generated once at its full size and timed; the issue's target is under
-30 s for the three together on the 2-core development machine.
+``ardrone``) is generated once at its full size and timed, wall clock and process CPU
+time (the machine is shared, so wall time depends on the load, printed at the end); the
+issue's target is under 30 s for the three together on the 2-core development machine.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -50,16 +52,18 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{name:10s} {B * D / loop:16.1f} {B * D / batch:10.1f} {loop / batch:7.2f}")
     if args.skip_scenarios:
         return 0
-    print("\nscenario      flights  flight-s   wall-s")
-    total = 0.0
+    print("\nscenario      flights  flight-s   wall-s    cpu-s")
+    total = cpu_total = 0.0
     for name in ("mambo", "hexacopter", "ardrone"):
-        t0 = time.perf_counter()
-        flights = getattr(scenarios, name)(seed=0)
-        dt = time.perf_counter() - t0
+        t0, c0 = time.perf_counter(), time.process_time()
+        flights = getattr(scenarios, name)(seed=0, cache=False)
+        dt, cpu = time.perf_counter() - t0, time.process_time() - c0
         total += dt
+        cpu_total += cpu
         fsec = sum(f.n_samples / f.fs for f in flights)
-        print(f"{name:12s} {len(flights):8d} {fsec:9.0f} {dt:8.1f}")
-    print(f"{'all three':12s} {'':8s} {'':9s} {total:8.1f}   (target < 30 s)")
+        print(f"{name:12s} {len(flights):8d} {fsec:9.0f} {dt:8.1f} {cpu:8.1f}")
+    print(f"{'all three':12s} {'':8s} {'':9s} {total:8.1f} {cpu_total:8.1f}   (target < 30 s)")
+    print(f"load average at the end: {os.getloadavg()[0]:.1f} (wall time grows with it)")
     return 0
 
 

@@ -14,9 +14,28 @@ import numpy as np
 from scipy import signal
 
 from ._airframes import Airframe, G
-from ._dynamics import euler_angles, rotation_matrices
+from ._dynamics import rotation_matrices
 
 __all__ = ["CascadedPID", "Mixer"]
+
+
+def _product_tensor() -> np.ndarray:
+    """Constant (4, 16) T with ``p (x) q = T vec(p q^T)`` (Hamilton product, w first)."""
+    T = np.zeros((4, 16))
+    # (p (x) q)_w = pw qw - px qx - py qy - pz qz, and so on
+    table = {
+        0: [(1, 0, 0), (-1, 1, 1), (-1, 2, 2), (-1, 3, 3)],
+        1: [(1, 0, 1), (1, 1, 0), (1, 2, 3), (-1, 3, 2)],
+        2: [(1, 0, 2), (-1, 1, 3), (1, 2, 0), (1, 3, 1)],
+        3: [(1, 0, 3), (1, 1, 2), (-1, 2, 1), (1, 3, 0)],
+    }
+    for a, terms in table.items():
+        for c, i, j in terms:
+            T[a, 4 * i + j] = c
+    return T
+
+
+_QP = _product_tensor()
 
 
 class Mixer:
@@ -73,7 +92,10 @@ class CascadedPID:
     so gyro noise below the cut-off enters the rotor commands while the raw logged gyro
     keeps its full-band noise and rotor vibration. Roll and pitch set-points come from the
     small-angle inversion of the horizontal acceleration set-point at the current yaw,
-    limited to ``gains.max_tilt_rad``; integrators are clamped (anti-windup).
+    limited to ``gains.max_tilt_rad``; the attitude error is the vector part of the error
+    quaternion :math:`q_e = q_{sp}^{-1} \\otimes q`, :math:`e = -2\\,\\mathrm{sign}(q_{e,w})
+    \\vec q_e` (as PX4's attitude controller; no Euler-angle singularity, shortest way
+    round); integrators are clamped (anti-windup).
     """
 
     def __init__(
@@ -102,22 +124,37 @@ class CascadedPID:
         self.b, self.a = b, a
         self.z1 = np.zeros((3, B))
         self.z2 = np.zeros((3, B))
-        self.sp = np.zeros((3, B))  # roll, pitch set-points and collective thrust
-        self.sp[2] = airframe.mass_kg * G
+        self.F = np.full((1, B), airframe.mass_kg * G)
+        self.q_sp_conj = np.zeros((4, B))
+        self.q_sp_conj[0] = 1.0
         self.tick = 0
 
-    def _outer(self, X: np.ndarray, R: np.ndarray, yaw: np.ndarray, pos_ref, vel_ff) -> None:
+    def _outer(self, X: np.ndarray, yaw_ref: float) -> None:
         dt = self.dt * self.outer_every
+        R = rotation_matrices(X[6:10])
+        yaw = np.arctan2(R[1, 0], R[0, 0])
         # velocity set-point from the position error, then PI on velocity
-        e_v = vel_ff + self.pos_kp * (pos_ref - X[0:3]) - X[3:6]
+        e_v = self._vel_ff + self.pos_kp * (self._pos_ref - X[0:3]) - X[3:6]
         self.i_vel = np.minimum(np.maximum(self.i_vel + e_v * dt, -self.i_vel_max), self.i_vel_max)
         a_sp = self.vel_kp * e_v + self.vel_ki * self.i_vel
         # tilt set-points: phi = (-s a_x + c a_y) / g, theta = -(c a_x + s a_y) / g
         cy, sy = np.cos(yaw), np.sin(yaw)
         tilt = np.stack([-sy * a_sp[0] + cy * a_sp[1], -(cy * a_sp[0] + sy * a_sp[1])]) / G
-        self.sp[:2] = np.clip(tilt, -self.max_tilt, self.max_tilt)
+        tilt = np.clip(tilt, -self.max_tilt, self.max_tilt)
         # collective thrust F = m (g - a_z) / cos(tilt)
-        self.sp[2] = self.mass * (G - a_sp[2]) / np.maximum(R[2, 2], 0.5)
+        self.F = (self.mass * (G - a_sp[2]) / np.maximum(R[2, 2], 0.5))[None, :]
+        # set-point attitude (ZYX Euler -> quaternion), stored conjugated
+        hr, hp, hy = 0.5 * tilt[0], 0.5 * tilt[1], 0.5 * yaw_ref
+        cr, sr, cp, sp = np.cos(hr), np.sin(hr), np.cos(hp), np.sin(hp)
+        cyw, syw = np.cos(hy), np.sin(hy)
+        self.q_sp_conj = np.stack(
+            [
+                cr * cp * cyw + sr * sp * syw,
+                -(sr * cp * cyw - cr * sp * syw),
+                -(cr * sp * cyw + sr * cp * syw),
+                -(cr * cp * syw - sr * sp * cyw),
+            ]
+        )
 
     def step(
         self,
@@ -147,16 +184,15 @@ class CascadedPID:
         gf = b[0] * gyro + self.z1
         self.z1 = b[1] * gyro - a[1] * gf + self.z2
         self.z2 = b[2] * gyro - a[2] * gf
-        R = rotation_matrices(X[6:10])
-        eul = euler_angles(R)
         if self.tick % self.outer_every == 0:
-            self._outer(X, R, eul[2], pos_ref, vel_ff)
+            self._pos_ref, self._vel_ff = pos_ref, vel_ff
+            self._outer(X, yaw_ref)
         self.tick += 1
-        # attitude P to rate set-points (yaw error wrapped to [-pi, pi))
-        e_att = -eul
-        e_att[:2] += self.sp[:2]
-        e_att[2] = (e_att[2] + (yaw_ref + np.pi)) % (2.0 * np.pi) - np.pi
-        rate_sp = self.att_kp * e_att
+        # attitude error q_e = q_sp^-1 (x) q; e = -2 sign(w_e) (x_e, y_e, z_e), the body-axis
+        # rotation vector to the set-point for small errors (shortest way round)
+        B = X.shape[1]
+        qe = _QP @ (self.q_sp_conj[:, None, :] * X[6:10][None, :, :]).reshape(16, B)
+        rate_sp = self.att_kp * (qe[1:] * (-2.0 * np.sign(qe[0])))
         rate_sp[2] += yaw_rate_ff
         # rate PI: M = J (kp e + ki int e)
         e_r = rate_sp - gf
@@ -164,4 +200,4 @@ class CascadedPID:
             np.maximum(self.i_rate + e_r * self.dt, -self.i_rate_max), self.i_rate_max
         )
         M = self.J * (self.rate_kp * e_r + self.rate_ki * self.i_rate)
-        return self.mixer(np.concatenate([self.sp[2:], M]))
+        return self.mixer(np.concatenate([self.F, M]))

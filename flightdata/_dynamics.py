@@ -89,7 +89,6 @@ def _cross_matrix() -> np.ndarray:
     return L
 
 
-_sum = np.add.reduce
 _CR = _rotation_coefficients()
 _EQ = _quaternion_rate_matrix()
 _LC = _cross_matrix()
@@ -193,14 +192,18 @@ class Plant:
         om = X[10:13]
         R = (_CR @ (q[:, None, :] * q[None, :, :]).reshape(16, B)).reshape(3, 3, B)
         # rotor drag per unit mass in body axes: f_d = -(D/m) R^T (v - v_w)
-        fd = self.Dm * _sum(R * (v - wind_v)[:, None, :], 0)
-        # v_dot = g e3 + R (f_d - (F/m) e3)
-        a = _sum(R * fd[None, :, :], 1) - R[:, 2] * FM[0] + self.g
-        # om_dot = M/J + J^-1 (-om x J om + m h x f_d - C_w (om - om_w))
+        f = np.einsum("ijb,ib->jb", R, v - wind_v)
+        f *= self.Dm
+        # om_dot = M/J + J^-1 (-om x J om + m h x f_d - C_w (om - om_w)); h x f uses f_x, f_y
         z = np.concatenate(
-            [(om[:, None, :] * (self.J * om)[None, :, :]).reshape(9, B), fd, om - wind_w]
+            [(om[:, None, :] * (self.J * om)[None, :, :]).reshape(9, B), f, om - wind_w]
         )
-        om_dot = FM[1:4] + self.Lz @ z
+        om_dot = self.Lz @ z
+        om_dot += FM[1:4]
+        # v_dot = g e3 + R (f_d - (F/m) e3)
+        f[2] -= FM[0]
+        a = np.einsum("ijb,jb->ib", R, f)
+        a += self.g
         # q_dot = 0.5 q (x) (0, om)
         q_dot = _EQ @ (q[:, None, :] * om[None, :, :]).reshape(12, B)
         return np.concatenate([v, a, q_dot, om_dot])
