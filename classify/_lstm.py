@@ -89,6 +89,36 @@ def make_sequences(X: Any, seq_len: int, groups: Any = None) -> np.ndarray:
     return X[idx]
 
 
+def _validation_split(yi: np.ndarray, groups: Any, fraction: float, rng) -> np.ndarray:
+    """Boolean mask of validation rows: ``fraction`` of each class, whole flights if possible.
+
+    With ``groups``, the rows of one (flight, class) pair go to validation together, so
+    overlapping windows of one flight never sit on both sides; a class found in a single
+    flight falls back to a random share of its rows.
+    """
+    N = yi.shape[0]
+    val = np.zeros(N, dtype=bool)
+    if fraction <= 0:
+        return val
+    g = None if groups is None else np.asarray(groups)
+    for k in np.unique(yi):
+        rows = np.flatnonzero(yi == k)
+        n_val = int(round(fraction * rows.size))
+        if n_val < 1 or rows.size - n_val < 1:
+            continue
+        units = [] if g is None else [rows[g[rows] == u] for u in np.unique(g[rows])]
+        if len(units) >= 2:
+            taken = 0
+            for j in rng.permutation(len(units)):
+                if taken >= n_val or rows.size - taken - units[j].size < 1:
+                    continue
+                val[units[j]] = True
+                taken += units[j].size
+        else:
+            val[rng.choice(rows, n_val, replace=False)] = True
+    return val
+
+
 def _torch() -> Any:
     import torch
 
@@ -191,8 +221,9 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
     patience : int, default=30
         Stop after this many epochs without a lower validation loss.
     validation_fraction : float, default=0.2
-        Share of the training rows (stratified by class) held out for early stopping. 0
-        disables early stopping (all ``max_epochs`` run on all rows).
+        Share of the training rows (stratified by class; whole flights of ``groups`` where
+        a class spans two flights or more) held out for early stopping. 0 disables early
+        stopping (all ``max_epochs`` run on all rows).
     standardize : bool, default=True
         Scale each feature to zero mean, unit variance (statistics of the training rows).
     seed : int, default=0
@@ -225,8 +256,9 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
     The paper gives an LSTM followed by a softmax layer over the wavelet-packet
     features, not its size or training.
     Choice: one layer of 32 units, Adam at 0.01, mini-batches of 64, early stopping with
-    patience 30 on a stratified 20 % validation split of the training rows, standardised
-    inputs. Choice: sequences of consecutive windows of one flight (``groups``); the first
+    patience 30 on a stratified 20 % validation split of the training rows (whole flights
+    when ``groups`` is given and a class spans several flights), standardised inputs.
+    Choice: sequences of consecutive windows of one flight (``groups``); the first
     ``T - 1`` windows of a flight repeat its first window, so every window gets a decision.
 
     Examples
@@ -347,14 +379,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         self.n_features_in_ = p
         rng = np.random.default_rng(self.seed)
 
-        # stratified validation split of the training rows
-        val = np.zeros(N, dtype=bool)
-        if self.validation_fraction > 0:
-            for k in range(self.classes_.size):
-                rows = np.flatnonzero(yi == k)
-                n_val = int(round(self.validation_fraction * rows.size))
-                if rows.size - n_val >= 1 and n_val >= 1:
-                    val[rng.choice(rows, n_val, replace=False)] = True
+        val = _validation_split(yi, groups, float(self.validation_fraction), rng)
         tr = ~val
         flat = S[tr].reshape(-1, p)
         if self.standardize:

@@ -212,3 +212,18 @@ def test_sklearn_check_estimator():
         (r["check_name"], str(r["exception"])[:200]) for r in results if r["status"] == "failed"
     ]
     assert failed == []
+
+
+def test_validation_split_takes_whole_flights_when_it_can():
+    from classify._lstm import _validation_split
+
+    yi = np.repeat([0, 0, 0, 1, 1, 1], 10)
+    groups = np.repeat(np.arange(6), 10)
+    val = _validation_split(yi, groups, 0.34, np.random.default_rng(0))
+    for g in range(6):
+        assert len(set(val[groups == g])) == 1  # a flight is all-train or all-validation
+    for k in (0, 1):
+        assert val[yi == k].sum() == 10  # one of three flights per class
+    # a class held by one flight falls back to a random share of its rows
+    val1 = _validation_split(yi, np.zeros(60), 0.2, np.random.default_rng(0))
+    assert val1[yi == 0].sum() == 6 and val1[yi == 1].sum() == 6

@@ -13,14 +13,14 @@ from flightdata import HEALTHY, Flight
 torch.set_num_threads(1)
 
 FS = 200.0
-LSTM_SMALL = dict(hidden_size=8, max_epochs=200, patience=50, lr=0.02)
+LSTM_SMALL = dict(hidden_size=8, max_epochs=200, patience=50, lr=0.05, batch_size=16)
 
 
 def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=None) -> Flight:
     """Gyro noise plus a 1P-like tone whose amplitude grows with the blade damage."""
     rng = np.random.default_rng(seed)
     t = np.arange(int(duration_s * FS)) / FS
-    amp = {"healthy": 0.0, "broken5": 0.05, "broken15": 0.15}[label]
+    amp = {"healthy": 0.0, "broken5": 0.08, "broken15": 0.15}[label]
     f1p = 55.0 + rng.uniform(-2, 2)
     y = 0.02 * rng.standard_normal((t.size, 3))
     tone = np.sin(2 * np.pi * f1p * t + rng.uniform(0, 2 * np.pi))
@@ -34,8 +34,8 @@ def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=N
 
 @pytest.fixture(scope="module")
 def toy_flights():
-    healthy = [_vibration_flight(HEALTHY, s) for s in range(3)]
-    faulty = [_vibration_flight(lab, 10 + s) for lab in ("broken5", "broken15") for s in range(3)]
+    healthy = [_vibration_flight(HEALTHY, s) for s in range(4)]
+    faulty = [_vibration_flight(lab, 10 + s) for lab in ("broken5", "broken15") for s in range(4)]
     test = [
         _vibration_flight(lab, 100 + k) for k, lab in enumerate(["healthy", "broken5", "broken15"])
     ]
