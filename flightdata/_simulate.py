@@ -21,7 +21,7 @@ import numpy as np
 
 from ._airframes import Airframe, get_airframe
 from ._control import CascadedPID
-from ._dynamics import Plant, hover_state
+from ._dynamics import Plant, hover_state, rotation_matrices
 from ._errors import SimulationError
 from ._faults import RotorFault, fault_arrays, fault_meta, fault_onset
 from ._flight import HEALTHY, Flight
@@ -157,6 +157,7 @@ def simulate_batch(
     names: Sequence[str] | None = None,
     labels: Sequence[str | None] | None = None,
     metas: Sequence[Mapping[str, Any]] | None = None,
+    accel: bool = False,
     progress: bool = False,
 ) -> list[Flight]:
     """Simulate B flights of one airframe at once, vectorised across flights.
@@ -194,6 +195,10 @@ def simulate_batch(
         Lowest RK4 integration rate, Hz.
     names, labels, metas : sequence, optional
         Per-flight ``meta["name"]``, label and extra meta entries.
+    accel : bool, default=False
+        Also log the accelerometer (specific force in body axes, ``ax, ay, az`` in m/s^2:
+        rotor drag and thrust per mass, white noise, bias random walk and imbalance
+        vibration) after the gyro, so ``y`` has six channels.
     progress : bool, default=False
         Show a tqdm progress bar over the control ticks.
 
@@ -280,14 +285,19 @@ def simulate_batch(
     over = max(1, int(round(af.imu_hz / ctrl_hz)))
     eps_base = np.empty((n, B), complex)
     eps_fault = np.empty((n, B), complex)
+    anoise = np.empty((K, 3, B)) if accel else None
     for b, ss in enumerate(seqs):
-        r_wind, r_gyro, r_vib, _r_accel = (np.random.default_rng(c) for c in _children(ss, 4))
+        r_wind, r_gyro, r_vib, r_acc = (np.random.default_rng(c) for c in _children(ss, 4))
         v, om = wind_field(winds[b], K, ctrl_hz, altitude_m, span, r_wind)
         wind_v[:, :, b], wind_w[:, :, b] = v, om
         gnoise[:, :, b], gctrl[:, :, b] = imu_noise(
             af.gyro_noise_density, af.gyro_bias_walk, K, ctrl_hz, r_gyro, oversample=over
         )
         eps_base[:, b], eps_fault[:, b] = imbalance(af, fa.mass_loss[:, b], r_vib)
+        if accel:
+            anoise[:, :, b] = imu_noise(
+                af.accel_noise_density, af.accel_bias_walk, K, ctrl_hz, r_acc, oversample=over
+            )[0]
 
     pos_ref, vel_ff, yaw_ref, yaw_rate = _reference(
         maneuver, t_ctrl, altitude_m, float(speed_mps), float(radius_m), float(maneuver_start_s)
@@ -302,6 +312,7 @@ def simulate_batch(
     sf, kT, kQ = np.ones((n, B)), kT0, kQ0
     events = sorted({float(x) for x in fa.onset.ravel() if np.isfinite(x)})
     Y = np.empty((K, 3, B))
+    S = np.empty((K, 8, B)) if accel else None  # velocity, quaternion, thrust per mass
     U = np.empty((K, n, B))
     W = np.empty((K, n, B))
     A = np.empty((K, n, B))
@@ -326,6 +337,9 @@ def simulate_batch(
         U[k] = wc
         W[k] = w
         A[k] = angle
+        if S is not None:
+            S[k, :7] = X[3:10]
+            S[k, 7] = plant.forces(w, kT, kQ)[0]
         X, w, angle = plant.advance(X, w, angle, wc * sf, kT, kQ, wind_v[k], wind_w[k], dtc, sub)
         if bar is not None and (k + 1) % 1000 == 0:
             bar.update(1000)
@@ -350,8 +364,12 @@ def simulate_batch(
     for b in range(B):
         on = (tk[:, None] >= fa.mass_onset[:, b][None, :]).astype(float)
         eps = eps_base[None, :, b] + eps_fault[None, :, b] * on
-        vib, _acc = vibration(af, W[keep, :, b], A[keep, :, b], eps)
-        y = decimate(Y[keep, :, b] + vib, dec if decimation == "mean" else 1, decimation)
+        vib, acc_vib = vibration(af, W[keep, :, b], A[keep, :, b], eps)
+        y = Y[keep, :, b] + vib
+        if S is not None:
+            f_sp = _specific_force(plant, S[keep, :, b], wind_v[keep, :, b])
+            y = np.hstack([y, f_sp + anoise[keep, :, b] + acc_vib])
+        y = decimate(y, dec if decimation == "mean" else 1, decimation)
         u = af.speed_to_u(decimate(U[keep, :, b], dec if decimation == "mean" else 1, decimation))
         Nb = int(round(durs[b] * fs))
         y, u = y[:Nb], u[:Nb]
@@ -388,9 +406,9 @@ def simulate_batch(
                 np.arange(Nb) / fs,
                 y,
                 u,
-                y_names=["p", "q", "r"],
+                y_names=["p", "q", "r", "ax", "ay", "az"][: y.shape[1]],
                 u_names=u_names,
-                y_units=["rad/s"] * 3,
+                y_units=(["rad/s"] * 3 + ["m/s^2"] * 3)[: y.shape[1]],
                 u_units=af.u_units(),
                 label=label,
                 meta=meta,
@@ -398,6 +416,15 @@ def simulate_batch(
             )
         )
     return flights
+
+
+def _specific_force(plant: Plant, S: np.ndarray, wind_v: np.ndarray) -> np.ndarray:
+    """Specific force in body axes, (N, 3): :math:`-(D/m) R^T (v - v_w) - (F/m) e_3`."""
+    q = S[:, 3:7].T
+    R = rotation_matrices(q)
+    f = np.einsum("ijb,bi->jb", R, S[:, 0:3] - wind_v) * plant.Dm
+    f[2] -= S[:, 7]
+    return f.T
 
 
 def _first_rotor(fault: FaultSpec) -> int:

@@ -313,3 +313,14 @@ def test_bad_input_raises_a_clear_simulation_error(kwargs, match):
     with pytest.raises(SimulationError, match=match) as exc:
         simulate(**kw)
     assert isinstance(exc.value, FDIError) and isinstance(exc.value, ValueError)
+
+
+def test_accelerometer_reads_minus_g_in_hover_and_leaves_the_gyro_unchanged():
+    kw = dict(duration_s=4.0, wind=Wind(turbulence=0.3), seed=9)
+    f = simulate("ardrone", accel=True, **kw)
+    g = simulate("ardrone", **kw)
+    assert f.y_names == ["p", "q", "r", "ax", "ay", "az"] and f.y_units[3:] == ["m/s^2"] * 3
+    assert np.array_equal(f.y[:, :3], g.y)
+    az = f.slice_time(1.0, None).y[:, 5]
+    mean, bound = _block_mean_bound(az[:, None] + G, 10, alpha=0.001)
+    assert abs(mean[0]) < max(bound[0], 0.005 * G)
