@@ -281,6 +281,66 @@ class Airframe:
         """Input channel units: ``rad/s`` or ``us``."""
         return ["us" if self.u_kind == "pwm" else "rad/s"] * self.n_rotors
 
+    def validate(self) -> Airframe:
+        """Check the airframe's data for consistency; returns ``self``.
+
+        Raises
+        ------
+        SimulationError
+            If the rotor lists differ in length, a physical constant is not positive, the
+            speed limits are inverted or the rotors cannot lift the aircraft.
+        """
+        n = len(self.rotor_angles_deg)
+        if n < 3 or len(self.spin) != n or any(s not in (-1, 1) for s in self.spin):
+            raise SimulationError(
+                f"airframe {self.name!r} needs at least 3 rotors with one spin (+1 or -1) "
+                f"each; got {n} rotor angles and spins {list(self.spin)}"
+            )
+        for name in (
+            "mass_kg",
+            "arm_m",
+            "prop_diameter_m",
+            "k_thrust",
+            "k_torque",
+            "motor_tau_s",
+            "w_max",
+            "ctrl_hz",
+            "imu_hz",
+            "gyro_lpf_hz",
+            "outer_hz",
+        ):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise SimulationError(
+                    f"airframe {self.name!r}: {name} must be a positive number, got {v!r}"
+                )
+        if len(self.inertia) != 3 or min(self.inertia) <= 0:
+            raise SimulationError(
+                f"airframe {self.name!r}: inertia must be three positive moments (kg m^2), "
+                f"got {self.inertia!r}"
+            )
+        if not 0 <= self.w_min < self.w_max:
+            raise SimulationError(
+                f"airframe {self.name!r}: need 0 <= w_min < w_max, got w_min = {self.w_min}, "
+                f"w_max = {self.w_max} rad/s"
+            )
+        if self.hover_speed >= self.w_max:
+            raise SimulationError(
+                f"airframe {self.name!r} cannot hover: it needs {self.hover_speed:.1f} rad/s "
+                f"per rotor but w_max = {self.w_max} rad/s; raise w_max or k_thrust"
+            )
+        if self.u_kind not in ("pwm", "rotor_speed"):
+            raise SimulationError(
+                f"airframe {self.name!r}: u_kind must be 'pwm' or 'rotor_speed', "
+                f"got {self.u_kind!r}"
+            )
+        if self.gyro_lpf_hz >= self.ctrl_hz / 2:
+            raise SimulationError(
+                f"airframe {self.name!r}: gyro_lpf_hz = {self.gyro_lpf_hz} Hz must lie below "
+                f"half the controller rate ({self.ctrl_hz / 2} Hz)"
+            )
+        return self
+
     def with_changes(self, **changes: Any) -> Airframe:
         """A copy with some fields replaced (e.g. ``mass_kg=0.07``)."""
         return replace(self, **changes)
@@ -402,10 +462,11 @@ def get_airframe(airframe: str | Airframe) -> Airframe:
     Raises
     ------
     SimulationError
-        If the name is not a preset; the message lists the presets.
+        If the name is not a preset (the message lists the presets) or a custom airframe
+        is inconsistent (:meth:`Airframe.validate`).
     """
     if isinstance(airframe, Airframe):
-        return airframe
+        return airframe.validate()
     try:
         return AIRFRAMES[str(airframe)]
     except KeyError:

@@ -324,3 +324,26 @@ def test_accelerometer_reads_minus_g_in_hover_and_leaves_the_gyro_unchanged():
     az = f.slice_time(1.0, None).y[:, 5]
     mean, bound = _block_mean_bound(az[:, None] + G, 10, alpha=0.001)
     assert abs(mean[0]) < max(bound[0], 0.005 * G)
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        (dict(spin=(1, 1, -1)), "spin"),
+        (dict(mass_kg=-1.0), "mass_kg"),
+        (dict(w_max=500.0), "cannot hover"),
+        (dict(w_min=3000.0), "w_min"),
+        (dict(u_kind="duty"), "u_kind"),
+    ],
+)
+def test_inconsistent_custom_airframe_is_refused(changes, match):
+    af = AIRFRAMES["mambo"].with_changes(**changes)
+    with pytest.raises(SimulationError, match=match):
+        simulate(af, duration_s=1.0)
+
+
+def test_custom_airframe_simulates():
+    heavy = AIRFRAMES["mambo"].with_changes(name="mambo_heavy", mass_kg=0.07)
+    f = simulate(heavy, duration_s=2.0)
+    assert f.meta["airframe"] == "mambo_heavy"
+    assert f.u.mean() == pytest.approx(heavy.hover_speed, rel=0.02)
