@@ -39,7 +39,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import tomllib
+try:  # Python >= 3.11
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10: the tomli backport (a declared dependency)
+    import tomli as tomllib
 
 from flightdata import HEALTHY, Flight
 from flightdata._errors import ConfigError
