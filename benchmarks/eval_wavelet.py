@@ -298,13 +298,19 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
         best = max((s for s in summary if s[0] == task), key=lambda s: s[3])
         line = ", ".join(f"{L:g} s: {bal:.1f} %" for t, L, _, bal in summary if t == task)
         print(f"  {task:<15} {line}  -> best {best[1]:g} s")
+    det_bal = [bal for t, _, _, bal in summary if t == "detection"]
+    idn_bal = [bal for t, _, _, bal in summary if t == "identification"]
     print(
-        "Longer windows give steadier node standard deviations, so within the 6-7 s steady"
-        "\nsegments the longest window works best; windows overlap (step 0.5 s), so windows"
-        "\nof one segment are correlated and the recalls are less certain than their counts"
-        "\nsuggest. Healthy recall is low partly because 6 of the 24 logs are healthy (the"
-        "\nnetwork is trained on the class frequencies); the data README also warns that the"
-        "\ntwo airframes and their sessions differ, which 24 logs cannot average out."
+        f"Detection stays near chance (balanced accuracy {min(det_bal):.1f}-"
+        f"{max(det_bal):.1f} % against 50 %) at every window length; identification is"
+        f"\nabove chance ({min(idn_bal):.1f}-{max(idn_bal):.1f} % against "
+        f"{100 / 6:.1f} %) mainly through the 3 mm cut. Longer windows give steadier node"
+        "\nstandard deviations but fewer, more overlapping windows per 6-7 s segment (step"
+        "\n0.5 s), so windows of one segment are correlated: with 24 logs, differences of a"
+        "\nfew points between window lengths are within the fold-to-fold spread. Healthy"
+        "\nrecall is low partly because 6 of the 24 logs are healthy (the network learns the"
+        "\nclass frequencies); the data README also warns that the two airframes and their"
+        "\nsessions differ."
     )
 
 
