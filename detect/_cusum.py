@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy import optimize
+from scipy import optimize, stats
 
 from flightdata import HEALTHY, Flight, Windows
 from flightdata._errors import DetectionError
@@ -18,7 +18,14 @@ from ._sprt import SequentialResidualDetector
 from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
 
-__all__ = ["CUSUMDetector", "cusum_scan", "siegmund_arl", "cusum_threshold"]
+__all__ = [
+    "CUSUMDetector",
+    "cusum_scan",
+    "cusum_threshold",
+    "increment_cdf",
+    "markov_chain_arl",
+    "siegmund_arl",
+]
 
 #: Siegmund's correction for the overshoot of a Gaussian random walk: rho = 0.583,
 #: b = h + 2 rho sigma (Siegmund 1985, Basseville & Nikiforov 1993, eq. 5.2.44).
@@ -52,7 +59,90 @@ def siegmund_arl(h: float, mu: float, sigma: float) -> float:
     return (math.exp(x) - x - 1.0) / (2.0 * mu**2 / sigma**2)
 
 
-def cusum_threshold(arl0: float, mode: str, delta2: float = 0.0) -> float:
+def markov_chain_arl(
+    h: float, cdf: Callable[[np.ndarray], np.ndarray], n_states: int = 200
+) -> float:
+    r"""Average run length of a CUSUM by the Brook-Evans Markov-chain approximation.
+
+    The CUSUM value on ``[0, h]`` is discretised into ``M`` states of width
+    :math:`w = 2h / (2M - 1)` centred at :math:`x_i = i w` (state 0 holds ``g = 0``);
+    with :math:`F` the cdf of one increment, the transient transition matrix is
+
+    .. math::
+
+        R_{ij} = F(x_j - x_i + w/2) - F(x_j - x_i - w/2) \; (j \ge 1), \qquad
+        R_{i0} = F(w/2 - x_i)
+
+    and the run lengths from each state solve :math:`(I - R) \ell = \mathbf 1`; the ARL
+    from a fresh start is :math:`\ell_0`.
+
+    Parameters
+    ----------
+    h : float
+        Threshold (> 0).
+    cdf : callable
+        Cumulative distribution function of one increment, vectorised.
+    n_states : int, default=200
+        States ``M``; the error falls like :math:`1/M^2` (200 gives < 0.5 % here).
+
+    Returns
+    -------
+    float
+        Average run length, in samples.
+
+    References
+    ----------
+    D. Brook, D. A. Evans, "An approach to the probability distribution of CUSUM run
+    length", *Biometrika* 59(3), 539-549, 1972.
+    """
+    M = int(n_states)
+    w = 2.0 * h / (2 * M - 1)
+    x = np.arange(M) * w
+    d = x[None, :] - x[:, None]
+    R = cdf(d + 0.5 * w) - cdf(d - 0.5 * w)
+    R[:, 0] = cdf(0.5 * w - x)
+    # (I - R) l = 1
+    ell = np.linalg.solve(np.eye(M) - R, np.ones(M))
+    return float(ell[0])
+
+
+def increment_cdf(
+    mode: str, m: int, k: float, delta2: float
+) -> Callable[[np.ndarray], np.ndarray]:
+    r"""The cdf of one LLR increment under H0.
+
+    ``mode="variance"``: :math:`s = -rac{m}{2}\ln k + rac{1}{2}(1 - rac{1}{k}) q`,
+    :math:`q \sim \chi^2(m)`; ``mode="mean"``: :math:`s \sim N(-\delta^2/2, \delta^2)`.
+
+    Parameters
+    ----------
+    mode : {"mean", "variance"}
+    m : int
+        Number of residual channels.
+    k : float
+        Covariance inflation (variance mode).
+    delta2 : float
+        Squared whitened shift (mean mode).
+    """
+    if mode == "variance":
+        off, c = -0.5 * m * math.log(k), 0.5 * (1.0 - 1.0 / k)
+        return lambda z: stats.chi2.cdf(np.maximum((z - off) / c, 0.0), m)
+    sd = math.sqrt(delta2)
+    return lambda z: stats.norm.cdf(z, -0.5 * delta2, sd)
+
+
+_ARL_METHODS = ("auto", "lorden", "markov", "siegmund")
+
+
+def cusum_threshold(
+    arl0: float,
+    mode: str,
+    delta2: float = 0.0,
+    *,
+    m: int = 3,
+    k: float = 2.0,
+    method: str = "auto",
+) -> float:
     r"""Threshold ``h`` giving a target in-control average run length ``arl0``.
 
     Parameters
@@ -62,8 +152,21 @@ def cusum_threshold(arl0: float, mode: str, delta2: float = 0.0) -> float:
     mode : {"mean", "variance"}
         Fault hypothesis of the LLR increments.
     delta2 : float, default=0.0
-        Squared Mahalanobis size of the mean shift, :math:`\delta^\top \delta`
+        Squared Mahalanobis size of the mean shift, :math:`\delta^	op \delta`
         (``mode="mean"``).
+    m : int, default=3
+        Number of residual channels (``mode="variance"``).
+    k : float, default=2.0
+        Covariance inflation under H1 (``mode="variance"``).
+    method : {"auto", "lorden", "markov", "siegmund"}, default="auto"
+        How ``h`` is found: ``"siegmund"`` solves Siegmund's approximation
+        (:func:`siegmund_arl`, Gaussian increments, ``mode="mean"`` only);
+        ``"markov"`` solves the Brook-Evans approximation (:func:`markov_chain_arl`)
+        for the exact increment distribution (:func:`increment_cdf`); ``"lorden"``
+        takes ``h = ln(arl0)``, Lorden's bound :math:`\mathrm{ARL}_0 \ge e^h` for any
+        CUSUM on a log-likelihood ratio (conservative: the real run length is longer,
+        about 8 times for ``k = 2, m = 3``). ``"auto"`` is Siegmund for the mean mode and
+        Markov for the variance mode.
 
     Returns
     -------
@@ -71,29 +174,43 @@ def cusum_threshold(arl0: float, mode: str, delta2: float = 0.0) -> float:
 
     Notes
     -----
-    Choice: ``mode="mean"``: the increments are Gaussian,
-    :math:`s_t \sim N(-\delta^2/2, \delta^2)` under H0, and ``h`` solves Siegmund's
-    approximation :func:`siegmund_arl` ``= arl0`` (accurate to a few per cent).
-    ``mode="variance"``: the increments are a shifted chi-square, where Siegmund's
-    Gaussian formula does not apply; ``h = ln(arl0)``, Lorden's bound
-    :math:`\mathrm{ARL}_0 \ge e^h` for a CUSUM on a log-likelihood ratio, so the real
-    in-control run length is at least ``arl0`` (conservative).
+    Choice: ``"auto"``. Both approximations use the healthy distribution of the
+    increments, exact when the VARX is the true model; checked against each other and
+    against simulated run lengths in ``tests/test_cusum.py``.
     """
-    if mode == "variance":
+    if method == "auto":
+        method = "siegmund" if mode == "mean" else "markov"
+    if method == "lorden":
         return math.log(arl0)
-    delta = math.sqrt(delta2)
-    mu, sigma = -0.5 * delta2, delta
+    if method == "siegmund":
+        if mode != "mean":
+            raise DetectionError(
+                "Siegmund's approximation needs Gaussian increments (mode='mean'); use "
+                "arl_method='markov' or 'lorden' for mode='variance'"
+            )
+        delta = math.sqrt(delta2)
+
+        def arl(h: float) -> float:
+            return siegmund_arl(h, -0.5 * delta2, delta)
+
+        lo = max(0.0, -_SIEGMUND_SHIFT * delta + 1e-9)
+    else:
+        cdf = increment_cdf(mode, m, k, delta2)
+
+        def arl(h: float) -> float:
+            return markov_chain_arl(h, cdf)
+
+        lo = 1e-6
 
     def gap(h: float) -> float:
-        return math.log(siegmund_arl(h, mu, sigma)) - math.log(arl0)
+        return math.log(arl(h)) - math.log(arl0)
 
-    lo = -_SIEGMUND_SHIFT * sigma + 1e-9
-    if gap(max(lo, 0.0)) >= 0:
-        return max(lo, 0.0)
+    if gap(lo) >= 0:
+        return lo
     hi = 1.0
     while gap(hi) < 0:
         hi *= 2.0
-    return float(optimize.brentq(gap, max(lo, 0.0), hi, xtol=1e-10))
+    return float(optimize.brentq(gap, lo, hi, xtol=1e-8))
 
 
 def cusum_scan(
@@ -174,6 +291,8 @@ class CUSUMDetector(SequentialResidualDetector):
         ``"theoretical"``: ``h`` from ``arl0`` by :func:`cusum_threshold`.
         ``"empirical"``: the ``1 - alpha`` quantile of the largest ``g`` of each
         healthy calibration window (state carried over within each flight).
+    arl_method : {"auto", "lorden", "markov", "siegmund"}, default="auto"
+        How the theoretical ``h`` is found from ``arl0`` (see :func:`cusum_threshold`).
     window_s : float, default=1.0
         Window length in seconds for the flights given to :meth:`fit`.
     step_s : float, optional
@@ -184,6 +303,8 @@ class CUSUMDetector(SequentialResidualDetector):
     threshold_ : float
         The CUSUM threshold ``h``.
     threshold_kind_ : str
+    arl_method_ : str
+        The resolved ``arl_method``.
     shift_, delta_ : ndarray of shape (m,)
         Mean shift under H1 and its whitened form.
     classes_ : list of str
@@ -191,7 +312,8 @@ class CUSUMDetector(SequentialResidualDetector):
     Notes
     -----
     Choice of threshold: see :func:`cusum_threshold` (Siegmund's approximation for the
-    Gaussian mean-shift LLR, Lorden's bound ``h = ln ARL0`` for the variance LLR).
+    Gaussian mean-shift LLR, the Brook-Evans Markov chain for the chi-square variance
+    LLR; Lorden's conservative bound ``h = ln ARL0`` on request).
     ``extras`` holds ``alarms`` (sample indices in the window's new residuals),
     ``decision_samples`` (samples from the last reset to each alarm) and ``g``.
 
@@ -213,11 +335,13 @@ class CUSUMDetector(SequentialResidualDetector):
         k: float = 2.0,
         shift: Any = None,
         threshold: str = "theoretical",
+        arl_method: str = "auto",
         window_s: float = 1.0,
         step_s: float | None = None,
     ) -> None:
         self.model = model
         self.arl0 = arl0
+        self.arl_method = arl_method
         self.alpha = alpha
         self.mode = mode
         self.k = k
@@ -255,7 +379,18 @@ class CUSUMDetector(SequentialResidualDetector):
         self.classes_ = [HEALTHY, FAULT]
         self.threshold_kind_ = kind
         delta2 = float(self.delta_ @ self.delta_)
-        self.threshold_ = cusum_threshold(float(self.arl0), self.mode, delta2)
+        method = check_option(self.arl_method, "arl_method", _ARL_METHODS, owner=owner)
+        if method == "auto":
+            method = "siegmund" if self.mode == "mean" else "markov"
+        self.arl_method_ = method
+        self.threshold_ = cusum_threshold(
+            float(self.arl0),
+            self.mode,
+            delta2,
+            m=self.n_outputs_,
+            k=float(self.k),
+            method=method,
+        )
         if kind == "empirical":
             if healthy_flights is None or not list(healthy_flights):
                 raise DetectionError(

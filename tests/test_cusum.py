@@ -10,7 +10,14 @@ import pytest
 from _detect_helpers import SIGMA_TRUE, simulate_flight, true_model
 from scipy import stats
 
-from detect._cusum import CUSUMDetector, cusum_scan, cusum_threshold, siegmund_arl
+from detect._cusum import (
+    CUSUMDetector,
+    cusum_scan,
+    cusum_threshold,
+    increment_cdf,
+    markov_chain_arl,
+    siegmund_arl,
+)
 from flightdata import DetectionError
 
 SHIFT = np.linalg.cholesky(SIGMA_TRUE) @ np.array([0.5, 0.0, 0.0])  # whitened size 0.5
@@ -51,7 +58,28 @@ def test_scan_matches_page_recursion():
 def test_siegmund_threshold_inverts_the_approximation():
     h = cusum_threshold(500.0, "mean", 0.25)
     assert siegmund_arl(h, -0.125, 0.5) == pytest.approx(500.0, rel=1e-8)
-    assert cusum_threshold(500.0, "variance") == pytest.approx(math.log(500.0))
+    assert cusum_threshold(500.0, "variance", method="lorden") == pytest.approx(math.log(500.0))
+    h = cusum_threshold(500.0, "variance", m=3, k=2.0)
+    assert markov_chain_arl(h, increment_cdf("variance", 3, 2.0, 0.0)) == pytest.approx(500.0)
+
+
+def test_markov_chain_agrees_with_siegmund_on_gaussian_increments():
+    cdf = increment_cdf("mean", 3, 2.0, 0.25)
+    for h in (2.0, 3.0, 4.5):
+        assert markov_chain_arl(h, cdf) == pytest.approx(siegmund_arl(h, -0.125, 0.5), rel=0.01)
+
+
+def test_markov_chain_arl_matches_simulated_run_lengths():
+    # chi-square increments of the variance LLR (k = 2, m = 3), drawn directly
+    rng = np.random.default_rng(5)
+    s = -1.5 * math.log(2.0) + 0.25 * rng.chisquare(3, 200_000)
+    h = 3.0
+    alarms, _, _ = cusum_scan(s, 0.0, h)
+    rl = np.diff(np.concatenate([[-1], alarms]))
+    half = 2.58 * rl.std() / math.sqrt(rl.size)
+    # the midpoint discretisation of a skewed increment is a few per cent long
+    arl = markov_chain_arl(h, increment_cdf("variance", 3, 2.0, 0.0))
+    assert rl.mean() - half <= arl <= 1.08 * (rl.mean() + half)
 
 
 def test_mean_mode_in_control_run_length_matches_target(model, h0_flight):
@@ -66,9 +94,20 @@ def test_mean_mode_in_control_run_length_matches_target(model, h0_flight):
     assert arl0 * 0.95 - half <= np.mean(rl) <= arl0 * 1.05 + half
 
 
-def test_variance_mode_run_length_is_at_least_target(model, h0_flight):
+def test_variance_mode_run_length_matches_target(model, h0_flight):
     arl0 = 200.0
     det = CUSUMDetector(model, arl0, k=2.0).fit()
+    assert det.arl_method_ == "markov"
+    rl, _ = run_lengths(det, h0_flight)
+    half = 2.58 * np.std(rl) / math.sqrt(len(rl))
+    # 8 % for the discretisation and the samples lost at window starts
+    assert arl0 * 0.92 - half <= np.mean(rl) <= arl0 * 1.08 + half
+
+
+def test_lorden_threshold_run_length_is_at_least_target(model, h0_flight):
+    arl0 = 200.0
+    det = CUSUMDetector(model, arl0, k=2.0, arl_method="lorden").fit()
+    assert det.threshold_ == pytest.approx(math.log(arl0))
     rl, _ = run_lengths(det, h0_flight)
     assert len(rl) >= 10
     # Lorden: ARL0 >= exp(h) = arl0; one-sided 99 % lower bound of the mean
@@ -90,7 +129,7 @@ def test_detection_delay_after_onset(model):
         delays.append((t_alarm - 6.0) * f.fs)
     # Lorden's asymptotic delay h / KL(H1 || H0), KL = m/2 (k - 1 - ln k)
     kl = 1.5 * (2.0 - 1.0 - math.log(2.0))
-    expected = math.log(1000.0) / kl
+    expected = det.threshold_ / kl
     assert 0 < np.median(delays) < 3 * expected
 
 
@@ -111,5 +150,9 @@ def test_bad_input(model):
         CUSUMDetector(model, alpha=2).fit()
     with pytest.raises(DetectionError, match="threshold"):
         CUSUMDetector(model, threshold="siegmund").fit()
+    with pytest.raises(DetectionError, match="Gaussian"):
+        CUSUMDetector(model, arl_method="siegmund").fit()
+    with pytest.raises(DetectionError, match="arl_method"):
+        CUSUMDetector(model, arl_method="exact").fit()
     with pytest.raises(DetectionError, match="healthy calibration"):
         CUSUMDetector(model, threshold="empirical").fit()
