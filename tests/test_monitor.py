@@ -127,3 +127,27 @@ def test_cli_monitor_empirical_and_errors(cli_files, capsys):
     assert err.count("\n") == 1 and "alpha" in err
     assert main([*args, "--window", "0.01"]) == 2
     assert "max_lag_" in capsys.readouterr().err
+
+
+@pytest.mark.realdata
+def test_cli_monitor_on_a_real_cut_propeller_log(shared_data, tmp_path, capsys):
+    import pandas as pd
+
+    from flightdata import read_log
+    from reports._cli import main
+    from sysid import VARX
+
+    hover = shared_data / "ardupilot-quad-props" / "hover"
+    healthy = read_log(hover / "good_1.bin").airborne().resample(10.0)
+    VARX(2, 2).fit(healthy).save(tmp_path / "healthy.json")
+    out = tmp_path / "timeline.csv"
+    args = ["monitor", str(tmp_path / "healthy.json"), str(hover / "cut20mm_1.bin")]
+    args += ["--window", "2", "--step", "1", "--calibrate", str(hover / "good_1.bin")]
+    assert main([*args, "--label", "cut20mm", "--out", str(out)]) == 0
+    assert "missed faults" in capsys.readouterr().out
+    tl = pd.read_csv(out)
+    assert (tl.truth == "cut20mm").all()
+    assert (tl.t_end - tl.t_start).round(6).eq(1.9).all()  # 20 samples at 10 Hz
+    # the healthy flight itself, with the threshold calibrated on it, alarms less often
+    assert main([*args[:2], str(hover / "good_1.bin"), *args[3:], "--out", str(out)]) == 0
+    assert (pd.read_csv(out).decision != "healthy").mean() < (tl.decision != "healthy").mean()
