@@ -268,11 +268,18 @@ class WaveletLSTMDetector(_WaveletDetector):
 
     Examples
     --------
-    >>> from flightdata import scenarios                       # doctest: +SKIP
-    >>> flights = scenarios.ardrone(seed=0)                   # doctest: +SKIP
-    >>> det = WaveletLSTMDetector(axes=("x", "y", "z")).fit(
-    ...     [f for f in flights if f.label == "healthy"],
-    ...     [f for f in flights if f.label != "healthy"])     # doctest: +SKIP
+    >>> from detect import WaveletLSTMDetector
+    >>> from flightdata import scenarios
+    >>> flights = [f.airborne() for f in scenarios.ardrone(seed=0, quick=True)]
+    >>> train = [f for f in flights if f.meta["split"] == "train"]
+    >>> det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(
+    ...     [f for f in train if f.label == "healthy"],
+    ...     [f for f in train if f.label != "healthy"])
+    >>> det.classes_
+    ['healthy', 'broken15', 'broken5']
+    >>> d = det.decide(next(flights[-1].windows(1.0)))
+    >>> d.label in det.classes_, 0.0 < d.score <= 1.0
+    (True, True)
     """
 
     def __init__(
