@@ -178,6 +178,16 @@ def calibration_gap() -> None:
                 f"   {regime:<9s}{kind:<12s} good_1 {100 * det.healthy_false_alarm_:6.1f}  "
                 f"good_2 {fa:6.1f} (n={n})"
             )
+            if kind == "empirical":
+                rates = []
+                for cut in ("cut05mm", "cut10mm", "cut20mm", "cut25mm"):
+                    cf = [
+                        read_log(root / regime / f"{cut}_{i}.bin").airborne().resample(10.0)
+                        for i in (1, 2)
+                    ]
+                    r, _ = _fa(det, cf, 2.0)
+                    rates.append(f"{cut} {r:.0f}")
+                print(f"   {'':<21s}windows flagged on cut-propeller flights: {', '.join(rates)}")
 
 
 def main() -> None:

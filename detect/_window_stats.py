@@ -174,7 +174,25 @@ class WindowStatsDetector(Detector):
         return self
 
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
-        """Class probabilities of each window, columns in the order of ``classes_``."""
+        """Class probabilities of each window.
+
+        Parameters
+        ----------
+        windows : Windows or sequence of Flight
+            Windows with the training channels.
+
+        Returns
+        -------
+        ndarray of shape (W, C)
+            Probabilities, columns in the order of ``classes_``.
+
+        Raises
+        ------
+        DetectionError
+            If the windows have other channel counts than the training flights.
+        NotFittedError
+            Before :meth:`fit`.
+        """
         check_is_fitted(self)
         w = as_windows(windows)
         self._check(w)
