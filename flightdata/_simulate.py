@@ -386,6 +386,7 @@ def simulate_batch(
             "frame": af.frame,
             "scenario": None,
             "seed": _seed_repr(seqs[b]),
+            "spawn_key": [int(k) for k in seqs[b].spawn_key],
             "split": None,
             "fault": fault_meta(fault),
             "fault_onset_s": onset,
@@ -434,9 +435,9 @@ def _first_rotor(fault: FaultSpec) -> int:
 
 
 def _seed_repr(ss: np.random.SeedSequence) -> Any:
-    if ss.spawn_key:
-        return {"entropy": int(ss.entropy), "spawn_key": [int(k) for k in ss.spawn_key]}
-    return int(ss.entropy)
+    """The root seed (an int when the entropy came from one); ``spawn_key`` says which child."""
+    e = ss.entropy
+    return int(e) if isinstance(e, (int, np.integer)) else [int(x) for x in e]
 
 
 def simulate(

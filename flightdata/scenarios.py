@@ -18,9 +18,10 @@
     training and 200 / 50 / 50 test one-second windows.
 
 Every flight carries ``label`` and ``meta["split"]`` (``"train"`` / ``"test"``),
-``meta["scenario"]``, ``meta["severity"]`` and ``meta["fault"]``. Each flight draws its
-own random inputs from ``np.random.SeedSequence(seed).spawn``, so a scenario is
-bit-identical for a given seed.
+``meta["scenario"]``, ``meta["severity"]``, ``meta["fault"]``, ``meta["seed"]`` (the
+scenario seed) and ``meta["spawn_key"]``. Each flight draws its own random inputs from a
+child of ``np.random.SeedSequence(seed)`` (``spawn``), so a scenario is bit-identical for
+a given seed and its flights are independent.
 """
 
 from __future__ import annotations
@@ -183,6 +184,7 @@ def _tag(flights: list[Flight], scenario: str, seed: int) -> list[Flight]:
     for f in flights:
         f.meta["scenario"] = scenario
         f.meta["scenario_seed"] = seed
+        f.meta["seed"] = seed
     return flights
 
 
