@@ -338,9 +338,13 @@ def hexacopter(
 
     Notes
     -----
-    Choice: day ``d`` has mean wind ``U(0.5, 4) m/s`` from a random direction and
-    turbulence intensity ``U(0.3, 1.5) m/s``, drawn from the scenario seed; flights of a
-    class are assigned to days in turn, so no class is tied to one day.
+    Choice: day ``d`` has mean wind ``U(0.5, 4) m/s`` from a random direction,
+    turbulence intensity ``U(0.3, 1.5) m/s`` and two "1 - cosine" gusts a minute of
+    ``U(0.5, 2) m/s``, drawn from the scenario seed; flights of a class are assigned to
+    days in turn, so no class is tied to one day. The hover is at 5 m; the log keeps
+    a 10 Hz snapshot of the raw gyro and of the motor PWM (no anti-alias filter, as
+    ArduPilot's logger), so a VARX at 10 Hz sees aliased noise and unresolved
+    rate-loop dynamics.
     """
     seed = _check_seed(seed, "hexacopter")
     key = _key("hexacopter", seed, duration_s, n_flights, quick, n_days, tip_loss)
@@ -460,6 +464,19 @@ def ardrone(
         return _copies(_CACHE[key])
     wpf = _check_count(windows_per_flight, "windows_per_flight", "ardrone")
     spec = ARDRONE_WINDOWS if windows is None else windows
+    if not isinstance(spec, dict) or not set(spec) <= {"test", "train"}:
+        raise SimulationError(
+            "parameter 'windows' of scenarios.ardrone must be a dict with keys 'train' "
+            "and/or 'test', each a dict of class -> window count (classes "
+            f"['broken15', 'broken5', 'healthy']), got {windows!r}"
+        )
+    for sp, d in spec.items():
+        unknown = sorted(set(d) - {"broken15", "broken5", "healthy"})
+        if unknown:
+            raise SimulationError(
+                f"scenarios.ardrone windows[{sp!r}] names unknown classes {unknown}; the "
+                "classes are ['broken15', 'broken5', 'healthy']"
+            )
     if quick and windows is None:
         spec = {sp: {c: max(2, v // 10) for c, v in d.items()} for sp, d in spec.items()}
         wpf = min(wpf, 10)

@@ -197,6 +197,8 @@ def test_unknown_scenario_lists_the_known_ones():
         (lambda: scenarios.hexacopter(n_flights=0), "n_flights"),
         (lambda: scenarios.ardrone(windows_per_flight=0), "windows_per_flight"),
         (lambda: scenarios.mambo(duration_s=-5.0), "duration_s"),
+        (lambda: scenarios.ardrone(windows={"train": {"broken10": 3}}), "broken10"),
+        (lambda: scenarios.ardrone(windows=[3]), "'windows'"),
     ],
 )
 def test_bad_scenario_arguments(call, match):
