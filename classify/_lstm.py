@@ -219,7 +219,10 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
     max_epochs : int, default=300
         Epochs at most.
     patience : int, default=30
-        Stop after this many epochs without a lower validation loss.
+        Stop after this many epochs without the validation loss falling by more than
+        ``tol`` below its best.
+    tol : float, default=1e-4
+        Smallest fall of the validation loss (nats) that counts as an improvement.
     validation_fraction : float, default=0.2
         Share of the training rows (stratified by class; whole flights of ``groups`` where
         a class spans two flights or more) held out for early stopping. 0 disables early
@@ -284,6 +287,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         batch_size: int = 64,
         max_epochs: int = 300,
         patience: int = 30,
+        tol: float = 1e-4,
         validation_fraction: float = 0.2,
         standardize: bool = True,
         seed: int = 0,
@@ -299,6 +303,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         self.batch_size = batch_size
         self.max_epochs = max_epochs
         self.patience = patience
+        self.tol = tol
         self.validation_fraction = validation_fraction
         self.standardize = standardize
         self.seed = seed
@@ -326,6 +331,10 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                 raise ClassificationError(
                     f"parameter {name!r} of {owner} must be a number in [0, {hi}), got {v!r}"
                 )
+        if not isinstance(self.tol, int | float) or not (self.tol >= 0):
+            raise ClassificationError(
+                f"parameter 'tol' of {owner} must be a number >= 0, got {self.tol!r}"
+            )
         if not isinstance(self.weight_decay, int | float) or self.weight_decay < 0:
             raise ClassificationError(
                 f"parameter 'weight_decay' of {owner} must be a number >= 0, "
@@ -438,7 +447,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                     vl, va = hist["train_loss"][-1], float("nan")
                 hist["val_loss"].append(vl if Xva.shape[0] else float("nan"))
                 hist["val_accuracy"].append(va)
-                if vl < best[0]:
+                if vl < best[0] - float(self.tol):
                     best = (vl, epoch, copy.deepcopy(net.state_dict()))
                 bar.set_postfix(train=f"{hist['train_loss'][-1]:.3f}", val=f"{vl:.3f}")
                 if Xva.shape[0] and epoch - best[1] >= int(self.patience):

@@ -94,7 +94,13 @@ def test_early_stopping_keeps_the_best_validation_epoch(fitted):
     _, _, m = fitted
     h = m.history_
     assert len(h["train_loss"]) == len(h["val_loss"]) == m.n_epochs_
-    assert m.best_epoch_ == int(np.argmin(h["val_loss"]))
+    # replay the rule: an epoch improves when its loss falls more than tol below the best
+    best, best_epoch = np.inf, 0
+    for e, v in enumerate(h["val_loss"]):
+        if v < best - m.tol:
+            best, best_epoch = v, e
+    assert m.best_epoch_ == best_epoch
+    assert h["val_loss"][m.best_epoch_] <= min(h["val_loss"]) + m.tol
     assert m.n_epochs_ <= SMALL["max_epochs"]
     stopped_early = m.n_epochs_ < SMALL["max_epochs"]
     assert not stopped_early or m.n_epochs_ - 1 - m.best_epoch_ == SMALL["patience"]
