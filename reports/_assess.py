@@ -19,6 +19,7 @@ import math
 import os
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -121,6 +122,9 @@ class DetectorRun:
         Mean wall time of one decision (not reproducible; kept out of ``metrics``).
     fit_seconds : float
         Wall time of fitting, summed over folds (not reproducible).
+    warnings : tuple of str
+        Distinct warnings raised while fitting and deciding (e.g. a miscalibrated
+        theoretical threshold), shown in the report.
     """
 
     dataset: str
@@ -132,6 +136,7 @@ class DetectorRun:
     metrics: Mapping[str, Any] = field(default_factory=dict)
     confusion: pd.DataFrame = field(default_factory=pd.DataFrame)
     seconds_per_window: float = math.nan
+    warnings: tuple[str, ...] = ()
     fit_seconds: float = math.nan
     params: Mapping[str, Any] = field(default_factory=dict)
 
@@ -679,6 +684,40 @@ def _timeline(det: Any, flight: Flight, ds: DatasetSpec) -> pd.DataFrame:
     return tl
 
 
+def _fold(
+    res: _Resolved,
+    ds: DatasetSpec,
+    flights: list[Flight],
+    model: Mapping[str, Any],
+    clock: _Clock,
+    name: str,
+    params: Mapping[str, Any],
+    fold: tuple[int, int, Sequence[int], Sequence[int]],
+    frames: list[pd.DataFrame],
+) -> float:
+    """Fit one fold's detector and monitor its test flights (timelines appended to
+    ``frames``); returns the fit wall time in seconds."""
+    k, n_folds, train, test = fold
+    healthy = [flights[i] for i in train if flights[i].label == HEALTHY]
+    faulty = [flights[i] for i in train if flights[i].label != HEALTHY]
+    args = (model["fold_models"][k],) if res.needs_model else ()
+    kw = dict(params)
+    if res.needs_model and "model_flights" in res.accepted and "model_flights" not in kw:
+        kw["model_flights"] = healthy  # the flights the fold's model was fitted on
+    det = res.cls(*args, **kw)
+    with clock.stage(f"detect: {name}"):
+        t0 = time.perf_counter()
+        det.fit(healthy, faulty)
+        fit_s = time.perf_counter() - t0
+        for i in test:
+            tl = _timeline(det, flights[i], ds)
+            tl.insert(0, "fold", k)
+            tl.insert(0, "flight", flights[i].name)
+            frames.append(tl)
+    clock.tick(f"detect: {name}", k + 1, n_folds)
+    return fit_s
+
+
 def _run_detector(
     res: _Resolved,
     ds: DatasetSpec,
@@ -701,26 +740,15 @@ def _run_detector(
             **base,
         )
     frames, fit_s = [], 0.0
+    caught: list[str] = []
     try:
-        for k, (train, test) in enumerate(folds):
-            healthy = [flights[i] for i in train if flights[i].label == HEALTHY]
-            faulty = [flights[i] for i in train if flights[i].label != HEALTHY]
-            args = (model["fold_models"][k],) if res.needs_model else ()
-            kw = dict(params)
-            if res.needs_model and "model_flights" in res.accepted and "model_flights" not in kw:
-                kw["model_flights"] = healthy  # the flights the fold's model was fitted on
-            det = res.cls(*args, **kw)
-            t0 = time.perf_counter()
-            with clock.stage(f"detect: {name}"):
-                det.fit(healthy, faulty)
-                fit_s += time.perf_counter() - t0
-                for i in test:
-                    tl = _timeline(det, flights[i], ds)
-                    tl.insert(0, "fold", k)
-                    tl.insert(0, "flight", flights[i].name)
-                    frames.append(tl)
-            clock.tick(f"detect: {name}", k + 1, len(folds))
-    except Exception as exc:
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            for k, (train, test) in enumerate(folds):
+                fold = (k, len(folds), train, test)
+                fit_s += _fold(res, ds, flights, model, clock, name, params, fold, frames)
+        caught = sorted({f"{w.category.__name__}: {w.message}" for w in record})
+    except Exception as exc:  # a detector's failure is reported, not raised
         kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
         return DetectorRun(status="failed", reason=f"{kind}{exc}", **base)
     timeline = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -732,6 +760,7 @@ def _run_detector(
         metrics=metrics,
         confusion=confusion,
         seconds_per_window=spw,
+        warnings=tuple(caught),
         fit_seconds=fit_s,
         **base,
     )

@@ -636,6 +636,10 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             if not r.ok:
                 sub.text(f"{r.status.capitalize()}: {r.reason}")
                 continue
+            for w in r.warnings[:5]:
+                sub.text(f"Warning while fitting or deciding: {w}")
+            if len(r.warnings) > 5:
+                sub.text(f"... and {len(r.warnings) - 5} more distinct warnings.")
             m = r.metrics
             mt = pd.DataFrame(
                 [

@@ -49,7 +49,9 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
     dict
         An assessment configuration for :func:`reports.assess`.
     """
-    stat = {name: {} for name in _STATISTICAL}
+    # Choice: empirical thresholds (healthy calibration windows) for the residual tests,
+    # since a VARX fitted to simulated nonlinear flight is not the true model
+    stat = {name: {"threshold": "empirical"} for name in _STATISTICAL}
     if quick:
         mambo_opts = {"quick": True}
         hexa_opts = {"quick": True}
