@@ -98,8 +98,12 @@ def markov_chain_arl(
     M = int(n_states)
     w = 2.0 * h / (2 * M - 1)
     x = np.arange(M) * w
-    d = x[None, :] - x[:, None]
-    R = cdf(d + 0.5 * w) - cdf(d - 0.5 * w)
+    # R depends on j - i only: evaluate F on the 2M edges (j - i) w -+ w/2 once
+    offsets = np.arange(-(M - 1), M)
+    edges = cdf(np.concatenate([(offsets - 0.5) * w, [(M - 0.5) * w]]))
+    band = edges[1:] - edges[:-1]  # P(increment in ((j-i) w - w/2, (j-i) w + w/2])
+    idx = np.arange(M)[None, :] - np.arange(M)[:, None] + (M - 1)
+    R = band[idx]
     R[:, 0] = cdf(0.5 * w - x)
     # (I - R) l = 1
     ell = np.linalg.solve(np.eye(M) - R, np.ones(M))

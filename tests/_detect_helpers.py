@@ -11,8 +11,18 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pytest
+from threadpoolctl import threadpool_limits
 
 from flightdata import Flight
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_blas_thread():
+    """One BLAS thread (import this fixture into a test module): the CI machine is shared,
+    and threaded BLAS there is slower."""
+    with threadpool_limits(1):
+        yield
 
 
 class KnownVARX:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _detect_helpers import KnownVARX, simulate_flight, true_model
+from _detect_helpers import KnownVARX, one_blas_thread, simulate_flight, true_model  # noqa: F401
 from scipy import stats
 
 from detect._chi2 import ChiSquareDetector

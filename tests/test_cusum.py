@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from _detect_helpers import SIGMA_TRUE, simulate_flight, true_model
+from _detect_helpers import SIGMA_TRUE, one_blas_thread, simulate_flight, true_model  # noqa: F401
 from scipy import stats
 
 from detect._cusum import (

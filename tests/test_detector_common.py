@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from _detect_helpers import simulate_flight
+from _detect_helpers import one_blas_thread, simulate_flight  # noqa: F401
 from sklearn.base import clone
 
 from detect import (
@@ -126,7 +126,9 @@ def data():
 def case(request, data):
     reason = request.param.xfail.get(request.node.originalname)
     if reason:
-        request.applymarker(pytest.mark.xfail(reason=reason, strict=True))
+        # a known failure that costs a refit is not run; the cheap ones run, strictly
+        run = request.node.originalname != "test_deterministic_refit"
+        request.applymarker(pytest.mark.xfail(reason=reason, strict=True, run=run))
     return request.param.make(data)
 
 

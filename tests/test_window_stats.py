@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _detect_helpers import simulate_flight
+from _detect_helpers import one_blas_thread, simulate_flight  # noqa: F401
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
