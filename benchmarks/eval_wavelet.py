@@ -300,18 +300,19 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
         print(f"  {task:<15} {line}  -> best {best[1]:g} s")
     det_bal = [bal for t, _, _, bal in summary if t == "detection"]
     idn_bal = [bal for t, _, _, bal in summary if t == "identification"]
-    print(
-        f"Detection stays near chance (balanced accuracy {min(det_bal):.1f}-"
-        f"{max(det_bal):.1f} % against 50 %) at every window length; identification is"
-        f"\nabove chance ({min(idn_bal):.1f}-{max(idn_bal):.1f} % against "
-        f"{100 / 6:.1f} %) mainly through the 3 mm cut. Longer windows give steadier node"
-        "\nstandard deviations but fewer, more overlapping windows per 6-7 s segment (step"
-        "\n0.5 s), so windows of one segment are correlated: with 24 logs, differences of a"
-        "\nfew points between window lengths are within the fold-to-fold spread. Healthy"
-        "\nrecall is low partly because 6 of the 24 logs are healthy (the network learns the"
-        "\nclass frequencies); the data README also warns that the two airframes and their"
-        "\nsessions differ."
-    )
+    lines = [
+        f"Detection stays near chance (balanced accuracy {min(det_bal):.1f}-{max(det_bal):.1f} %",
+        "against 50 %) at every window length; identification is above chance",
+        f"({min(idn_bal):.1f}-{max(idn_bal):.1f} % against {100 / 6:.1f} %), mainly through the "
+        "3 mm cut.",
+        "Longer windows give steadier node standard deviations but fewer, more overlapping",
+        "windows per 6-7 s segment (step 0.5 s), so windows of one segment are correlated:",
+        "with 24 logs, differences of a few points between window lengths are within the",
+        "fold-to-fold spread. Healthy recall is low partly because 6 of the 24 logs are",
+        "healthy (the network learns the class frequencies); the data README also warns",
+        "that the two airframes and their sessions differ.",
+    ]
+    print("\n".join(lines))
 
 
 def main(argv: list[str] | None = None) -> int:
