@@ -12,7 +12,7 @@ from flightdata._errors import DetectionError, FDIError
 
 from ._base import Decision, check_flights
 from ._chi2 import FAULT, ChiSquareDetector
-from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit
+from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, residuals_in_chunks
 from ._validation import check_alpha, check_model, check_option, check_windows_for_model
 
 __all__ = ["MultipleModelDetector"]
@@ -183,7 +183,7 @@ class MultipleModelDetector(ResidualDetector):
         for j, label in enumerate(self.classes_):
             est = self.models_[label]
             check_windows_for_model(windows, est, type(self).__name__)
-            E = np.asarray(est.residuals_batch(windows.y, windows.u), dtype=np.float64)
+            E = residuals_in_chunks(est, windows)
             quad = np.einsum("wti,ij,wtj->w", E, self._inv[label], E)
             # l_c = -1/2 sum_t e' Sigma_c^-1 e - N/2 ln det(2 pi Sigma_c)
             out[:, j] = -0.5 * quad - 0.5 * E.shape[1] * self.log_det_[label]
