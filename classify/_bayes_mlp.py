@@ -323,8 +323,12 @@ def trainbr(
 class _MLPProblem:
     """Residuals h(x) - t of the tanh-tanh network and their Jacobian products."""
 
-    def __init__(self, X: np.ndarray, T: np.ndarray, hidden: int) -> None:
+    def __init__(
+        self, X: np.ndarray, T: np.ndarray, hidden: int, weights: np.ndarray | None = None
+    ) -> None:
         self.X, self.T = X, T
+        # per-sample weights enter as sqrt(w_n) on every residual of sample n
+        self.sw = None if weights is None else np.sqrt(np.asarray(weights, float))[:, None]
         self.N, self.p = X.shape
         self.K = T.shape[1]
         self.H = hidden
@@ -349,16 +353,18 @@ class _MLPProblem:
         return dict(W2=W2, z=z, h=h, g=1.0 - h * h, dz=1.0 - z * z)
 
     def residuals(self, st: dict[str, np.ndarray]) -> np.ndarray:
-        return (st["h"] - self.T).ravel()
+        r = st["h"] - self.T
+        return (r if self.sw is None else r * self.sw).ravel()
 
     def jvp(self, st: dict[str, np.ndarray], v: np.ndarray) -> np.ndarray:
         U1, ub1, U2, ub2 = self.unpack(v)
         A = self.X @ U1 + ub1
         out = st["g"] * (st["z"] @ U2 + ub2 + (st["dz"] * A) @ st["W2"])
-        return out.ravel()
+        return (out if self.sw is None else out * self.sw).ravel()
 
     def vjp(self, st: dict[str, np.ndarray], r: np.ndarray) -> np.ndarray:
-        s = st["g"] * r.reshape(self.N, self.K)
+        r = r.reshape(self.N, self.K)
+        s = st["g"] * (r if self.sw is None else r * self.sw)
         back = (s @ st["W2"].T) * st["dz"]
         return np.concatenate(
             [(self.X.T @ back).ravel(), back.sum(0), (st["z"].T @ s).ravel(), s.sum(0)]
@@ -380,7 +386,11 @@ class _MLPProblem:
         g = st["g"]
         for k in range(K):
             G[:, k, :, k] += np.outer(g[:, k], g[:, k]) * Zp1
-        return G.reshape(N * K, N * K)
+        G = G.reshape(N * K, N * K)
+        if self.sw is not None:
+            d = np.repeat(self.sw[:, 0], K)
+            G *= np.outer(d, d)
+        return G
 
     def jacobian(self, st: dict[str, np.ndarray]) -> np.ndarray:
         N, K, H, p = self.N, self.K, self.H, self.p
@@ -391,7 +401,8 @@ class _MLPProblem:
         J2 = st["g"][:, :, None, None] * st["z"][:, None, :, None] * eye[None, :, None, :]
         J2 = J2.reshape(N * K, H * K)
         Jb2 = (st["g"][:, :, None] * eye[None]).reshape(N * K, K)
-        return np.hstack([J1, Jb1, J2, Jb2])
+        J = np.hstack([J1, Jb1, J2, Jb2])
+        return J if self.sw is None else J * np.repeat(self.sw[:, 0], K)[:, None]
 
 
 def _check_X(X: Any, name: str, owner: str) -> np.ndarray:
@@ -463,6 +474,11 @@ class TSNN(ClassifierMixin, BaseEstimator):
         Relative change of F and gamma that stops training.
     space : {"auto", "sample", "weight"}, default="auto"
         Where the curvature is decomposed (see :func:`trainbr`).
+    class_weight : {"balanced"} or None, default=None
+        ``"balanced"`` weighs each sample's squared errors by ``N / (K n_c)`` (n_c windows
+        of its class), i.e. E_D becomes a weighted sum, so that a rare class (few healthy
+        flights against many faulty ones) is not simply outvoted. None: the paper's
+        unweighted MSE.
     seed : int, default=0
         Seed of the weight initialisation (``np.random.default_rng(seed)``).
 
@@ -530,6 +546,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
         mu: float = 0.005,
         tol: float = 1e-6,
         space: str = "auto",
+        class_weight: str | None = None,
         seed: int = 0,
     ) -> None:
         self.hidden = hidden
@@ -538,6 +555,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
         self.mu = mu
         self.tol = tol
         self.space = space
+        self.class_weight = class_weight
         self.seed = seed
 
     # ------------------------------------------------------------------ fit
@@ -549,6 +567,8 @@ class TSNN(ClassifierMixin, BaseEstimator):
         check_positive_float(self.mu, "mu", owner=owner)
         check_positive_float(self.tol, "tol", owner=owner)
         check_option(self.space, "space", _SPACES, owner=owner)
+        if self.class_weight is not None:
+            check_option(self.class_weight, "class_weight", ("balanced",), owner=owner)
         check_int(self.seed, "seed", owner=owner, minimum=0)
 
     def fit(self, X: Any, y: Any) -> TSNN:
@@ -619,7 +639,11 @@ class TSNN(ClassifierMixin, BaseEstimator):
         T = -np.ones((N, K))
         T[np.arange(N), y_idx] = 1.0
         H = int(self.hidden)
-        problem = _MLPProblem(Xs, T, H)
+        weights = None
+        if self.class_weight == "balanced":
+            # w_n = N / (K n_c): every class carries the same total weight
+            weights = (N / (K * counts))[y_idx]
+        problem = _MLPProblem(Xs, T, H, weights)
         rng = np.random.default_rng(self.seed)
         best: TrainBRResult | None = None
         evidences = []

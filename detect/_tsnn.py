@@ -85,6 +85,11 @@ class TSNNDetector(Detector):
         Network restarts (best evidence kept).
     max_iter : int, default=100
         Levenberg-Marquardt iterations per restart.
+    class_weight : {"balanced"} or None, default="balanced"
+        Weighting of the network's squared errors (see :class:`classify.TSNN`). Choice:
+        balanced, because protocols have few healthy flights against many faulty ones
+        (hexacopter: 2 against 30) and an unweighted MSE then calls nearly every window
+        faulty; None is the paper's plain MSE.
     seed : int, default=0
         Seed of the network initialisation.
 
@@ -140,6 +145,7 @@ class TSNNDetector(Detector):
         model_flights: Sequence[Flight] | None = None,
         n_restarts: int = 3,
         max_iter: int = 100,
+        class_weight: str | None = "balanced",
         seed: int = 0,
     ) -> None:
         self.healthy_model = healthy_model
@@ -153,6 +159,7 @@ class TSNNDetector(Detector):
         self.model_flights = model_flights
         self.n_restarts = n_restarts
         self.max_iter = max_iter
+        self.class_weight = class_weight
         self.seed = seed
 
     # ------------------------------------------------------------------ helpers
@@ -345,6 +352,7 @@ class TSNNDetector(Detector):
             hidden=self.hidden,
             n_restarts=self.n_restarts,
             max_iter=self.max_iter,
+            class_weight=self.class_weight,
             seed=self.seed,
         )
         try:
