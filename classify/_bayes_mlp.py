@@ -474,11 +474,11 @@ class TSNN(ClassifierMixin, BaseEstimator):
         Relative change of F and gamma that stops training.
     space : {"auto", "sample", "weight"}, default="auto"
         Where the curvature is decomposed (see :func:`trainbr`).
-    class_weight : {"balanced"} or None, default=None
+    class_weight : {"balanced"}, dict or None, default=None
         ``"balanced"`` weighs each sample's squared errors by ``N / (K n_c)`` (n_c windows
         of its class), i.e. E_D becomes a weighted sum, so that a rare class (few healthy
-        flights against many faulty ones) is not simply outvoted. None: the paper's
-        unweighted MSE.
+        flights against many faulty ones) is not simply outvoted. A dict maps class labels
+        to weights (missing classes weigh 1). None: the paper's unweighted MSE.
     seed : int, default=0
         Seed of the weight initialisation (``np.random.default_rng(seed)``).
 
@@ -546,7 +546,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
         mu: float = 0.005,
         tol: float = 1e-6,
         space: str = "auto",
-        class_weight: str | None = None,
+        class_weight: str | dict | None = None,
         seed: int = 0,
     ) -> None:
         self.hidden = hidden
@@ -567,7 +567,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
         check_positive_float(self.mu, "mu", owner=owner)
         check_positive_float(self.tol, "tol", owner=owner)
         check_option(self.space, "space", _SPACES, owner=owner)
-        if self.class_weight is not None:
+        if self.class_weight is not None and not isinstance(self.class_weight, dict):
             check_option(self.class_weight, "class_weight", ("balanced",), owner=owner)
         check_int(self.seed, "seed", owner=owner, minimum=0)
 
@@ -643,6 +643,14 @@ class TSNN(ClassifierMixin, BaseEstimator):
         if self.class_weight == "balanced":
             # w_n = N / (K n_c): every class carries the same total weight
             weights = (N / (K * counts))[y_idx]
+        elif isinstance(self.class_weight, dict):
+            cw = np.array([float(self.class_weight.get(c, 1.0)) for c in classes.tolist()])
+            if not np.all(np.isfinite(cw)) or np.any(cw < 0):
+                raise ClassificationError(
+                    f"class_weight of TSNN must map classes to weights >= 0, got "
+                    f"{self.class_weight!r}"
+                )
+            weights = cw[y_idx]
         problem = _MLPProblem(Xs, T, H, weights)
         rng = np.random.default_rng(self.seed)
         best: TrainBRResult | None = None
