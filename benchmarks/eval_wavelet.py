@@ -268,6 +268,7 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
     lstm_kw = dict(max_epochs=150, patience=20)
     step_s = 0.5
     summary = []
+    tops: dict[str, list[float]] = {}
     for task in ("detection", "identification"):
         for L in lengths:
             t0 = time.perf_counter()
@@ -276,6 +277,9 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
             acc = 100 * float(np.mean(truth == pred))
             bal = 100 * float(np.mean(list(rec.values())))
             summary.append((task, L, acc, bal))
+            if task == "identification":
+                top = max(rec, key=rec.get)
+                tops.setdefault(top, []).append(100 * rec[top])
             print(
                 f"\n{task}, {L:g} s windows every {step_s:g} s: {truth.size} test windows, "
                 f"accuracy {acc:.1f} %, balanced accuracy {bal:.1f} % "
@@ -300,11 +304,13 @@ attitude loop works around an asymmetric rotor), not the blade vibration the pap
         print(f"  {task:<15} {line}  -> best {best[1]:g} s")
     det_bal = [bal for t, _, _, bal in summary if t == "detection"]
     idn_bal = [bal for t, _, _, bal in summary if t == "identification"]
+    lead = max(tops, key=lambda c: len(tops[c]))
     lines = [
         f"Detection stays near chance (balanced accuracy {min(det_bal):.1f}-{max(det_bal):.1f} %",
         "against 50 %) at every window length; identification is above chance",
-        f"({min(idn_bal):.1f}-{max(idn_bal):.1f} % against {100 / 6:.1f} %), mainly through the "
-        "3 mm cut.",
+        f"({min(idn_bal):.1f}-{max(idn_bal):.1f} % against {100 / 6:.1f} %), mainly through "
+        f"{lead!r} (best-recalled class at {len(tops[lead])} of {len(lengths)} lengths, "
+        f"recall {min(tops[lead]):.0f}-{max(tops[lead]):.0f} %).",
         "Longer windows give steadier node standard deviations but fewer, more overlapping",
         "windows per 6-7 s segment (step 0.5 s), so windows of one segment are correlated:",
         "with 24 logs, differences of a few points between window lengths are within the",
