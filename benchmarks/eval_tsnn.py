@@ -113,6 +113,7 @@ def part_mambo(quick: bool) -> None:
         "TSNN (residual CCF, paper recipe)": TSNNDetector(
             model, 20, 8, model_flights=model_flights
         ),
+        "TSNN, no cross-fitting": TSNNDetector(model, 20, 8, cross_fit=False),
         "ablation (signal CCF)": TSNNDetector(model, 20, 8, features="signal"),
         "TSNN + residual moments": TSNNDetector(
             model, 20, 8, extra="moments", model_flights=model_flights
@@ -155,6 +156,9 @@ def part_hexa(quick: bool) -> None:
     dets = {
         "TSNN (residual CCF)": TSNNDetector(
             model, 5, 2, window_s=10.0, step_s=1.0, model_flights=healthy
+        ),
+        "TSNN, no cross-fitting": TSNNDetector(
+            model, 5, 2, window_s=10.0, step_s=1.0, cross_fit=False
         ),
         "ablation (signal CCF)": TSNNDetector(
             model, 5, 2, features="signal", window_s=10.0, step_s=1.0
