@@ -218,3 +218,21 @@ def test_bad_input():
     Xn[3, 1] = np.nan
     with pytest.raises(ClassificationError, match="NaN"):
         TSNN().fit(Xn, y)
+
+
+def test_balanced_class_weight_raises_minority_recall():
+    def make(n, seed):
+        g = np.random.default_rng(seed)
+        y = (g.random(n) < 0.1).astype(int)  # 10 % minority class
+        X = g.normal(size=(n, 2))
+        X[y == 1] += 1.5
+        return X, y
+
+    X, y = make(200, 0)
+    Xt, yt = make(4000, 1)
+    recall = {}
+    for cw in (None, "balanced"):
+        pred = TSNN(hidden=3, n_restarts=1, class_weight=cw).fit(X, y).predict(Xt)
+        recall[cw] = np.mean(pred[yt == 1] == 1)
+    # ~400 minority test windows: a recall difference of 0.1 is > 3 standard errors
+    assert recall["balanced"] > recall[None] + 0.1, recall
