@@ -788,6 +788,25 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
             for k, v in d.items()
         ]
         s.table(pd.DataFrame(flat), f"Configuration of dataset {name}")
+    from ._config import DETECTOR_TYPES
+
+    try:
+        import detect as _detect
+    except ImportError:
+        _detect = None
+    reg = pd.DataFrame(
+        [
+            {
+                "config name": name,
+                "class": f"detect.{entry.class_name}",
+                "kind": entry.kind,
+                "in this build": _detect is not None and hasattr(_detect, entry.class_name),
+            }
+            for name, entry in sorted(DETECTOR_TYPES.items())
+        ]
+    )
+    tables["registry"] = reg
+    s.table(reg, "Detector registry of this build")
     ver = pd.DataFrame(sorted(assessment.versions.items()), columns=["package", "version"])
     tables["versions"] = ver
     s.table(ver, "Software versions")
