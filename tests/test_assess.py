@@ -270,3 +270,22 @@ def test_rates_agree_with_detect_metrics():
     assert m["missed"] == pytest.approx(ref.missed_faults)
     assert (m["false_alarm_lo"], m["false_alarm_hi"]) == pytest.approx(ref.false_alarms_ci)
     assert m["accuracy"] == pytest.approx(ref.accuracy)
+
+
+def test_a_detector_that_raises_is_reported_as_failed(monkeypatch):
+    import detect
+    from flightdata import DetectionError
+
+    class Broken(detect.ChiSquareDetector):
+        def fit(self, healthy_flights=None, faulty_flights=None):
+            raise DetectionError("broken on purpose")
+
+    monkeypatch.setattr(detect, "BrokenDetector", Broken, raising=False)
+    monkeypatch.setitem(
+        DETECTOR_TYPES, "cusum", DetectorType("BrokenDetector", "statistical", "x")
+    )
+    a = assess(tiny_config(cusum={}))
+    run = next(r for r in a.datasets[0].runs if r.name == "cusum")
+    assert run.status == "failed" and run.reason == "broken on purpose"
+    assert "cusum: failed: broken on purpose" in a.summary()
+    assert next(r for r in a.datasets[0].runs if r.name == "window_stats").ok

@@ -193,3 +193,12 @@ def test_scenario_names_and_flights_source():
     with pytest.raises(ConfigError, match=r"datasets\.f\.flights.*without a label"):
         f = synth_flight(0).replace(label=None)
         load_config({"datasets": {"f": {"flights": [f, f]}}})
+
+
+def test_report_options():
+    ok = load_config({"report": {"figures": False}, "datasets": {"s": {"scenario": "mambo"}}})
+    assert ok.figures is False and ok.max_timelines == 3
+    with pytest.raises(ConfigError, match="'report.figures'"):
+        load_config({"report": {"figures": "no"}, "datasets": {"s": {"scenario": "mambo"}}})
+    with pytest.raises(ConfigError, match="'report.colour'"):
+        load_config({"report": {"colour": 1}, "datasets": {"s": {"scenario": "mambo"}}})
