@@ -257,26 +257,33 @@ def _lofo(
 
 
 def _real_makers(na: int, L: int, hidden: int, window_s: float, step_s: float, quick: bool):
-    kw = dict(window_s=window_s, step_s=step_s, n_restarts=1 if quick else 3)
+    kw = dict(window_s=window_s, step_s=step_s, n_restarts=1)
     return {
-        "TSNN paper recipe": lambda: TSNNDetector(VARX(na, na, 0), L, hidden, **kw),
+        "TSNN paper recipe (cross-fit)": lambda: TSNNDetector(VARX(na, na, 0), L, hidden, **kw),
+        "TSNN paper recipe, no cross-fit": lambda: TSNNDetector(
+            VARX(na, na, 0), L, hidden, cross_fit=False, **kw
+        ),
         "ablation (signal CCF)": lambda: TSNNDetector(
             VARX(na, na, 0), L, hidden, features="signal", **kw
         ),
-        "TSNN improved (+moments, PWM norm.)": lambda: TSNNDetector(
-            VARX(na, na, 0), L, hidden, extra="moments_all", **kw
+        IMPROVED: lambda: TSNNDetector(
+            VARX(na, na, 0), L, hidden, extra="moments_all", cross_fit=False, **kw
         ),
         "WindowStatsDetector": lambda: WindowStatsDetector(window_s, step_s),
     }
 
 
-def part_ardupilot(quick: bool) -> None:
-    regimes = ["hover"] if quick else ["hover", "straight"]
+#: The improved recipe: residual and input window means and log-variances beside the
+#: correlations, PWM normalised by the logged RC range (ArduPilot), no cross-fitting.
+IMPROVED = "TSNN improved (+moments, no c-f)"
+
+
+def part_ardupilot(quick: bool, severity: bool, regimes: list[str]) -> None:
     for regime in regimes:
         flights = _ardupilot(regime)
         groups = [f.name for f in flights]
         makers = _real_makers(3, 5, 2, 10.0, 1.0, quick)
-        prep = {"TSNN improved (+moments, PWM norm.)": _normalise_pwm}
+        prep = {IMPROVED: _normalise_pwm}
         det_flights = [f if f.label == HEALTHY else _relabel(f, "cut") for f in flights]
         t0 = time.perf_counter()
         res = _lofo(det_flights, groups, makers, 10.0, 1.0, prep)
@@ -287,7 +294,7 @@ def part_ardupilot(quick: bool) -> None:
             f"[{time.perf_counter() - t0:.0f} s]",
             rows,
         )
-        if quick:
+        if not severity:
             continue
         res = _lofo(flights, groups, makers, 10.0, 1.0, prep)
         rows = [_row(k, v[0], v[1]) for k, v in res.items()]
@@ -328,17 +335,24 @@ def part_crazypad(quick: bool) -> None:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", choices=["all", "real", "sim"], default="all")
+    ap.add_argument(
+        "--part", choices=["all", "ardupilot", "crazypad", "real", "sim"], default="all"
+    )
+    ap.add_argument("--regime", choices=["both", "hover", "straight"], default="both")
+    ap.add_argument("--severity", action="store_true", help="also the ArduPilot severity LOFO")
     ap.add_argument("--quick", action="store_true", help="small scenario, fewer restarts")
     args = ap.parse_args()
     if args.part in ("all", "sim"):
         part_mambo(args.quick)
         part_hexa(args.quick)
-    if args.part in ("all", "real"):
+    if args.part in ("all", "real", "ardupilot", "crazypad"):
         if not (SHARED / "manifest.csv").is_file():
             print(f"real flight logs not found at {SHARED}; skipping the real-data tables")
-        else:
-            part_ardupilot(args.quick)
+            return 0
+        regimes = ["hover", "straight"] if args.regime == "both" else [args.regime]
+        if args.part != "crazypad":
+            part_ardupilot(args.quick, args.severity, regimes)
+        if args.part != "ardupilot":
             part_crazypad(args.quick)
     return 0
 
