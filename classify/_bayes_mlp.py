@@ -46,22 +46,22 @@ class LeastSquaresProblem(Protocol):
     n_weights: int
 
     def prepare(self, w: np.ndarray) -> Any:
-        """See the class docstring."""
+        """Forward pass at weights ``w`` (N_w,); the state the other methods take."""
 
     def residuals(self, state: Any) -> np.ndarray:
-        """See the class docstring."""
+        """Residuals r (N_e,), model output minus target."""
 
     def jvp(self, state: Any, v: np.ndarray) -> np.ndarray:
-        """See the class docstring."""
+        """J v for a weight-space vector v (N_w,), returns (N_e,)."""
 
     def vjp(self, state: Any, r: np.ndarray) -> np.ndarray:
-        """See the class docstring."""
+        """J' r for an error-space vector r (N_e,), returns (N_w,)."""
 
     def gram(self, state: Any) -> np.ndarray:
-        """See the class docstring."""
+        """J J' (N_e, N_e), used in sample space."""
 
     def jacobian(self, state: Any) -> np.ndarray:
-        """See the class docstring."""
+        """J (N_e, N_w), used in weight space."""
 
 
 @dataclass(frozen=True)
