@@ -43,6 +43,7 @@ __all__ = [
     "assess",
     "atomic_write",
     "decision_metrics",
+    "one_torch_thread",
     "wilson_interval",
 ]
 
@@ -1071,3 +1072,14 @@ class TqdmProgress:
         """Close every bar still open."""
         for bar in self._bars.values():
             bar.close()
+
+
+def one_torch_thread() -> None:
+    """One torch thread: the learned detectors' numbers then do not depend on the core
+    count (float reductions are ordered), so the same seed gives the same report on any
+    machine; the networks are small, so little speed is lost."""
+    try:
+        import torch
+    except ImportError:
+        return
+    torch.set_num_threads(1)

@@ -21,24 +21,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def _one_torch_thread() -> None:
-    """One torch thread: the learned detectors' numbers then do not depend on the core
-    count (float reductions are ordered), so the same seed gives the same report on any
-    machine; the networks are small, so little speed is lost."""
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(1)
-
-
 def run(args: argparse.Namespace) -> int:
     """Validate the configuration, run the assessment, write the report; returns 0."""
-    from reports._assess import TqdmProgress, assess
+    from reports._assess import TqdmProgress, assess, one_torch_thread
     from reports._config import load_config
 
     config = load_config(Path(args.config))
-    _one_torch_thread()
+    one_torch_thread()
     progress = TqdmProgress(disable=args.quiet)
     try:
         result = assess(config, progress=progress)

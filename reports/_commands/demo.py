@@ -121,22 +121,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
-def _one_torch_thread() -> None:
-    """One torch thread: the learned detectors' numbers then do not depend on the core
-    count (float reductions are ordered), so the same seed gives the same report on any
-    machine; the networks are small, so little speed is lost."""
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(1)
-
-
 def run(args: argparse.Namespace) -> int:
     """Run the demo; prints the report path. Returns 0."""
-    from reports._assess import TqdmProgress, assess
+    from reports._assess import TqdmProgress, assess, one_torch_thread
 
-    _one_torch_thread()
+    one_torch_thread()
     progress = TqdmProgress(disable=args.quiet)
     try:
         result = assess(demo_config(quick=args.quick, seed=args.seed), progress=progress)
