@@ -582,6 +582,22 @@ def build_document(assessment: Any) -> tuple[Document, dict[str, pd.DataFrame]]:
         val = mdl.get("validation")
         if val is not None:
             sub.text(f"Validated on {mdl.get('validation_flight')}.")
+            checks = getattr(val, "checks", {}) or {}
+            if "portmanteau" in checks:
+                pm = getattr(val, "portmanteau", None)
+                p_txt = f" (p = {pm.p_value:.3g})" if hasattr(pm, "p_value") else ""
+                sub.text(
+                    "Portmanteau verdict: "
+                    + (
+                        "residual whiteness not rejected"
+                        if checks["portmanteau"]
+                        else "residual whiteness rejected"
+                    )
+                    + p_txt
+                    + "; overall verdict decided by: "
+                    + ", ".join(getattr(val, "require", ()) or ("-",))
+                    + "."
+                )
             try:
                 text = val.summary()
             except Exception as exc:
