@@ -481,13 +481,15 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             if not paths:
                 raise ConfigError(
                     f"configuration key '{ikey}.glob' = {pattern!r} matches no file "
-                    f"(searched relative to {_shown_base(base)}); check the pattern"
+                    "(relative globs are searched from the configuration's folder); "
+                    "check the pattern"
                 )
         else:
             if not full.is_file():
                 raise ConfigError(
                     f"configuration key '{ikey}.glob' names the file {pattern!r}, which does "
-                    f"not exist (relative to {_shown_base(base)}); check the path"
+                    "not exist (relative paths start at the configuration's folder); "
+                    "check the path"
                 )
             paths = [str(full)]
         lsplit = item.get("split")
@@ -509,10 +511,6 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
         )
         for s in specs
     )
-
-
-def _shown_base(base: Path) -> str:
-    return "the configuration's folder"
 
 
 def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
