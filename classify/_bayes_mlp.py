@@ -110,9 +110,11 @@ class _Curvature:
         self.problem, self.state, self.space = problem, state, space
         if space == "sample":
             self.M = problem.gram(state)
+        elif hasattr(problem, "normal_matrix"):
+            self.M = problem.normal_matrix(state)
         else:
-            self.J = problem.jacobian(state)
-            self.M = self.J.T @ self.J
+            J = problem.jacobian(state)
+            self.M = J.T @ J
         self.size = self.M.shape[0]
         self._chol: dict[tuple[float, float], tuple[np.ndarray, bool]] = {}
 
@@ -391,6 +393,44 @@ class _MLPProblem:
             d = np.repeat(self.sw[:, 0], K)
             G *= np.outer(d, d)
         return G
+
+    def normal_matrix(self, st: dict[str, np.ndarray]) -> np.ndarray:
+        """J' J (N_w, N_w) from its Kronecker blocks, without forming J.
+
+        With x~ = [x, 1] and z~ = [z, 1], row (n, k) of J is
+        [x~_n (x) D_nk, z~_n (x) g_nk e_k] (times sqrt(w_n) when weighted).
+        """
+        N, K, H, p = self.N, self.K, self.H, self.p
+        w = np.ones(N) if self.sw is None else self.sw[:, 0] ** 2
+        Xt = np.hstack([self.X, np.ones((N, 1))])
+        Zt = np.hstack([st["z"], np.ones((N, 1))])
+        D = self._D(st)  # (N, K, H)
+        g = st["g"]
+        n1, n2 = (p + 1) * H, (H + 1) * K
+        A = np.empty((n1 + n2, n1 + n2))
+        # first layer: sum_n w_n (x~ x~') (x) M_n, M_n = sum_k D_nk D_nk'
+        M = np.einsum("nkj,nkl->njl", D, D) * w[:, None, None]
+        A11 = np.empty((p + 1, H, p + 1, H))
+        for j in range(H):
+            for j2 in range(j, H):
+                blk = Xt.T @ (M[:, j, j2][:, None] * Xt)
+                A11[:, j, :, j2] = blk
+                A11[:, j2, :, j] = blk.T
+        A[:n1, :n1] = A11.reshape(n1, n1)
+        # cross: sum_n w_n (x~_n (x) D_nk)(z~_n (x) g_nk e_k)'
+        A12 = np.zeros((p + 1, H, H + 1, K))
+        for k in range(K):
+            B = (w * g[:, k])[:, None] * D[:, k, :]  # (N, H)
+            C = (B[:, :, None] * Zt[:, None, :]).reshape(N, H * (H + 1))
+            A12[:, :, :, k] = (Xt.T @ C).reshape(p + 1, H, H + 1)
+        A[:n1, n1:] = A12.reshape(n1, n2)
+        A[n1:, :n1] = A[:n1, n1:].T
+        # second layer: delta_kk' sum_n w_n g_nk^2 z~ z~'
+        A22 = np.zeros((H + 1, K, H + 1, K))
+        for k in range(K):
+            A22[:, k, :, k] = Zt.T @ ((w * g[:, k] ** 2)[:, None] * Zt)
+        A[n1:, n1:] = A22.reshape(n2, n2)
+        return A
 
     def jacobian(self, st: dict[str, np.ndarray]) -> np.ndarray:
         N, K, H, p = self.N, self.K, self.H, self.p

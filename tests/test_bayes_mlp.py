@@ -111,6 +111,15 @@ def test_network_jacobian_products_match_finite_differences():
     np.testing.assert_allclose(P.jvp(st, v), J @ v, atol=1e-12)
     np.testing.assert_allclose(P.vjp(st, r), J.T @ r, atol=1e-12)
     np.testing.assert_allclose(P.gram(st), J @ J.T, atol=1e-12)
+    np.testing.assert_allclose(P.normal_matrix(st), J.T @ J, atol=1e-12)
+    # per-sample weights scale each sample's rows by sqrt(w_n)
+    wts = rng.uniform(0.5, 2.0, size=15)
+    Pw = _MLPProblem(X, T, 3, wts)
+    stw = Pw.prepare(w)
+    Jw = Pw.jacobian(stw)
+    np.testing.assert_allclose(Jw, J * np.repeat(np.sqrt(wts), 3)[:, None], atol=1e-12)
+    np.testing.assert_allclose(Pw.normal_matrix(stw), Jw.T @ Jw, atol=1e-12)
+    np.testing.assert_allclose(Pw.gram(stw), Jw @ Jw.T, atol=1e-12)
 
 
 def test_sample_and_weight_space_give_the_same_fit():
