@@ -123,7 +123,11 @@ class TSNNDetector(Detector):
     flights. With ``cross_fit=True`` each such flight's training residuals come from a
     VARX of the same orders refitted on the other model flights, so its windows look as
     new healthy data would. Faulty flights never trained the model and use it as is.
-    This needs at least two model flights.
+    This needs at least two model flights; with a fitted ``healthy_model`` and no
+    ``model_flights``, no flight is cross-fitted (``cross_fitted_`` is empty). Measured in
+    ``benchmarks/eval_tsnn.py``: cross-fitting does not pay on the few-flight protocols
+    there (ArduPilot hover leave-one-flight-out: 31.5 % false alarms with it, 7.4 %
+    without; simulated hexacopter: more false alarms too), so compare both on your data.
 
     Choice: windows take their label from the per-window truth
     (``Flight.window_array(...).labels``): a faulty flight with ``meta["fault_onset_s"]``
