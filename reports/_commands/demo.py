@@ -66,9 +66,9 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
         hexa_model = {"na": [1, 2, 3, 4], "nb": [1, 2, 3, 4], "nk": 0}
         lstm = {"axes_study": True}
-        # Choice: one network start and at most 30 Levenberg-Marquardt iterations, so the
+        # Choice: one network start and at most 20 Levenberg-Marquardt iterations, so the
         # full demo stays within 5 minutes on 2 cores (a 1029-input network is costly)
-        tsnn = {"n_restarts": 1, "max_iter": 30}
+        tsnn = {"n_restarts": 1, "max_iter": 20}
     return {
         "title": "multirotor-fdi demo" + (" (quick)" if quick else ""),
         "seed": seed,
