@@ -60,7 +60,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         hexa_model = {"na": 3, "nb": 3, "nk": 0}
         lstm: dict[str, Any] = {"axes_study": True}
         # one healthy training flight per quick scenario: no cross-fitting; short training
-        tsnn: dict[str, Any] = {"cross_fit": False, "n_restarts": 1, "max_iter": 30}
+        tsnn: dict[str, Any] = {"cross_fit": False, "n_restarts": 1, "max_iter": 15}
     else:
         mambo_opts, hexa_opts, ardrone_opts = {}, {}, {}
         mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
