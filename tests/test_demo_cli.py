@@ -85,6 +85,7 @@ def test_example_quick_config_validates():
     assert cfg.datasets
 
 
+@pytest.mark.realdata
 def test_example_real_config_validates(shared_data):
     cfg = load_config(ROOT / "docs" / "examples" / "assess_real.toml")
     (ds,) = cfg.datasets
