@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -19,6 +17,7 @@ from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.utils import check_array, column_or_1d
 from sklearn.utils.multiclass import check_classification_targets
 
+from flightdata._atomic import atomic_write
 from flightdata._errors import (
     ClassificationError,
     ConvergenceWarning,
@@ -119,20 +118,6 @@ def _check_y(y: Any, n_samples: int, owner: str) -> np.ndarray:
             "windows)"
         )
     return a
-
-
-def _write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=path.name + ".", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _read_model_json(path: Any, kind: str) -> dict[str, Any]:
@@ -434,7 +419,7 @@ class BPNet(ClassifierMixin, BaseEstimator):
             },
             "history": self.history_,
         }
-        _write_atomic(path, json.dumps(doc, indent=1).encode("utf-8"))
+        atomic_write(path, json.dumps(doc, indent=1))
         return path
 
     @classmethod

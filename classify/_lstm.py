@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
+from flightdata._atomic import atomic_write
 from flightdata._errors import ClassificationError, ModelFileError
 
 from ._bp import (
@@ -28,7 +29,6 @@ from ._bp import (
     _labels_to_json,
     _read_model_json,
     _sha256,
-    _write_atomic,
 )
 from ._validation import check_int, check_positive_float
 
@@ -544,8 +544,8 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             "weights_file": weights.name,
             "weights_sha256": _sha256(data),
         }
-        _write_atomic(weights, data)
-        _write_atomic(path, json.dumps(doc, indent=1).encode("utf-8"))
+        atomic_write(weights, data)
+        atomic_write(path, json.dumps(doc, indent=1))
         return path
 
     @classmethod

@@ -16,8 +16,6 @@ import importlib
 import inspect
 import json
 import math
-import os
-import tempfile
 import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
@@ -30,6 +28,7 @@ import numpy as np
 import pandas as pd
 
 from flightdata import HEALTHY, Flight
+from flightdata._atomic import atomic_write
 from flightdata._errors import ConfigError, FDIError
 
 from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
@@ -41,7 +40,6 @@ __all__ = [
     "DetectorRun",
     "TqdmProgress",
     "assess",
-    "atomic_write",
     "decision_metrics",
     "one_torch_thread",
     "wilson_interval",
@@ -318,37 +316,6 @@ class Assessment:
         for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
             paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
         return paths
-
-
-def atomic_write(path: str | Path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder + ``os.replace``.
-
-    Parameters
-    ----------
-    path : str or Path
-        Destination; parent folders are created.
-    data : bytes
-        The file content.
-
-    Returns
-    -------
-    Path
-        The destination path.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def _plain(v: Any) -> bool:

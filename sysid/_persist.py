@@ -14,13 +14,12 @@ import hashlib
 import io
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flightdata._atomic import atomic_write
 from flightdata._errors import ModelFileError
 
 __all__ = ["SCHEMA", "SCHEMA_VERSION", "save_model", "load_model"]
@@ -59,17 +58,6 @@ _SCALARS = (
     "y_names_",
     "u_names_",
 )
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def _jsonable(v: Any) -> Any:
@@ -124,8 +112,8 @@ def save_model(model: Any, path: str | Path) -> Path:
         "arrays": {"file": npz_path.name, "sha256": hashlib.sha256(blob).hexdigest()},
     }
     text = json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    _atomic_write(npz_path, blob)
-    _atomic_write(path, text.encode("utf-8"))
+    atomic_write(npz_path, blob)
+    atomic_write(path, text)
     return path
 
 

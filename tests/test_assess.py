@@ -246,15 +246,17 @@ def test_failed_render_leaves_no_partial_report(tmp_path, monkeypatch):
 
 
 def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
+    import flightdata._atomic as atomic
+
     target = tmp_path / "report.html"
-    A.atomic_write(target, b"old")
+    atomic.atomic_write(target, b"old")
 
     def fail(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(A.os, "replace", fail)
+    monkeypatch.setattr(atomic.os, "replace", fail)
     with pytest.raises(OSError):
-        A.atomic_write(target, b"new")
+        atomic.atomic_write(target, b"new")
     assert target.read_bytes() == b"old"
     assert [p.name for p in tmp_path.iterdir()] == ["report.html"]
 

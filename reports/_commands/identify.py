@@ -3,12 +3,11 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from flightdata import HEALTHY, Flight
+from flightdata._atomic import atomic_path
 from flightdata._errors import ConfigError, FlightDataError
 
 __all__ = [
@@ -136,15 +135,8 @@ def scenario_flights(name: str, seed: int, quick: bool, which: str) -> list[Flig
 
 def save_figure(fig: Any, path: Path) -> Path:
     """Save a matplotlib figure atomically (temporary file, then rename)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
     return path
 
 

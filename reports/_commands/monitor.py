@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from flightdata._atomic import atomic_write
 from flightdata._errors import ConfigError
 
 __all__ = ["HELP", "EXAMPLE", "DETECTORS", "add_arguments", "run", "build_detector"]
@@ -119,20 +118,6 @@ def _match_channels(flight: Any, model: Any) -> Any:
     return flight
 
 
-def write_csv_atomic(df: Any, path: Path) -> Path:
-    """Write a DataFrame as CSV through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="") as fh:
-            df.to_csv(fh, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def run(args: argparse.Namespace) -> int:
     """Run ``fdi monitor``; returns 0 when the log was monitored."""
     import math
@@ -172,6 +157,6 @@ def run(args: argparse.Namespace) -> int:
     if args.rows:
         print(tl.to_string(index=False))
     if args.out:
-        out = write_csv_atomic(tl, Path(args.out))
+        out = atomic_write(Path(args.out), tl.to_csv(index=False))
         print(f"saved {out}")
     return 0

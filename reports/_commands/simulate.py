@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from flightdata import Flight, scenarios, write_parquet
+from flightdata._atomic import atomic_write
 from flightdata._errors import SimulationError
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "manifest_rows", "MANIFEST_COLUMNS"]
@@ -107,14 +106,7 @@ def _write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
     writer.writeheader()
     for r in rows:
         writer.writerow({k: "" if r[k] is None else r[k] for k in MANIFEST_COLUMNS})
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".manifest-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(buf.getvalue())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write(path, buf.getvalue())
 
 
 def run(args: argparse.Namespace) -> int:
