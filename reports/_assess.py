@@ -673,6 +673,7 @@ def _fold(
     if res.needs_model and "model_flights" in res.accepted and "model_flights" not in kw:
         kw["model_flights"] = healthy  # the flights the fold's model was fitted on
     det = res.cls(*args, **kw)
+    clock.tick(f"detect: {name}", k, n_folds)
     with clock.stage(f"detect: {name}"):
         t0 = time.perf_counter()
         det.fit(healthy, faulty)
@@ -970,6 +971,7 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list
             for r in resolved
         )
         return DatasetResult(ds, "unavailable", reason, runs=runs)
+    clock.tick(f"load: {ds.name}", 0, 1)
     with clock.stage(f"load: {ds.name}"):
         flights, notes = _load_flights(ds, cfg.seed)
         folds, split = _folds(ds, flights)
@@ -977,6 +979,7 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list
     clock.tick(f"load: {ds.name}", 1, 1)
     if split != ds.split:
         notes.append(f"split {ds.split!r} resolved to {split!r}")
+    clock.tick(f"identify: {ds.name}", 0, 1)
     if any(r.needs_model for r in resolved):
         model = _identify(ds, flights, folds, clock)
     else:
@@ -1007,38 +1010,51 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, reason: str, resolved: list
 
 
 class TqdmProgress:
-    """A ``progress`` callback for :func:`assess` that draws one tqdm bar per stage.
+    """A ``progress`` callback for :func:`assess` that draws one tqdm bar for the run.
+
+    Every stage (loading, identification, each detector's folds) adds its steps to the
+    bar's total when it starts; the bar's label names the stage running now, and tqdm
+    shows elapsed and remaining time.
 
     Parameters
     ----------
     disable : bool, default=False
         Draw nothing (for ``--quiet``).
     file : text stream, optional
-        Where the bars go; default ``sys.stderr``.
+        Where the bar goes; default ``sys.stderr``.
     """
 
     def __init__(self, *, disable: bool = False, file: Any = None) -> None:
         self.disable = disable
         self.file = file
-        self._bars: dict[str, Any] = {}
+        self._bar: Any = None
+        self._done: dict[str, int] = {}
 
     def __call__(self, stage: str, done: int, total: int) -> None:
         if self.disable:
             return
         from tqdm import tqdm
 
-        bar = self._bars.get(stage)
-        if bar is None:
-            bar = tqdm(total=total, desc=stage, file=self.file, leave=True, unit="step")
-            self._bars[stage] = bar
-        bar.update(max(0, done - bar.n))
-        if done >= total:
-            bar.close()
+        if self._bar is None:
+            self._bar = tqdm(
+                total=0,
+                file=self.file,
+                dynamic_ncols=True,
+                bar_format="{desc} | {n_fmt}/{total_fmt} steps started [{elapsed}]",
+            )
+        bar = self._bar
+        if stage not in self._done:
+            self._done[stage] = 0
+            bar.total += total
+        bar.set_description_str(stage, refresh=False)
+        bar.update(max(0, done - self._done[stage]))
+        self._done[stage] = max(done, self._done[stage])
 
     def close(self) -> None:
-        """Close every bar still open."""
-        for bar in self._bars.values():
-            bar.close()
+        """Close the bar."""
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
 
 
 def one_torch_thread() -> None:
