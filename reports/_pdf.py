@@ -21,6 +21,7 @@ from reportlab.lib.styles import ParagraphStyle
 from reportlab.lib.units import mm
 from reportlab.lib.utils import ImageReader
 from reportlab.pdfbase import pdfmetrics
+from reportlab.pdfbase.pdfmetrics import stringWidth
 from reportlab.pdfbase.ttfonts import TTFont
 from reportlab.pdfgen import canvas as rl_canvas
 from reportlab.platypus import (
@@ -155,17 +156,60 @@ def _numbered_canvas(font: str, footer: str):
     return NumberedCanvas
 
 
-def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
-    header = [Paragraph(escape(h), styles["head"]) for h in tb.header]
-    body = [[Paragraph(escape(c), styles["cell"]) for c in row] for row in tb.rows]
+def _column_widths(tb: Table, width: float, font: str, size: float) -> list[float]:
+    """Column widths (points) that never break a word when the page allows it.
+
+    Each column first gets its longest word (header or cell), measured in ``font`` at
+    ``size``; what is left of ``width`` goes to the columns whose longest cell (capped at
+    40 characters) needs more.
+    """
     ncol = max(1, len(tb.header))
-    # column widths proportional to the longest cell (capped), filling the text width
-    lengths = [
-        max([len(tb.header[j])] + [len(r[j]) for r in tb.rows if j < len(r)]) for j in range(ncol)
-    ]
-    weights = [min(max(n, 4), 40) for n in lengths]
-    total = float(sum(weights))
-    widths = [width * w / total for w in weights]
+    cells = [[tb.header[j], *(r[j] for r in tb.rows if j < len(r))] for j in range(ncol)]
+    pad = 6.0
+
+    def w(text: str) -> float:
+        return stringWidth(text, font, size) + pad
+
+    least = [max((w(x) for c in col for x in str(c).split()), default=pad) for col in cells]
+    want = [max(max(w(str(c)[:40]) for c in col), lo) for col, lo in zip(cells, least)]
+    if sum(least) >= width:
+        return [width * lo / sum(least) for lo in least]
+    spare = width - sum(least)
+    extra = [x - lo for x, lo in zip(want, least)]
+    if sum(extra) <= spare:
+        grow = [e + (spare - sum(extra)) * x / sum(want) for e, x in zip(extra, want)]
+    else:
+        grow = [spare * e / sum(extra) for e in extra]
+    return [lo + g for lo, g in zip(least, grow)]
+
+
+def _fitting_size(tb: Table, width: float, font: str, size: float) -> float:
+    """The largest font size down to 5.5 pt at which no word of the table must break."""
+    while size > 5.5:
+        cols = range(max(1, len(tb.header)))
+        need = sum(
+            max(
+                stringWidth(x, font, size) + 6.0
+                for c in [tb.header[j], *(r[j] for r in tb.rows if j < len(r))]
+                for x in (str(c).split() or [""])
+            )
+            for j in cols
+        )
+        if need <= width:
+            break
+        size -= 0.5
+    return size
+
+
+def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
+    cell, head = styles["cell"], styles["head"]
+    size = _fitting_size(tb, width, head.fontName, cell.fontSize)
+    if size != cell.fontSize:
+        cell = ParagraphStyle("cell_small", parent=cell, fontSize=size, leading=size * 1.2)
+        head = ParagraphStyle("head_small", parent=head, fontSize=size, leading=size * 1.2)
+    header = [Paragraph(escape(h), head) for h in tb.header]
+    body = [[Paragraph(escape(c), cell) for c in row] for row in tb.rows]
+    widths = _column_widths(tb, width, head.fontName, size)
     t = RLTable([header, *body], colWidths=widths, repeatRows=1, hAlign="LEFT")
     t.setStyle(
         TableStyle(
