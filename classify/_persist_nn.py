@@ -11,13 +11,12 @@ from __future__ import annotations
 import hashlib
 import io
 import json
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from flightdata._atomic import atomic_write
 from flightdata._errors import ModelFileError
 
 from ._bayes_mlp import TSNN
@@ -28,18 +27,6 @@ __all__ = ["TSNN_SCHEMA", "TSNN_SCHEMA_VERSION", "save_tsnn", "load_tsnn"]
 TSNN_SCHEMA = "multirotor-fdi/tsnn"
 #: Bumped whenever the layout changes; :func:`load_tsnn` refuses other versions.
 TSNN_SCHEMA_VERSION = 1
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _jsonable(v: Any) -> Any:
@@ -85,8 +72,8 @@ def save_tsnn(clf: TSNN, path: str | Path, extra: dict[str, Any] | None = None) 
         "arrays": npz.name,
         "arrays_sha256": hashlib.sha256(blob).hexdigest(),
     }
-    _atomic_write(npz, blob)
-    _atomic_write(path, json.dumps(doc, indent=1, sort_keys=True).encode())
+    atomic_write(npz, blob)
+    atomic_write(path, json.dumps(doc, indent=1, sort_keys=True))
     return path
 
 

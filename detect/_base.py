@@ -107,6 +107,15 @@ class Detector(BaseEstimator, ABC):
         check_is_fitted(self)
         return self._decide_windows(as_windows(windows))
 
+    def __sklearn_clone__(self) -> Detector:
+        """An unfitted copy with the same parameters, sharing (not re-creating) them.
+
+        Statistical and TSNN detectors take a *fitted* healthy model as a parameter;
+        scikit-learn's default clone would rebuild it unfitted. Parameters are kept as
+        they are, and nothing learned by ``fit`` (names ending in ``_``) is copied.
+        """
+        return type(self)(**self.get_params(deep=False))
+
     def reset(self) -> Detector:
         """Clear sequential state (start of a new flight); a no-op for memoryless tests."""
         return self

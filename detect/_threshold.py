@@ -243,9 +243,6 @@ class ResidualDetector(Detector):
     healthy model by reference instead of re-creating it unfitted.
     """
 
-    def __sklearn_clone__(self) -> ResidualDetector:
-        return type(self)(**self.get_params(deep=False))
-
     # ------------------------------------------------------------------ set-up
     def _setup_model(self) -> None:
         owner = type(self).__name__

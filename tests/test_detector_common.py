@@ -84,11 +84,6 @@ CASES = [
             d["healthy"],
             d["faulty"],
         ),
-        xfail={
-            name: "sklearn.clone re-creates the fitted healthy_model unfitted; TSNNDetector "
-            "needs a __sklearn_clone__ that keeps it (as detect._threshold.ResidualDetector)"
-            for name in ("test_clone_is_unfitted_with_same_params", "test_deterministic_refit")
-        },
     ),
     Case("bp", lambda d: (BPDetector(max_epochs=50), d["healthy"], d["faulty"])),
     Case(
