@@ -18,7 +18,7 @@ import numpy as np
 import pandas as pd
 from statsmodels.stats.proportion import proportion_confint
 
-from flightdata import HEALTHY
+from flightdata import HEALTHY, Flight
 from flightdata._errors import DetectionError
 
 from ._chi2 import FAULT
@@ -30,6 +30,7 @@ __all__ = [
     "detection_delay",
     "detection_metrics",
     "evaluate",
+    "timeline_metrics",
     "wilson_interval",
 ]
 
@@ -353,3 +354,98 @@ def evaluate(
         delays_s=delays,
         confidence=confidence,
     )
+
+
+def timeline_metrics(
+    timeline: pd.DataFrame, flights: Sequence[Flight], *, confidence: float = 0.95
+) -> tuple[dict[str, Any], pd.DataFrame]:
+    """Rates with Wilson intervals from the test windows of an assessment, per class.
+
+    Unlike :func:`detection_metrics` it also reports healthy-vs-fault detection,
+    identification among detected windows, per-class recall and per-flight delays.
+
+    Parameters
+    ----------
+    timeline : DataFrame
+        Test windows with ``flight``, ``t_end``, ``decision`` and ``truth`` columns.
+    flights : sequence of Flight
+        The flights (for fault onsets, by name).
+    confidence : float, default=0.95
+        Coverage of the Wilson intervals.
+
+    Returns
+    -------
+    metrics : dict
+        ``windows``; ``accuracy`` (exact class; a detection-only detector's ``"fault"``
+        counts as the fault class when there is only one, else NaN); ``detection``
+        (healthy vs any fault); ``false_alarm`` (share of healthy windows decided
+        faulty); ``missed`` (share of faulty windows decided healthy);
+        ``identification`` (share of detected faulty windows given the right fault
+        label; NaN for detection-only detectors); each with ``*_lo``/``*_hi`` Wilson
+        bounds, in percent; ``delay_s`` (mean time from fault onset to the end of the
+        first faulty-decided window, over detected faulty flights) and
+        ``flights_missed`` (faulty flights never detected).
+    confusion : DataFrame
+        Window counts, truth (rows) by decision (columns).
+    """
+    out: dict[str, Any] = {"windows": int(len(timeline))}
+    if not len(timeline):
+        return out, pd.DataFrame()
+    truth = timeline["truth"].astype(object).where(timeline["truth"].notna(), None)
+    keep = truth.notna().to_numpy()
+    tl = timeline.loc[keep]
+    truth = tl["truth"].astype(str).to_numpy()
+    dec = tl["decision"].astype(str).to_numpy()
+    faults = sorted(set(truth) - {HEALTHY})
+    # a detection-only detector decides "healthy" or "fault", never a fault class
+    detection_only = bool(faults) and FAULT not in faults and set(dec) <= {HEALTHY, FAULT}
+    mapped = dec.copy()
+    if detection_only and len(faults) == 1:
+        mapped = np.where(dec == FAULT, faults[0], dec)
+
+    def rate(k: int, n: int, key: str) -> None:
+        out[key] = 100.0 * k / n if n else math.nan
+        out[f"{key}_lo"], out[f"{key}_hi"] = wilson_interval(k, n, confidence)
+        out[f"{key}_n"] = int(n)
+
+    n = len(truth)
+    if detection_only and len(faults) > 1:
+        out["accuracy"] = out["accuracy_lo"] = out["accuracy_hi"] = math.nan
+        out["accuracy_n"] = n
+    else:
+        rate(int(np.sum(mapped == truth)), n, "accuracy")
+    is_h, dec_h = truth == HEALTHY, dec == HEALTHY
+    rate(int(np.sum(is_h == dec_h)), n, "detection")
+    rate(int(np.sum(is_h & ~dec_h)), int(is_h.sum()), "false_alarm")
+    rate(int(np.sum(~is_h & dec_h)), int((~is_h).sum()), "missed")
+    detected = ~is_h & ~dec_h
+    if detection_only or len(faults) < 2:
+        out["identification"] = out["identification_lo"] = out["identification_hi"] = math.nan
+        out["identification_n"] = int(detected.sum())
+    else:
+        rate(int(np.sum(dec[detected] == truth[detected])), int(detected.sum()), "identification")
+    for c in faults:  # per-class identification: recall of the exact label
+        sel = truth == c
+        known = bool(sel.sum()) and not (detection_only and len(faults) > 1)
+        out[f"recall[{c}]"] = 100.0 * np.sum(mapped[sel] == c) / sel.sum() if known else math.nan
+    # detection delay per faulty flight
+    by_name = {f.name: f for f in flights}
+    delays, missed_flights = [], 0
+    for name, g in tl.groupby("flight", sort=True):
+        f = by_name.get(name)
+        if f is None or f.label in (None, HEALTHY):
+            continue
+        onset = float(f.meta.get("fault_onset_s", f.t[0]))
+        hit = g[(g["t_end"] >= onset) & (g["decision"].astype(str) != HEALTHY)]
+        if len(hit):
+            delays.append(float(hit["t_end"].iloc[0]) - onset)
+        else:
+            missed_flights += 1
+    out["delay_s"] = float(np.mean(delays)) if delays else math.nan
+    out["flights_missed"] = int(missed_flights)
+    out["faulty_flights"] = int(len(delays) + missed_flights)
+    labels = [HEALTHY, *faults]
+    cols = labels + sorted(set(dec) - set(labels))
+    conf = pd.crosstab(pd.Series(truth, name="truth"), pd.Series(dec, name="decision"))
+    conf = conf.reindex(index=labels, columns=cols, fill_value=0).fillna(0).astype(int)
+    return out, conf

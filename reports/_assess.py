@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from detect.metrics import timeline_metrics
 from flightdata import HEALTHY, Flight
 from flightdata._atomic import atomic_write
 from flightdata._errors import ConfigError, FDIError
@@ -40,9 +41,7 @@ __all__ = [
     "DetectorRun",
     "TqdmProgress",
     "assess",
-    "decision_metrics",
     "one_torch_thread",
-    "wilson_interval",
 ]
 
 #: Parameters the runner fills from the configuration when a detector accepts them.
@@ -62,40 +61,6 @@ Progress = Callable[[str, int, int], None]
 
 
 # ---------------------------------------------------------------------- statistics
-def wilson_interval(k: int, n: int, alpha: float = 0.05) -> tuple[float, float]:
-    r"""Wilson score interval of a binomial proportion.
-
-    .. math::
-
-        \frac{\hat p + z^2/2n \pm z \sqrt{\hat p (1-\hat p)/n + z^2/4n^2}}{1 + z^2/n},
-        \qquad \hat p = k/n,\; z = \Phi^{-1}(1 - \alpha/2)
-
-    Parameters
-    ----------
-    k : int
-        Successes.
-    n : int
-        Trials; ``(nan, nan)`` when 0.
-    alpha : float, default=0.05
-        One minus the coverage.
-
-    Returns
-    -------
-    (float, float)
-        Lower and upper bound, as fractions in [0, 1].
-    """
-    if n <= 0:
-        return (math.nan, math.nan)
-    from scipy.stats import norm
-
-    z = float(norm.isf(alpha / 2))
-    p = k / n
-    den = 1 + z * z / n
-    center = (p + z * z / (2 * n)) / den
-    half = z / den * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
-    return (max(0.0, center - half), min(1.0, center + half))
-
-
 # ---------------------------------------------------------------------- results
 @dataclass(frozen=True, eq=False)
 class DetectorRun:
@@ -114,7 +79,7 @@ class DetectorRun:
         Every test window: ``flight``, ``fold``, ``t_start``, ``t_end``, ``decision``,
         ``statistic``, ``threshold``, ``p_value``, ``truth``.
     metrics : dict
-        Counts and rates (see :func:`decision_metrics`).
+        Counts and rates (see :func:`detect.metrics.timeline_metrics`).
     confusion : DataFrame
         Truth (rows) by decision (columns), window counts.
     seconds_per_window : float
@@ -721,7 +686,7 @@ def _run_detector(
         kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
         return DetectorRun(status="failed", reason=f"{kind}{exc}", **base)
     timeline = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
-    metrics, confusion = decision_metrics(timeline, flights)
+    metrics, confusion = timeline_metrics(timeline, flights)
     spw = float(timeline["seconds"].mean()) if len(timeline) else math.nan
     return DetectorRun(
         status="ok",
@@ -733,99 +698,6 @@ def _run_detector(
         fit_seconds=fit_s,
         **base,
     )
-
-
-def decision_metrics(
-    timeline: pd.DataFrame, flights: Sequence[Flight], alpha: float = 0.05
-) -> tuple[dict[str, Any], pd.DataFrame]:
-    """Count a detector's test decisions into rates with Wilson intervals.
-
-    Parameters
-    ----------
-    timeline : DataFrame
-        Test windows with ``flight``, ``t_end``, ``decision`` and ``truth`` columns.
-    flights : sequence of Flight
-        The flights (for fault onsets, by name).
-    alpha : float, default=0.05
-        One minus the coverage of the intervals.
-
-    Returns
-    -------
-    metrics : dict
-        ``windows``; ``accuracy`` (exact class; a detection-only detector's ``"fault"``
-        counts as the fault class when there is only one, else NaN); ``detection``
-        (healthy vs any fault); ``false_alarm`` (share of healthy windows decided
-        faulty); ``missed`` (share of faulty windows decided healthy);
-        ``identification`` (share of detected faulty windows given the right fault
-        label; NaN for detection-only detectors); each with ``*_lo``/``*_hi`` Wilson
-        bounds, in percent; ``delay_s`` (mean time from fault onset to the end of the
-        first faulty-decided window, over detected faulty flights) and
-        ``flights_missed`` (faulty flights never detected).
-    confusion : DataFrame
-        Window counts, truth (rows) by decision (columns).
-    """
-    out: dict[str, Any] = {"windows": int(len(timeline))}
-    if not len(timeline):
-        return out, pd.DataFrame()
-    truth = timeline["truth"].astype(object).where(timeline["truth"].notna(), None)
-    keep = truth.notna().to_numpy()
-    tl = timeline.loc[keep]
-    truth = tl["truth"].astype(str).to_numpy()
-    dec = tl["decision"].astype(str).to_numpy()
-    faults = sorted(set(truth) - {HEALTHY})
-    # a detection-only detector decides "healthy" or "fault", never a fault class
-    detection_only = bool(faults) and FAULT not in faults and set(dec) <= {HEALTHY, FAULT}
-    mapped = dec.copy()
-    if detection_only and len(faults) == 1:
-        mapped = np.where(dec == FAULT, faults[0], dec)
-
-    def rate(k: int, n: int, key: str) -> None:
-        out[key] = 100.0 * k / n if n else math.nan
-        lo, hi = wilson_interval(k, n, alpha)
-        out[f"{key}_lo"], out[f"{key}_hi"] = 100.0 * lo, 100.0 * hi
-        out[f"{key}_n"] = int(n)
-
-    n = len(truth)
-    if detection_only and len(faults) > 1:
-        out["accuracy"] = out["accuracy_lo"] = out["accuracy_hi"] = math.nan
-        out["accuracy_n"] = n
-    else:
-        rate(int(np.sum(mapped == truth)), n, "accuracy")
-    is_h, dec_h = truth == HEALTHY, dec == HEALTHY
-    rate(int(np.sum(is_h == dec_h)), n, "detection")
-    rate(int(np.sum(is_h & ~dec_h)), int(is_h.sum()), "false_alarm")
-    rate(int(np.sum(~is_h & dec_h)), int((~is_h).sum()), "missed")
-    detected = ~is_h & ~dec_h
-    if detection_only or len(faults) < 2:
-        out["identification"] = out["identification_lo"] = out["identification_hi"] = math.nan
-        out["identification_n"] = int(detected.sum())
-    else:
-        rate(int(np.sum(dec[detected] == truth[detected])), int(detected.sum()), "identification")
-    for c in faults:  # per-class identification: recall of the exact label
-        sel = truth == c
-        known = bool(sel.sum()) and not (detection_only and len(faults) > 1)
-        out[f"recall[{c}]"] = 100.0 * np.sum(mapped[sel] == c) / sel.sum() if known else math.nan
-    # detection delay per faulty flight
-    by_name = {f.name: f for f in flights}
-    delays, missed_flights = [], 0
-    for name, g in tl.groupby("flight", sort=True):
-        f = by_name.get(name)
-        if f is None or f.label in (None, HEALTHY):
-            continue
-        onset = float(f.meta.get("fault_onset_s", f.t[0]))
-        hit = g[(g["t_end"] >= onset) & (g["decision"].astype(str) != HEALTHY)]
-        if len(hit):
-            delays.append(float(hit["t_end"].iloc[0]) - onset)
-        else:
-            missed_flights += 1
-    out["delay_s"] = float(np.mean(delays)) if delays else math.nan
-    out["flights_missed"] = int(missed_flights)
-    out["faulty_flights"] = int(len(delays) + missed_flights)
-    labels = [HEALTHY, *faults]
-    cols = labels + sorted(set(dec) - set(labels))
-    conf = pd.crosstab(pd.Series(truth, name="truth"), pd.Series(dec, name="decision"))
-    conf = conf.reindex(index=labels, columns=cols, fill_value=0).fillna(0).astype(int)
-    return out, conf
 
 
 # ---------------------------------------------------------------------- runner

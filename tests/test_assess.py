@@ -13,6 +13,7 @@ import pytest
 from sklearn.metrics import confusion_matrix
 from statsmodels.stats.proportion import proportion_confint
 
+from detect.metrics import timeline_metrics
 from flightdata import Flight
 from reports import _assess as A
 from reports import assess
@@ -91,16 +92,6 @@ def tiny_assessment(seed: int = 0):
     return assess(tiny_config(seed, figures=True))
 
 
-# ---------------------------------------------------------------------- metrics
-def test_wilson_interval_matches_statsmodels():
-    for k, n in [(0, 10), (3, 10), (10, 10), (47, 200), (199, 200)]:
-        lo, hi = A.wilson_interval(k, n)
-        ref = proportion_confint(k, n, alpha=0.05, method="wilson")
-        assert lo == pytest.approx(ref[0], abs=1e-12)
-        assert hi == pytest.approx(ref[1], abs=1e-12)
-    assert all(math.isnan(v) for v in A.wilson_interval(0, 0))
-
-
 def _timeline(rng: np.random.Generator, n: int = 400) -> tuple[pd.DataFrame, list[Flight]]:
     truth = rng.choice(["healthy", "front", "back"], size=n, p=[0.5, 0.3, 0.2])
     flip = rng.random(n) < 0.2
@@ -123,7 +114,7 @@ def _timeline(rng: np.random.Generator, n: int = 400) -> tuple[pd.DataFrame, lis
 def test_decision_metrics_against_sklearn_confusion_matrix():
     rng = np.random.default_rng(3)
     tl, flights = _timeline(rng)
-    m, conf = A.decision_metrics(tl, flights)
+    m, conf = timeline_metrics(tl, flights)
     labels = ["healthy", "back", "front"]
     ref = confusion_matrix(tl["truth"], tl["decision"], labels=labels)
     np.testing.assert_array_equal(conf.loc[labels, labels].to_numpy(), ref)
@@ -149,7 +140,7 @@ def test_detection_only_decisions_count_as_the_single_fault_class():
         }
     )
     f = synth_flight(0, "cut", duration_s=7, onset_s=2.5, name="f")
-    m, conf = A.decision_metrics(tl, [f])
+    m, conf = timeline_metrics(tl, [f])
     assert m["accuracy"] == pytest.approx(100 * 3 / 6)
     assert m["false_alarm"] == pytest.approx(50.0)
     assert m["missed"] == pytest.approx(50.0)
@@ -263,10 +254,11 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path, monkeypatch):
 
 def test_rates_agree_with_detect_metrics():
     """Cross-check with the detect layer's own counting (an independent implementation)."""
-    metrics = pytest.importorskip("detect.metrics")
+    from detect import metrics
+
     rng = np.random.default_rng(11)
     tl, flights = _timeline(rng)
-    m, _ = A.decision_metrics(tl, flights)
+    m, _ = timeline_metrics(tl, flights)
     ref = metrics.detection_metrics(tl["decision"].tolist(), tl["truth"].tolist())
     assert m["false_alarm"] == pytest.approx(ref.false_alarms)
     assert m["missed"] == pytest.approx(ref.missed_faults)
