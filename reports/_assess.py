@@ -14,26 +14,24 @@ from __future__ import annotations
 
 import importlib
 import inspect
-import json
 import math
 import time
 import warnings
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from detect.metrics import timeline_metrics
 from flightdata import HEALTHY, Flight
-from flightdata._atomic import atomic_write
 from flightdata._errors import ConfigError, FDIError
 
 from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
 from ._content import Document
+from ._results import Assessment, DatasetResult, DetectorRun
 
 __all__ = [
     "Assessment",
@@ -58,247 +56,6 @@ FAULT = "fault"
 
 #: Progress callback: ``progress(stage, done, total)``.
 Progress = Callable[[str, int, int], None]
-
-
-# ---------------------------------------------------------------------- statistics
-# ---------------------------------------------------------------------- results
-@dataclass(frozen=True, eq=False)
-class DetectorRun:
-    """One detector on one dataset.
-
-    Attributes
-    ----------
-    dataset, name, type : str
-        Dataset name, config name and registry type of the detector.
-    status : {"ok", "unavailable", "failed"}
-        ``"unavailable"``: not importable in this build or missing a prerequisite;
-        ``"failed"``: raised while fitting or deciding (``reason`` says what).
-    reason : str
-        Why it is not ``"ok"`` (empty when it is).
-    timeline : DataFrame
-        Every test window: ``flight``, ``fold``, ``t_start``, ``t_end``, ``decision``,
-        ``statistic``, ``threshold``, ``p_value``, ``truth``.
-    metrics : dict
-        Counts and rates (see :func:`detect.metrics.timeline_metrics`).
-    confusion : DataFrame
-        Truth (rows) by decision (columns), window counts.
-    seconds_per_window : float
-        Mean wall time of one decision (not reproducible; kept out of ``metrics``).
-    fit_seconds : float
-        Wall time of fitting, summed over folds (not reproducible).
-    warnings : tuple of str
-        Distinct warnings raised while fitting and deciding (e.g. a miscalibrated
-        theoretical threshold), shown in the report.
-    """
-
-    dataset: str
-    name: str
-    type: str
-    status: str
-    reason: str = ""
-    timeline: pd.DataFrame = field(default_factory=pd.DataFrame)
-    metrics: Mapping[str, Any] = field(default_factory=dict)
-    confusion: pd.DataFrame = field(default_factory=pd.DataFrame)
-    seconds_per_window: float = math.nan
-    warnings: tuple[str, ...] = ()
-    fit_seconds: float = math.nan
-    params: Mapping[str, Any] = field(default_factory=dict)
-
-    @property
-    def ok(self) -> bool:
-        """True when the detector ran."""
-        return self.status == "ok"
-
-
-@dataclass(frozen=True, eq=False)
-class DatasetResult:
-    """Everything computed for one dataset: flights, healthy model, detector runs.
-
-    Attributes
-    ----------
-    spec : DatasetSpec
-        The dataset's configuration.
-    status : {"ok", "unavailable"}
-        ``"unavailable"`` when its data could not be produced in this build.
-    reason : str
-        Why it is unavailable.
-    flights : tuple of Flight
-        All flights, in load order.
-    folds : tuple of (tuple of int, tuple of int)
-        Train and test flight indices of each fold.
-    model : dict
-        The healthy model: ``status``, ``orders``, ``summary`` (text), ``rss_sss``,
-        ``spp``, ``bic``, ``n_params``, ``order_table`` (DataFrame or None),
-        ``validation`` (the sysid result or None), ``model`` (the fitted VARX of the
-        first fold or None).
-    runs : tuple of DetectorRun
-        One per configured detector (plus the axis-fusion variants).
-    notes : tuple of str
-        Plain statements for the report (fallbacks taken, choices made).
-    """
-
-    spec: DatasetSpec
-    status: str
-    reason: str = ""
-    flights: tuple[Flight, ...] = ()
-    folds: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...] = ()
-    model: Mapping[str, Any] = field(default_factory=dict)
-    runs: tuple[DetectorRun, ...] = ()
-    notes: tuple[str, ...] = ()
-
-    @property
-    def name(self) -> str:
-        """The dataset name."""
-        return self.spec.name
-
-    @property
-    def classes(self) -> list[str]:
-        """Labels present, healthy first, the rest sorted."""
-        labels = {f.label for f in self.flights if f.label}
-        return [HEALTHY] + sorted(labels - {HEALTHY}) if HEALTHY in labels else sorted(labels)
-
-
-@dataclass(frozen=True, eq=False)
-class Assessment:
-    """The outcome of :func:`assess`: tables, figures and the report content.
-
-    Attributes
-    ----------
-    config : AssessConfig
-        The validated configuration.
-    datasets : tuple of DatasetResult
-        Per-dataset results.
-    metrics : DataFrame
-        The headline table, one row per (dataset, detector): reproducible numbers only
-        (same seed, same table).
-    tables : dict of str to DataFrame
-        Every table shown in the report, by name.
-    document : Document
-        The report content both renderers consume.
-    versions : dict of str to str
-        Python and library versions.
-    timing : dict of str to float
-        Wall seconds per stage (not reproducible; shown only in the timing table).
-    """
-
-    config: AssessConfig
-    datasets: tuple[DatasetResult, ...]
-    metrics: pd.DataFrame
-    tables: Mapping[str, pd.DataFrame]
-    document: Document
-    versions: Mapping[str, str]
-    timing: Mapping[str, float]
-    unavailable: tuple[tuple[str, str], ...] = ()
-
-    def to_frame(self) -> pd.DataFrame:
-        """The headline metrics table (a copy)."""
-        return self.metrics.copy()
-
-    def summary(self) -> str:
-        """A plain-text verdict: identical for identical configuration and seed."""
-        from ._content import summary_lines
-
-        return "\n".join(summary_lines(self))
-
-    def render_html(self) -> str:
-        """The HTML report as a string."""
-        from ._html import render_html
-
-        return render_html(self.document)
-
-    def render_pdf(self) -> bytes:
-        """The PDF report as bytes."""
-        from ._pdf import render_pdf
-
-        return render_pdf(self.document)[0]
-
-    def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict: metrics, confusion matrices, model, config, versions, timing."""
-        runs = {}
-        for ds in self.datasets:
-            for r in ds.runs:
-                runs[f"{ds.name}/{r.name}"] = {
-                    "status": r.status,
-                    "reason": r.reason,
-                    "metrics": _jsonable(dict(r.metrics)),
-                    "confusion": _jsonable(r.confusion.to_dict(orient="index")),
-                }
-        models = {
-            ds.name: _jsonable(
-                {k: v for k, v in ds.model.items() if _plain(v) and k != "fold_models"}
-            )
-            for ds in self.datasets
-        }
-        for ds in self.datasets:
-            table = ds.model.get("order_table")
-            if isinstance(table, pd.DataFrame):
-                models[ds.name]["order_table"] = _jsonable(table.to_dict(orient="records"))
-            val = ds.model.get("validation")
-            if val is not None and hasattr(val, "summary"):
-                models[ds.name]["validation"] = val.summary()
-        return {
-            "schema": "multirotor-fdi.assessment/1",
-            "title": self.config.title,
-            "summary": self.summary(),
-            "metrics": _jsonable(self.metrics.to_dict(orient="records")),
-            "runs": runs,
-            "models": models,
-            "unavailable": [list(u) for u in self.unavailable],
-            "config": _jsonable(self.config.describe()),
-            "versions": dict(self.versions),
-            "timing_s (not reproducible)": _jsonable(dict(self.timing)),
-        }
-
-    def to_html(self, path: str | Path) -> Path:
-        """Write the self-contained HTML report atomically; returns the path."""
-        return atomic_write(path, self.render_html().encode("utf-8"))
-
-    def to_pdf(self, path: str | Path) -> Path:
-        """Write the PDF report atomically; returns the path."""
-        return atomic_write(path, self.render_pdf())
-
-    def to_json(self, path: str | Path) -> Path:
-        """Write :meth:`to_dict` as JSON atomically; returns the path."""
-        text = json.dumps(self.to_dict(), indent=2, sort_keys=False, allow_nan=False)
-        return atomic_write(path, text.encode("utf-8"))
-
-    def write(self, out_dir: str | Path, stem: str = "report") -> dict[str, Path]:
-        """Render HTML, PDF and JSON first, then write all three into ``out_dir``.
-
-        Nothing is written unless every renderer succeeded, so a failure leaves no
-        partial report behind.
-
-        Returns
-        -------
-        dict
-            ``{"html": path, "pdf": path, "json": path}``.
-        """
-        html = self.render_html().encode("utf-8")
-        pdf = self.render_pdf()
-        js = json.dumps(self.to_dict(), indent=2, allow_nan=False).encode("utf-8")
-        out = Path(out_dir)
-        paths = {}
-        for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
-            paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
-        return paths
-
-
-def _plain(v: Any) -> bool:
-    return isinstance(v, str | int | float | bool | list | tuple | dict | type(None))
-
-
-def _jsonable(obj: Any) -> Any:
-    if isinstance(obj, Mapping):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, str | int | float | bool) or obj is None:
-        return obj
-    return str(obj)
 
 
 # ---------------------------------------------------------------------- registry
