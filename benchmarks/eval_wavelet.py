@@ -5,7 +5,9 @@ Run: ``.venv/bin/python benchmarks/eval_wavelet.py [--part sim|real|all] [--quic
 Part 1 (``sim``): the simulated ``ardrone`` scenario with the paper's split (train
 277/91/77, test 200/50/50 one-second windows of healthy / broken5 / broken15): test
 accuracy of the LSTM on x, x+y, x+y+z and of the BP network on x+y+z, beside the paper's
-75 %, 91.33 %, 96 % and 65 %.
+75 %, 91.33 %, 96 % and 65 %. The LSTM's sequence length (consecutive 1 s windows) is
+chosen by grouped 4-fold cross-validation over the training flights only, never by the
+test accuracy; the table also prints the seq_len = 1 LSTM for reference.
 
 Part 2 (``real``): the CrazyPAD Crazyflie 2.1 flights in ``../shared/data/crazypad``
 (100 Hz gyro ``r_roll, r_pitch, r_yaw``; both airborne segments of each log, trimmed,
@@ -144,7 +146,22 @@ def part_sim(seed: int = 0) -> None:
         f"{time.perf_counter() - t0:.1f} s to simulate"
     )
     print(f"train windows {n_tr}; test windows {n_te}")
-    rows = _fusion_table(train, test, seed)
+    T, cv = _select_seq_len(train, seed)
+    print(
+        "seq_len chosen by 4-fold cross-validation over the TRAINING flights only (whole "
+        "flights held out, every 4th flight of each class per fold), LSTM x+y+z:"
+    )
+    print("  " + ", ".join(f"seq_len {k}: {a:.2f} %" for k, a in cv.items()) + f" -> {T}")
+    rows = _fusion_table(train, test, seed, seq_len=T)
+    if T > 1:
+        print(
+            f"\nLSTM rows: sequences of the last {T} consecutive 1 s windows of a flight, each"
+            "\n window still gets a decision; BP sees one window (issue 7: the LSTM reads a"
+            "\n sequence of consecutive windows)."
+            "\nThe same LSTM with seq_len 1 for reference:"
+        )
+        one = _fusion_table(train, test, seed, seq_len=1, bp=False)
+        print("  " + ", ".join(f"{n} {a:.2f} %" for n, a, _, _ in one))
     print(
         f"\n{'method':<12} {'ours %':>7} {'paper %':>8}   recall healthy/broken5/broken15"
         f"   fit+test s"
@@ -170,21 +187,51 @@ def part_sim(seed: int = 0) -> None:
             [f.replace(y=f.y + sigma * rng.standard_normal(f.y.shape)) for f in part]
             for part in (train, test)
         ]
-        accs = [acc for _, acc, _, _ in _fusion_table(noisy[0], noisy[1], seed)]
+        accs = [acc for _, acc, _, _ in _fusion_table(noisy[0], noisy[1], seed, seq_len=T)]
         print(f"{sigma:<12g}" + "".join(f"{a:12.2f}" for a in accs))
 
 
-def _fusion_table(train: list[Flight], test: list[Flight], seed: int) -> list[tuple]:
+def _select_seq_len(
+    train: list[Flight], seed: int, candidates: tuple[int, ...] = (1, 2, 3, 5, 8, 10)
+) -> tuple[int, dict[int, float]]:
+    """LSTM x+y+z sequence length by grouped 4-fold cross-validation on training flights.
+
+    Fold ``k`` holds out every flight ``i`` of each class with ``i % 4 == k``; the test
+    flights are never seen. Ties go to the shorter sequence.
+    """
+    cv = {}
+    for T in candidates:
+        truth, pred = [], []
+        for k in range(4):
+            fit, val = [], []
+            for c in PAPER_TRAIN:
+                for i, f in enumerate(f for f in train if f.label == c):
+                    (val if i % 4 == k else fit).append(f)
+            det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=seed, seq_len=T)
+            det.fit([f for f in fit if f.label == HEALTHY], [f for f in fit if f.label != HEALTHY])
+            t, p = _decide_all(det, val, 1.0, 1.0)
+            truth.append(t)
+            pred.append(p)
+        cv[T] = 100 * float(np.mean(np.concatenate(truth) == np.concatenate(pred)))
+    best = max(cv.values())
+    return min(T for T, a in cv.items() if a == best), cv
+
+
+def _fusion_table(
+    train: list[Flight], test: list[Flight], seed: int, seq_len: int = 1, bp: bool = True
+) -> list[tuple]:
     """(name, accuracy %, recalls, seconds) of LSTM x, x+y, x+y+z and BP x+y+z."""
     healthy = [f for f in train if f.label == HEALTHY]
     faulty = [f for f in train if f.label != HEALTHY]
     rows = []
-    for name, det in (
-        ("LSTM x", WaveletLSTMDetector(axes=("x",), seed=seed)),
-        ("LSTM x+y", WaveletLSTMDetector(axes=("x", "y"), seed=seed)),
-        ("LSTM x+y+z", WaveletLSTMDetector(axes=("x", "y", "z"), seed=seed)),
-        ("BP x+y+z", BPDetector(axes=("x", "y", "z"), seed=seed)),
-    ):
+    models = [
+        ("LSTM x", WaveletLSTMDetector(axes=("x",), seed=seed, seq_len=seq_len)),
+        ("LSTM x+y", WaveletLSTMDetector(axes=("x", "y"), seed=seed, seq_len=seq_len)),
+        ("LSTM x+y+z", WaveletLSTMDetector(axes=("x", "y", "z"), seed=seed, seq_len=seq_len)),
+    ]
+    if bp:
+        models.append(("BP x+y+z", BPDetector(axes=("x", "y", "z"), seed=seed)))
+    for name, det in models:
         t1 = time.perf_counter()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ConvergenceWarning)

@@ -26,6 +26,7 @@ a given seed and its flights are independent.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from collections import OrderedDict
@@ -34,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from ._airframes import Airframe, get_airframe
 from ._errors import SimulationError
 from ._faults import RotorFault
 from ._flight import HEALTHY, Flight
@@ -45,6 +47,7 @@ __all__ = [
     "MAMBO_HEALTHY_SEGMENT_S",
     "MAMBO_FAULT_SEGMENT_S",
     "ARDRONE_WINDOWS",
+    "ARDRONE_VIBRATION",
     "mambo",
     "hexacopter",
     "ardrone",
@@ -413,6 +416,25 @@ def hexacopter(
 #: Fault of each AR.Drone class: mass-loss fraction and the rotors with a broken blade.
 ARDRONE_FAULTS = {"broken5": (0.05, (1, 2)), "broken15": (0.15, (2, 4))}
 
+#: In-flight vibration environment of the AR.Drone protocol (overrides of the preset).
+#: ``gyro_noise_density`` (rad/s/sqrt(Hz)): the broadband in-flight floor. An MPU-6050
+#: class MEMS gyro alone has 0.005 deg/s/sqrt(Hz) = 8.7e-5 rad/s/sqrt(Hz) (InvenSense
+#: MPU-6000/6050 datasheet, PS-MPU-6000A-00 rev. 3.4); in flight, frame and motor
+#: vibration raise the floor by one to two orders of magnitude (ArduPilot "Measuring
+#: Vibration" and PX4 "Vibration Isolation" guides: raw gyro noise of a few deg/s RMS on
+#: small quads). Choice: 1.5e-3 rad/s/sqrt(Hz), 17 times the datasheet, 0.034 rad/s
+#: (1.9 deg/s) RMS over the 500 Hz band of the 1 kHz raw IMU.
+#: ``baseline_imbalance`` (fraction of blade mass): stock moulded propellers are not
+#: balanced; a tip-mass difference of about 0.05 g between the two 2.5 g blades of an
+#: AR.Drone propeller is 2 % of a blade, a residual imbalance of the same order as the
+#: 5 % fault (at a random angle to it), so that healthy and 5 % rotors overlap in part.
+ARDRONE_VIBRATION = {"gyro_noise_density": 1.5e-3, "baseline_imbalance": 0.02}
+
+
+def _ardrone_airframe() -> Airframe:
+    """The ``"ardrone"`` preset with the protocol's vibration environment."""
+    return dataclasses.replace(get_airframe("ardrone"), **ARDRONE_VIBRATION).validate()
+
 
 def _spread(total: int, per_flight: int) -> list[int]:
     """Split ``total`` windows over ``ceil(total / per_flight)`` flights, as evenly as possible."""
@@ -457,6 +479,14 @@ def ardrone(
         Labels ``"healthy"``, ``"broken5"``, ``"broken15"``; each flight's
         ``airborne()`` part (the first second dropped) holds exactly
         ``meta["n_windows"]`` one-second windows.
+
+    Notes
+    -----
+    The ``"ardrone"`` preset flies with the in-flight vibration environment of
+    :data:`ARDRONE_VIBRATION` (gyro floor 1.5e-3 rad/s/sqrt(Hz), healthy propellers with a
+    residual imbalance of 2 % of a blade's mass at a random angle), chosen from sensor and
+    propeller figures before any classifier was run, so that the 5 % class overlaps the
+    healthy one in part.
     """
     seed = _check_seed(seed, "ardrone")
     key = _key("ardrone", seed, windows, windows_per_flight, quick)
@@ -506,7 +536,7 @@ def ardrone(
             faults.append(RotorFault(rotor=blades[0], onset_s=0.0, mass_loss=loss, blades=blades))
     durations = [AIRBORNE_TRIM_S + k for _, _, _, k in plan]
     flights = simulate_batch(
-        "ardrone",
+        _ardrone_airframe(),
         max(durations),
         200.0,
         "hover",

@@ -160,6 +160,18 @@ def test_ardrone_gives_the_papers_window_counts():
     assert faults["broken15"]["mass_loss"] == 0.15 and faults["broken15"]["blades"] == [2, 4]
 
 
+def test_ardrone_flies_in_the_protocols_vibration_environment():
+    # The logged snapshot of the 1 kHz IMU carries white noise of std N_g sqrt(1000 / 2);
+    # on healthy roll rates it dominates sample-to-sample differences (std sqrt(2) sigma).
+    # With 1800+ samples a std estimate is within a few % (SE ~ 1/sqrt(N)); the band
+    # [0.9, 1.15] rejects the bare preset (4e-4 rad/s/sqrt(Hz), a ratio of 0.27).
+    sigma = scenarios.ARDRONE_VIBRATION["gyro_noise_density"] * np.sqrt(1000.0 / 2.0)
+    fl = [f.airborne() for f in scenarios.ardrone(seed=0, quick=True) if f.label == HEALTHY]
+    for f in fl:
+        ratio = np.diff(f.y[:, 0]).std() / np.sqrt(2.0) / sigma
+        assert 0.9 < ratio < 1.15, (f.name, ratio)
+
+
 # ---------------------------------------------------------------- helpers, determinism, errors
 def test_split_helper(mambo_short):
     train = scenarios.split(mambo_short, "train")
