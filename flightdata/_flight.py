@@ -366,7 +366,14 @@ class Flight:
             )
         if channels is None:
             channels = self.meta.get("motor_channels") or self.u_names
-        idx = self._indices(list(channels), self.u_names, "u")
+        missing = [c for c in channels if c not in self.u_names]
+        if missing:
+            raise FlightDataError(
+                f"flight {self.name!r}: the motor channels {missing} used to find the airborne "
+                f"part are not among its inputs {_fmt_list(self.u_names)} (dropped by "
+                "select()?); call airborne() before select(), or pass channels=[...]"
+            )
+        idx = [self.u_names.index(c) for c in channels]
         if threshold is None:
             threshold = float(self.meta.get("airborne_threshold", 0.0))
         lead, tail = trim_s if trim_s is not None else self.meta.get("airborne_trim_s", (0, 0))

@@ -159,7 +159,7 @@ def test_airborne_overrides_and_errors():
         f.airborne(channels=["C1", "C2", "C3", "C4", "C5"])
     assert len(f.airborne_segments(threshold=1000, trim_s=(0, 0))) == 1  # whole flight
     assert len(f.airborne_segments(min_duration_s=10)) == 1
-    with pytest.raises(FlightDataError, match=r"no u channel\(s\) \['C9'\]"):
+    with pytest.raises(FlightDataError, match=r"motor channels \['C9'\] used to find"):
         f.airborne(channels=["C9"])
     with pytest.raises(FlightDataError, match="has no inputs"):
         Flight(np.arange(5.0), np.zeros(5)).airborne()
@@ -276,3 +276,18 @@ def test_to_pandas_rejects_channel_named_t():
     f = Flight(np.arange(3.0), np.zeros(3), y_names=["t"])
     with pytest.raises(FlightDataError, match="named 't'"):
         f.to_pandas()
+
+
+def test_airborne_after_select_dropped_the_motor_channels_says_what_to_do():
+    t = np.arange(0.0, 5.0, 0.01)
+    u = np.column_stack([np.full_like(t, 1500.0), np.full_like(t, 1500.0), t])
+    f = Flight(
+        t,
+        np.zeros((t.size, 1)),
+        u,
+        u_names=["C1", "C2", "thr"],
+        meta={"motor_channels": ["C1", "C2"], "airborne_threshold": 1400.0},
+    )
+    assert f.airborne().duration_s == pytest.approx(f.duration_s)
+    with pytest.raises(FlightDataError, match=r"motor channels \['C1', 'C2'\].*select\(\)"):
+        f.select(u=["thr"]).airborne()
