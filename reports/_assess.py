@@ -669,7 +669,7 @@ class TqdmProgress:
                 total=0,
                 file=self.file,
                 dynamic_ncols=True,
-                bar_format="{desc} | {n_fmt}/{total_fmt} steps started [{elapsed}]",
+                bar_format="{desc} | {n_fmt}/{total_fmt} steps done [{elapsed}]",
             )
         bar = self._bar
         if stage not in self._done:
