@@ -167,6 +167,13 @@ class SPRTDetector(SequentialResidualDetector):
         quantile of the largest LLR reached by each test run on the healthy flights
         (runs stopped at ``ln B``), which fixes the run's false-decision rate at
         ``alpha`` without the Gaussian model.
+    alpha_scope : {"run", "window"}, default="run"
+        What ``alpha`` bounds with ``threshold="empirical"``: each SPRT test run (Wald's
+        sense), or each window's decision. A window holds several runs (a run stops at
+        ``ln B`` after a few tens of samples), so with ``"run"`` the share of healthy
+        windows decided faulty is far above ``alpha``; ``"window"`` sets ``ln A`` to
+        the ``1 - alpha`` quantile of the per-window LLR peak on the calibration
+        windows, which makes window false alarms comparable with the other detectors.
     window_s : float, default=1.0
         Window length in seconds used to cut the flights given to :meth:`fit`.
     step_s : float, optional
@@ -216,6 +223,7 @@ class SPRTDetector(SequentialResidualDetector):
         k: float = 2.0,
         shift: Any = None,
         threshold: str = "theoretical",
+        alpha_scope: str = "run",
         window_s: float = 1.0,
         step_s: float | None = None,
     ) -> None:
@@ -226,6 +234,7 @@ class SPRTDetector(SequentialResidualDetector):
         self.k = k
         self.shift = shift
         self.threshold = threshold
+        self.alpha_scope = alpha_scope
         self.window_s = window_s
         self.step_s = step_s
 
@@ -253,6 +262,12 @@ class SPRTDetector(SequentialResidualDetector):
         alpha = check_alpha(self.alpha, owner=owner)
         beta = check_alpha(self.beta, "beta", owner=owner)
         kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
+        scope = check_option(self.alpha_scope, "alpha_scope", ("run", "window"), owner=owner)
+        if scope == "window" and kind != "empirical":
+            raise DetectionError(
+                f"{owner}(alpha_scope='window') needs threshold='empirical': Wald's "
+                "theoretical threshold bounds the error of a test run, not of a window"
+            )
         self._setup_model()
         self._setup_hypotheses(faulty_flights)
         self.classes_ = [HEALTHY, FAULT]
@@ -266,11 +281,16 @@ class SPRTDetector(SequentialResidualDetector):
                     f"{owner}(threshold='empirical') needs healthy calibration flights; "
                     "pass fit(healthy_flights) or use threshold='theoretical'"
                 )
-            maxima = []
+            maxima: list[float] = []
             for w in self._calibration(healthy_flights):
                 self.reset()
-                maxima.extend(_run_maxima(np.concatenate(self._stream(w)), self.lower_threshold_))
-            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit="test runs")
+                if scope == "window":
+                    maxima.extend(_window_peaks(self._stream(w), self.lower_threshold_))
+                else:
+                    s_all = np.concatenate(self._stream(w))
+                    maxima.extend(_run_maxima(s_all, self.lower_threshold_))
+            unit = "windows" if scope == "window" else "test runs"
+            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit=unit)
         self.reset()
         return self
 
@@ -348,6 +368,16 @@ def scan_crossings(
         events.append((pos + j, float(c[j]), run_peak))
         S, run_peak, pos = 0.0, -math.inf, pos + j + 1
     return events, S, peak
+
+
+def _window_peaks(streams: list[np.ndarray], b: float) -> list[float]:
+    """Largest LLR inside each window of one flight, runs carried across windows as in
+    :meth:`SPRTDetector.decide_batch`, with no upper stop."""
+    peaks, stat = [], 0.0
+    for s in streams:
+        _, stat, peak = scan_crossings(s, stat, math.inf, b)
+        peaks.append(max(0.0, peak if s.shape[0] else stat))
+    return peaks
 
 
 def _run_maxima(s: np.ndarray, b: float) -> list[float]:

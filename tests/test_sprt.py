@@ -143,6 +143,23 @@ def test_empirical_upper_threshold_controls_run_false_decisions(model, h0_flight
     assert labels.count("fault") / n <= upper_bound(n, 0.05) + 2.58 * math.sqrt(0.05 * 0.95 / n)
 
 
+def test_window_scope_controls_window_false_alarms(model, h0_flight):
+    """alpha_scope='window': the share of healthy windows decided faulty stays inside the
+    99 % binomial interval of alpha on an unseen flight; per-run calibration does not."""
+    calib = simulate_flight(300.0, 200.0, seed=30)
+    per_window = SPRTDetector(model, threshold="empirical", alpha_scope="window").fit([calib])
+    _, decs = all_decisions(per_window, h0_flight)
+    n = len(decs)
+    rate = sum(d.label == "fault" for d in decs) / n
+    assert rate <= upper_bound(n, 0.05)
+    per_run = SPRTDetector(model, threshold="empirical").fit([calib])
+    _, decs_run = all_decisions(per_run, h0_flight)
+    assert per_run.threshold_ < per_window.threshold_
+    assert sum(d.label == "fault" for d in decs_run) / n > upper_bound(n, 0.05)
+    with pytest.raises(DetectionError, match="alpha_scope='window'.*empirical"):
+        SPRTDetector(model, alpha_scope="window").fit()
+
+
 def test_bad_input(model):
     with pytest.raises(DetectionError, match="beta"):
         SPRTDetector(model, beta=1.0).fit()

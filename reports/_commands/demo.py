@@ -52,6 +52,8 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
     # Choice: empirical thresholds (healthy calibration windows) for the residual tests,
     # since a VARX fitted to simulated nonlinear flight is not the true model
     stat = {name: {"threshold": "empirical"} for name in _STATISTICAL}
+    # the SPRT's alpha then bounds each window's decision, like the other tests
+    stat["sprt"]["alpha_scope"] = "window"
     if quick:
         mambo_opts = {"quick": True}
         hexa_opts = {"quick": True}
