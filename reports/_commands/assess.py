@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import Any
 
 HELP = "assess detectors on your own logs, as described by a TOML configuration"
 EXAMPLE = """fdi assess docs/examples/assess_real.toml --out hover-report
@@ -23,17 +24,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate the configuration, run the assessment, write the report; returns 0."""
-    from reports._assess import TqdmProgress, assess, one_torch_thread
     from reports._config import load_config
 
-    config = load_config(Path(args.config))
+    return assess_and_write(load_config(Path(args.config)), Path(args.out), quiet=args.quiet)
+
+
+def assess_and_write(config: Any, out: Path, *, quiet: bool = False) -> int:
+    """Run :func:`reports.assess` with a progress bar, write HTML/PDF/JSON into ``out``
+    and print the summary and the report paths (shared by ``fdi assess`` and ``fdi demo``).
+
+    Returns
+    -------
+    int
+        0 (errors are raised as :class:`~flightdata.FDIError`).
+    """
+    from reports._assess import TqdmProgress, assess, one_torch_thread
+
     one_torch_thread()
-    progress = TqdmProgress(disable=args.quiet)
+    progress = TqdmProgress(disable=quiet)
     try:
         result = assess(config, progress=progress)
     finally:
         progress.close()
-    paths = result.write(Path(args.out))
+    paths = result.write(out)
     print(result.summary())
     print(f"report: {paths['html']}")
     print(f"pdf:    {paths['pdf']}")

@@ -125,17 +125,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the demo; prints the report path. Returns 0."""
-    from reports._assess import TqdmProgress, assess, one_torch_thread
+    from .assess import assess_and_write
 
-    one_torch_thread()
-    progress = TqdmProgress(disable=args.quiet)
-    try:
-        result = assess(demo_config(quick=args.quick, seed=args.seed), progress=progress)
-    finally:
-        progress.close()
-    paths = result.write(Path(args.out))
-    print(result.summary())
-    print(f"report: {paths['html']}")
-    print(f"pdf:    {paths['pdf']}")
-    print(f"json:   {paths['json']}")
-    return 0
+    config = demo_config(quick=args.quick, seed=args.seed)
+    return assess_and_write(config, Path(args.out), quiet=args.quiet)
