@@ -37,8 +37,8 @@ __all__ = ["WaveletLSTM", "make_sequences"]
 _SCHEMA = 1
 
 
-def make_sequences(X: Any, seq_len: int, groups: Any = None) -> np.ndarray:
-    """Stack each row with the ``seq_len - 1`` rows before it in the same group.
+def make_sequences(X: Any, seq_len: int, groups: Any = None) -> tuple[np.ndarray, np.ndarray]:
+    """Stack each row with the (at most) ``seq_len - 1`` rows before it in the same group.
 
     Parameters
     ----------
@@ -52,9 +52,12 @@ def make_sequences(X: Any, seq_len: int, groups: Any = None) -> np.ndarray:
 
     Returns
     -------
-    ndarray of shape (N, T, p)
-        Row ``i`` of the result ends with ``X[i]``. The first ``T - 1`` rows of a group
-        have no full history; their missing steps repeat the group's first row.
+    sequences : ndarray of shape (N, T, p)
+        Row ``i`` holds ``lengths[i]`` windows ending with ``X[i]``, oldest first; the
+        steps after them are zeros (padding the LSTM does not read).
+    lengths : ndarray of int, shape (N,)
+        Windows in each sequence: ``T``, or fewer for the first ``T - 1`` rows of a group,
+        which have only that much history.
 
     Raises
     ------
@@ -69,24 +72,27 @@ def make_sequences(X: Any, seq_len: int, groups: Any = None) -> np.ndarray:
         raise ClassificationError(
             f"groups has shape {g.shape}, expected ({N},): one group id per row of X"
         )
-    # positions of each row inside its group (rows of a group keep their order)
-    idx = np.empty((N, T), dtype=np.int64)
-    _, first, inverse, counts = np.unique(
-        g, return_index=True, return_inverse=True, return_counts=True
-    )
-    short = [(str(u), int(c)) for u, c in zip(np.unique(g), counts) if c < T]
+    uniq, inverse, counts = np.unique(g, return_inverse=True, return_counts=True)
+    short = [(str(u), int(c)) for u, c in zip(uniq, counts) if c < T]
     if short:
         raise ClassificationError(
             f"seq_len={T} windows is longer than {len(short)} group(s) (group, windows): "
             f"{sorted(short)[:5]}; use a smaller seq_len or longer flights"
         )
-    for k in range(first.size):
-        rows = np.flatnonzero(inverse == k)
-        n = rows.size
-        # sequence of position j: positions j-T+1 .. j, clipped at 0 (edge padding)
-        pos = np.clip(np.arange(n)[:, None] + np.arange(-T + 1, 1)[None, :], 0, None)
-        idx[rows] = rows[pos]
-    return X[idx]
+    # position of each row inside its group (rows of a group keep their order)
+    order = np.argsort(inverse, kind="stable")
+    starts = np.r_[0, np.cumsum(counts)[:-1]]
+    pos = np.empty(N, dtype=np.int64)
+    pos[order] = np.arange(N) - np.repeat(starts, counts)
+    lengths = np.minimum(pos + 1, T)
+    # step k of row i is the row k - lengths[i] + 1 places before it in its group
+    back = lengths[:, None] - 1 - np.arange(T)[None, :]
+    valid = back >= 0
+    rank = np.empty(N, dtype=np.int64)
+    rank[order] = np.arange(N)  # row index -> place in the group-sorted order
+    src = order[np.where(valid, rank[:, None] - back, 0)]
+    S = np.where(valid[:, :, None], X[src], 0.0)
+    return S, lengths
 
 
 def _validation_split(yi: np.ndarray, groups: Any, fraction: float, rng) -> np.ndarray:
@@ -148,9 +154,16 @@ def _net_class() -> Any:
                 )
                 self.out = nn.Linear(hidden, n_classes)
 
-            def forward(self, x):
-                h, _ = self.lstm(x)
-                return self.out(h[:, -1, :])
+            def forward(self, x, lengths=None):
+                if lengths is None or bool((lengths == x.shape[1]).all()):
+                    h, _ = self.lstm(x)
+                    return self.out(h[:, -1, :])
+                # shorter sequences (a flight's first windows) end before the padding
+                packed = nn.utils.rnn.pack_padded_sequence(
+                    x, lengths, batch_first=True, enforce_sorted=False
+                )
+                _, (h_n, _) = self.lstm(packed)
+                return self.out(h_n[-1])
 
         _Net.__module__ = __name__
         _Net.__qualname__ = "_Net"
@@ -261,8 +274,10 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
     Choice: one layer of 32 units, Adam at 0.01, mini-batches of 64, early stopping with
     patience 30 on a stratified 20 % validation split of the training rows (whole flights
     when ``groups`` is given and a class spans several flights), standardised inputs.
-    Choice: sequences of consecutive windows of one flight (``groups``); the first
-    ``T - 1`` windows of a flight repeat its first window, so every window gets a decision.
+    Choice: sequences of consecutive windows of one flight (``groups``); each of the first
+    ``T - 1`` windows of a flight is read with the shorter history it has (a packed
+    sequence: the LSTM runs over the windows that exist, never over padding), so every
+    window gets a decision.
 
     Examples
     --------
@@ -341,8 +356,10 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                 f"got {self.weight_decay!r}"
             )
 
-    def _sequences(self, X: Any, groups: Any, n_features: int | None) -> np.ndarray:
-        """Validate ``X`` and return float64 sequences of shape (N, T, p)."""
+    def _sequences(
+        self, X: Any, groups: Any, n_features: int | None, lengths: Any = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Validate ``X``; float64 sequences of shape (N, T, p) and their lengths."""
         a = _check_X(X, type(self).__name__, n_features=n_features, allow_nd=True)
         if a.ndim == 3:
             if groups is not None:
@@ -350,7 +367,24 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                     "groups only applies to 2-D X (rows of consecutive windows); X is already "
                     f"a batch of sequences of shape {a.shape}"
                 )
-            return a
+            if lengths is None:
+                return a, np.full(a.shape[0], a.shape[1], dtype=np.int64)
+            n = np.asarray(lengths)
+            if (
+                n.shape != (a.shape[0],)
+                or n.dtype.kind not in "iu"
+                or (n.size and (n.min() < 1 or n.max() > a.shape[1]))
+            ):
+                raise ClassificationError(
+                    f"lengths must be {a.shape[0]} integers in [1, {a.shape[1]}] (windows in "
+                    f"each sequence of X), got {lengths!r:.80}"
+                )
+            return a, n.astype(np.int64)
+        if lengths is not None:
+            raise ClassificationError(
+                "lengths only applies to 3-D X (ready sequences); a 2-D X is cut into "
+                "sequences by groups"
+            )
         return make_sequences(a, int(self.seq_len), groups)
 
     # ------------------------------------------------------------------ fit
@@ -381,7 +415,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         from tqdm.auto import tqdm
 
         self._check_params()
-        S = self._sequences(X, groups, None)
+        S, lengths = self._sequences(X, groups, None)
         y = _check_y(y, S.shape[0], type(self).__name__)
         self.classes_, yi = np.unique(y, return_inverse=True)
         N, _, p = S.shape
@@ -390,14 +424,15 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
         val = _validation_split(yi, groups, float(self.validation_fraction), rng)
         tr = ~val
-        flat = S[tr].reshape(-1, p)
+        steps = np.arange(S.shape[1])[None, :] < lengths[:, None]
+        flat = S[tr][steps[tr]]
         if self.standardize:
             self.mean_ = flat.mean(axis=0)
             sd = flat.std(axis=0)
             self.scale_ = np.where(sd > 0, sd, 1.0)
         else:
             self.mean_, self.scale_ = np.zeros(p), np.ones(p)
-        Z = (S - self.mean_) / self.scale_
+        Z = np.where(steps[:, :, None], (S - self.mean_) / self.scale_, 0.0)
 
         hist: dict[str, list[float]] = {"train_loss": [], "val_loss": [], "val_accuracy": []}
         with _torch_context(int(self.seed), int(self.n_threads)) as torch:
@@ -414,8 +449,10 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             loss_fn = torch.nn.CrossEntropyLoss()
             Xtr = torch.from_numpy(Z[tr])
             ytr = torch.from_numpy(yi[tr].astype(np.int64))
+            Ltr = torch.from_numpy(lengths[tr])
             Xva = torch.from_numpy(Z[val])
             yva = torch.from_numpy(yi[val].astype(np.int64))
+            Lva = torch.from_numpy(lengths[val])
             gen = torch.Generator().manual_seed(int(self.seed))
             bs = int(self.batch_size)
             best = (np.inf, 0, copy.deepcopy(net.state_dict()))
@@ -432,7 +469,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                 for i0 in range(0, Xtr.shape[0], bs):
                     b = order[i0 : i0 + bs]
                     opt.zero_grad()
-                    loss = loss_fn(net(Xtr[b]), ytr[b])
+                    loss = loss_fn(net(Xtr[b], Ltr[b]), ytr[b])
                     loss.backward()
                     opt.step()
                     total += float(loss.detach()) * b.numel()
@@ -440,7 +477,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
                 if Xva.shape[0]:
                     net.eval()
                     with torch.no_grad():
-                        out = net(Xva)
+                        out = net(Xva, Lva)
                         vl = float(loss_fn(out, yva))
                         va = float((out.argmax(dim=1) == yva).double().mean())
                 else:
@@ -465,7 +502,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         return self
 
     # ------------------------------------------------------------------ predict
-    def predict_proba(self, X: Any, groups: Any = None) -> np.ndarray:
+    def predict_proba(self, X: Any, groups: Any = None, lengths: Any = None) -> np.ndarray:
         """Class probabilities of each row (or sequence), columns as ``classes_``.
 
         Parameters
@@ -474,6 +511,9 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             As in :meth:`fit`.
         groups : array_like of shape (N,), optional
             Flight of each row of a 2-D ``X``.
+        lengths : array_like of int, shape (N,), optional
+            For a 3-D ``X``: windows in each sequence, oldest first; the steps after them
+            are padding and are not read. Default: all ``T`` steps.
 
         Returns
         -------
@@ -481,11 +521,12 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             Rows sum to 1.
         """
         _check_is_fitted(self, "net_")
-        S = self._sequences(X, groups, self.n_features_in_)
-        Z = (S - self.mean_) / self.scale_
+        S, lengths = self._sequences(X, groups, self.n_features_in_, lengths)
+        steps = np.arange(S.shape[1])[None, :] < lengths[:, None]
+        Z = np.where(steps[:, :, None], (S - self.mean_) / self.scale_, 0.0)
         with _torch_context(int(self.seed), int(self.n_threads)) as torch:
             with torch.no_grad():
-                logits = self.net_(torch.from_numpy(Z))
+                logits = self.net_(torch.from_numpy(Z), torch.from_numpy(lengths))
                 P = torch.softmax(logits, dim=1).numpy()
         return P
 

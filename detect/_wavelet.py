@@ -81,11 +81,19 @@ class _WaveletDetector(Detector):
         Returns
         -------
         ndarray
-            Features, axis-major in the order of ``axes``.
+            Features, axis-major in the order of ``axes``; their natural logarithm when
+            ``log_features`` is true.
+
+        Raises
+        ------
+        DetectionError
+            If a window is too short for the level, holds NaN, or (with ``log_features``)
+            has a node with no signal at all (a stuck or zero-filled gyro).
         """
+        owner = type(self).__name__
         cols = self._columns(windows.y_names, windows.y.shape[2], "the windows")
         try:
-            return wpd_features(
+            F = wpd_features(
                 windows.y[:, :, cols],
                 wavelet=self.wavelet,
                 level=self.level,
@@ -93,7 +101,19 @@ class _WaveletDetector(Detector):
                 mode=self.mode,
             )
         except ClassificationError as exc:
-            raise DetectionError(f"{type(self).__name__}: {exc}") from None
+            raise DetectionError(f"{owner}: {exc}") from None
+        if not self.log_features:
+            return F
+        stuck = np.ptp(windows.y[:, :, cols], axis=1) == 0
+        dead = np.flatnonzero(stuck.any(axis=1) | (F <= 0).any(axis=1))
+        if dead.size:
+            raise DetectionError(
+                f"{owner}: window {int(dead[0])} (starting at t = {windows.t_start[dead[0]]:.6g} s) "
+                f"has a wavelet-packet node with zero {self.stat}, so log_features cannot "
+                "take its logarithm: the gyro is constant there (stuck sensor or zero-filled "
+                "log); drop those samples or pass log_features=False"
+            )
+        return np.log(F)
 
     def fit(
         self, healthy_flights: Sequence[Flight], faulty_flights: Sequence[Flight] | None = None
@@ -194,13 +214,14 @@ class _WaveletDetector(Detector):
         T = self._seq_len
         clf = self.classifier_
         if T > 1:
-            # an online sequence: the last T - 1 windows seen since reset() come first
+            # an online sequence: the last T - 1 windows seen since reset() come first;
+            # sequences of the windows before a full history are shorter, as in training
             hist = getattr(self, "_history", None)
             full = X if hist is None else np.concatenate([hist, X])
-            S = make_sequences(full, T, None) if full.shape[0] >= T else _pad(full, T)
-            S = S[-X.shape[0] :]
+            S, lengths = make_sequences(full, min(T, full.shape[0]), None)
+            n = X.shape[0]
+            P = clf.predict_proba(S[-n:], lengths=lengths[-n:])
             self._history = full[-(T - 1) :]
-            P = clf.predict_proba(S)
         else:
             P = clf.predict_proba(X)
         classes = [str(c) for c in clf.classes_]
@@ -212,13 +233,6 @@ class _WaveletDetector(Detector):
                 Decision(classes[k], float(p[k]), score=float(p[k]), extras={"proba": proba})
             )
         return out
-
-
-def _pad(full: np.ndarray, T: int) -> np.ndarray:
-    """Sequences of ``T`` for fewer than ``T`` rows: the first row repeats (as in training)."""
-    n = full.shape[0]
-    pos = np.clip(np.arange(n)[:, None] + np.arange(-T + 1, 1)[None, :], 0, None)
-    return full[pos]
 
 
 class WaveletLSTMDetector(_WaveletDetector):
@@ -243,6 +257,8 @@ class WaveletLSTMDetector(_WaveletDetector):
     wavelet, level, stat, mode
         Passed to :func:`classify.wpd_features` (``"db4"``, 3, ``"std"``,
         ``"symmetric"``).
+    log_features : bool, default=True
+        Feed the network the logarithm of the node statistics (see Notes).
     hidden_size, max_epochs, patience, lr, batch_size, validation_fraction, verbose
         Passed to :class:`classify.WaveletLSTM`.
 
@@ -265,6 +281,17 @@ class WaveletLSTMDetector(_WaveletDetector):
     ``extras["proba"]``, all class probabilities. Choice: training labels are per-window
     truth (``Flight.window_array(...).labels``), so windows before a fault onset count as
     healthy.
+
+    Choice: the network reads :math:`\log \sigma_k`, not :math:`\sigma_k`
+    (``log_features=True``). A node's standard deviation is a scale: an imbalance that
+    raises the vibration by a factor moves :math:`\log \sigma_k` by the same amount at
+    any flight's noise level, and the estimate from the :math:`n_k` coefficients of a
+    window is close to Gaussian in the log, with standard deviation about
+    :math:`1/\sqrt{2 n_k}` (0.14 for the 25 coefficients of a 200-sample window at
+    level 3), where :math:`\sigma_k` itself is skewed. The paper feeds the standard
+    deviations and leaves their scaling open. Grouped cross-validation on the training
+    flights of the ``ardrone`` scenario, three seeds, favoured the log at every
+    sequence length of 3 windows or more (``benchmarks/eval_wavelet.py``).
 
     Examples
     --------
@@ -294,6 +321,7 @@ class WaveletLSTMDetector(_WaveletDetector):
         level: int = 3,
         stat: str = "std",
         mode: str = "symmetric",
+        log_features: bool = True,
         hidden_size: int = 32,
         max_epochs: int = 300,
         patience: int = 30,
@@ -311,6 +339,7 @@ class WaveletLSTMDetector(_WaveletDetector):
         self.level = level
         self.stat = stat
         self.mode = mode
+        self.log_features = log_features
         self.hidden_size = hidden_size
         self.max_epochs = max_epochs
         self.patience = patience
@@ -363,6 +392,9 @@ class BPDetector(_WaveletDetector):
         Window length and step, in seconds.
     wavelet, level, stat, mode
         Passed to :func:`classify.wpd_features`.
+    log_features : bool, default=True
+        Feed the network the logarithm of the node statistics, as
+        :class:`WaveletLSTMDetector` does (the same features for both).
     hidden, activation, lr, momentum, max_epochs
         Passed to :class:`classify.BPNet`.
 
@@ -387,6 +419,7 @@ class BPDetector(_WaveletDetector):
         level: int = 3,
         stat: str = "std",
         mode: str = "symmetric",
+        log_features: bool = True,
         hidden: int = 10,
         activation: str = "sigmoid",
         lr: float = 0.5,
@@ -401,6 +434,7 @@ class BPDetector(_WaveletDetector):
         self.level = level
         self.stat = stat
         self.mode = mode
+        self.log_features = log_features
         self.hidden = hidden
         self.activation = activation
         self.lr = lr

@@ -158,6 +158,7 @@ def simulate_batch(
     labels: Sequence[str | None] | None = None,
     metas: Sequence[Mapping[str, Any]] | None = None,
     accel: bool = False,
+    propeller_seeds: Sequence[int | np.random.SeedSequence] | None = None,
     progress: bool = False,
 ) -> list[Flight]:
     """Simulate B flights of one airframe at once, vectorised across flights.
@@ -199,6 +200,11 @@ def simulate_batch(
         Also log the accelerometer (specific force in body axes, ``ax, ay, az`` in m/s^2:
         rotor drag and thrust per mass, white noise, bias random walk and imbalance
         vibration) after the gyro, so ``y`` has six channels.
+    propeller_seeds : sequence of int or SeedSequence, optional
+        Per flight, the seed of its propeller set: the angles of each rotor's residual
+        imbalance and broken-blade imbalance. Flights given the same seed fly the same
+        propellers (the same hardware flown again). Default: each flight's own seed, a
+        new propeller set every flight.
     progress : bool, default=False
         Show a tqdm progress bar over the control ticks.
 
@@ -249,6 +255,7 @@ def simulate_batch(
             )
         w.validate()
     seqs = _seed_sequences(seeds, B)
+    props = None if propeller_seeds is None else _seed_sequences(propeller_seeds, B)
     durs = [duration_s] * B if durations_s is None else [float(d) for d in durations_s]
     if len(durs) != B:
         raise SimulationError(f"durations_s has {len(durs)} entries for {B} flights")
@@ -293,6 +300,8 @@ def simulate_batch(
         gnoise[:, :, b], gctrl[:, :, b] = imu_noise(
             af.gyro_noise_density, af.gyro_bias_walk, K, ctrl_hz, r_gyro, oversample=over
         )
+        if props is not None:
+            r_vib = np.random.default_rng(props[b])
         eps_base[:, b], eps_fault[:, b] = imbalance(af, fa.mass_loss[:, b], r_vib)
         if accel:
             anoise[:, :, b] = imu_noise(
@@ -361,6 +370,7 @@ def simulate_batch(
     labels = list(labels) if labels is not None else [None] * B
     metas = list(metas) if metas is not None else [{}] * B
     u_names = af.u_names()
+    unit = af.blade_mass_kg * af.loss_radius * af.prop_diameter_m / 2.0
     for b in range(B):
         on = (tk[:, None] >= fa.mass_onset[:, b][None, :]).astype(float)
         eps = eps_base[None, :, b] + eps_fault[None, :, b] * on
@@ -400,6 +410,8 @@ def simulate_batch(
             "motor_channels": list(u_names),
             "airborne_threshold": float(af.speed_to_u(np.array(0.5 * af.hover_speed))),
             "airborne_trim_s": [AIRBORNE_TRIM_S, 0.0],
+            "propeller_seed": None if props is None else _seed_repr(props[b]),
+            "imbalance_pct": [float(x) for x in 100 * np.abs(eps_base[:, b] + eps_fault[:, b]) / unit],
         }
         meta.update(dict(metas[b]))
         flights.append(

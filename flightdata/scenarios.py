@@ -15,7 +15,8 @@
     Wavelet-packet + LSTM protocol: AR.Drone class quad, 200 Hz gyro, hover; healthy,
     5 % blade mass loss on the propellers of rotors 1 and 2 (``"broken5"``) and 15 % on
     rotors 2 and 4 (``"broken15"``). The steady airborne parts give exactly 277 / 91 / 77
-    training and 200 / 50 / 50 test one-second windows.
+    training and 200 / 50 / 50 test one-second windows. One propeller set per class
+    (``propellers="per_class"``), as the paper flew, or a new one per flight.
 
 Every flight carries ``label`` and ``meta["split"]`` (``"train"`` / ``"test"``),
 ``meta["scenario"]``, ``meta["severity"]``, ``meta["fault"]``, ``meta["seed"]`` (the
@@ -448,6 +449,7 @@ def ardrone(
     *,
     windows: dict[str, dict[str, int]] | None = None,
     windows_per_flight: int = 20,
+    propellers: str = "per_class",
     quick: bool = False,
     progress: bool = False,
     cache: bool = True,
@@ -464,6 +466,13 @@ def ardrone(
     windows_per_flight : int, default=20
         Largest number of windows one flight gives; a class's windows are spread over
         ``ceil(W / windows_per_flight)`` flights of ``1 + k`` seconds each.
+    propellers : {"per_class", "per_flight"}, default="per_class"
+        Which propellers the flights fly. ``"per_class"``, the paper's experiment: one
+        propeller set per class (healthy, 5 % broken, 15 % broken), flown in every
+        flight of that class, train and test alike, so a class's residual and
+        broken-blade imbalances are the same in all its flights. ``"per_flight"``: every
+        flight a new propeller set (new imbalance angles), a harder study of how the
+        classifier carries over to propellers it has not seen.
     quick : bool, default=False
         A small version for tests: a tenth of the windows (at least 2 per class and
         split), at most 10 per flight.
@@ -487,9 +496,22 @@ def ardrone(
     residual imbalance of 2 % of a blade's mass at a random angle), chosen from sensor and
     propeller figures before any classifier was run, so that the 5 % class overlaps the
     healthy one in part.
+
+    With ``propellers="per_class"`` the three propeller sets are drawn from
+    ``SeedSequence([seed, 1])``, apart from the flights' own random inputs (wind, noise,
+    rotor phases), and ``meta["imbalance_pct"]`` gives each rotor's total imbalance in
+    % of a blade's mass: a 5 % break adds to the residual 2 % at a random angle, so a
+    broken5 rotor lies between 3 % and 7 %. Choice: ``"per_class"`` by default because
+    the paper flew one aircraft with one healthy and two broken propeller sets; before
+    this option the scenario drew a new set for every flight (now ``"per_flight"``).
     """
     seed = _check_seed(seed, "ardrone")
-    key = _key("ardrone", seed, windows, windows_per_flight, quick)
+    if propellers not in ("per_class", "per_flight"):
+        raise SimulationError(
+            "parameter 'propellers' of scenarios.ardrone must be one of ['per_class', "
+            f"'per_flight'], got {propellers!r}"
+        )
+    key = _key("ardrone", seed, windows, windows_per_flight, propellers, quick)
     if cache and key in _CACHE:
         return _copies(_CACHE[key])
     wpf = _check_count(windows_per_flight, "windows_per_flight", "ardrone")
@@ -527,6 +549,10 @@ def ardrone(
             "scenarios.ardrone got no windows to simulate; pass windows with counts >= 1"
         )
     seqs = np.random.SeedSequence(seed).spawn(len(plan))
+    prop_sets = dict(
+        zip(("healthy", "broken5", "broken15"), np.random.SeedSequence([seed, 1]).spawn(3))
+    )
+    props = [prop_sets[cls] for cls, _, _, _ in plan] if propellers == "per_class" else None
     faults = []
     for cls, _, _, _ in plan:
         if cls == HEALTHY:
@@ -545,6 +571,7 @@ def ardrone(
         seqs,
         durations_s=durations,
         altitude_m=1.0,
+        propeller_seeds=props,
         names=[f"ardrone_{cls}_{sp}_{i:02d}" for cls, sp, i, _ in plan],
         labels=[cls for cls, _, _, _ in plan],
         metas=[
@@ -553,6 +580,7 @@ def ardrone(
                 "severity": 0.0 if cls == HEALTHY else ARDRONE_FAULTS[cls][0],
                 "n_windows": k,
                 "class": cls,
+                "propellers": f"{cls} set" if propellers == "per_class" else "own set",
             }
             for cls, sp, _, k in plan
         ],

@@ -86,8 +86,20 @@ def test_predict_proba_rows_sum_to_one(fitted):
 
 def test_network_is_an_lstm_then_softmax(fitted):
     X, _, m = fitted
-    S = make_sequences(X, 4)
-    np.testing.assert_allclose(m.predict_proba(S), _numpy_lstm_proba(m, S), rtol=1e-10)
+    S, lengths = make_sequences(X, 4)
+    full = lengths == 4
+    assert full.sum() == X.shape[0] - 3
+    np.testing.assert_allclose(
+        m.predict_proba(S[full]), _numpy_lstm_proba(m, S[full]), rtol=1e-10
+    )
+    # a row near the start is read with the history it has: the LSTM over those steps only
+    for i in range(3):
+        short = S[i : i + 1, : lengths[i]]
+        np.testing.assert_allclose(
+            m.predict_proba(S[i : i + 1], lengths=lengths[i : i + 1]),
+            _numpy_lstm_proba(m, short),
+            rtol=1e-10,
+        )
 
 
 def test_early_stopping_keeps_the_best_validation_epoch(fitted):
@@ -132,15 +144,20 @@ def test_sequence_memory_solves_a_task_one_window_cannot():
 def test_make_sequences_against_a_loop():
     X = np.arange(14, dtype=float).reshape(7, 2)
     groups = np.array([5, 5, 5, 9, 9, 9, 9])
-    S = make_sequences(X, 3, groups)
-    ref = np.empty((7, 3, 2))
+    groups = np.array([5, 9, 5, 9, 5, 9, 9])  # interleaved groups keep their own order
+    S, lengths = make_sequences(X, 3, groups)
+    ref = np.zeros((7, 3, 2))
+    ref_len = np.empty(7, dtype=int)
     for i in range(7):
         rows = [j for j in range(7) if groups[j] == groups[i]]
-        pos = rows.index(i)
-        for k in range(3):
-            ref[i, k] = X[rows[max(pos - 2 + k, 0)]]
+        history = rows[max(rows.index(i) - 2, 0) : rows.index(i) + 1]
+        ref_len[i] = len(history)
+        ref[i, : len(history)] = X[history]
     np.testing.assert_array_equal(S, ref)
-    np.testing.assert_array_equal(make_sequences(X, 1), X[:, None, :])
+    np.testing.assert_array_equal(lengths, ref_len)
+    S1, n1 = make_sequences(X, 1)
+    np.testing.assert_array_equal(S1, X[:, None, :])
+    np.testing.assert_array_equal(n1, np.ones(7))
 
 
 def test_sequence_longer_than_a_flight_is_a_clear_error():
@@ -233,3 +250,13 @@ def test_validation_split_takes_whole_flights_when_it_can():
     # a class held by one flight falls back to a random share of its rows
     val1 = _validation_split(yi, np.zeros(60), 0.2, np.random.default_rng(0))
     assert val1[yi == 0].sum() == 6 and val1[yi == 1].sum() == 6
+
+
+def test_lengths_must_fit_the_sequences(fitted):
+    X, _, m = fitted
+    S, _ = make_sequences(X, 4)
+    for bad in (np.zeros(len(S), int), np.full(len(S), 5), np.ones(3, int), np.ones(len(S))):
+        with pytest.raises(ClassificationError, match=r"lengths must be .* integers in \[1, 4\]"):
+            m.predict_proba(S, lengths=bad)
+    with pytest.raises(ClassificationError, match="lengths only applies to 3-D X"):
+        m.predict_proba(X, lengths=np.ones(len(X), int))

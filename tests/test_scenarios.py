@@ -221,3 +221,24 @@ def test_bad_scenario_arguments(call, match):
 def test_segment_of_a_too_short_flight_says_so(mambo_short):
     with pytest.raises(SimulationError, match="duration_s"):
         scenarios.fault_segment(mambo_short[0])
+
+
+def test_ardrone_propellers_per_class_or_per_flight():
+    # "per_class" (the paper): every flight of a class, train and test, flies the same
+    # propeller set; "per_flight": each flight draws its own, so two flights of one class
+    # differ in their broken rotors' imbalance (residual 2 % everywhere else).
+    per_class = scenarios.ardrone(seed=0, quick=True)
+    per_flight = scenarios.ardrone(seed=0, quick=True, propellers="per_flight")
+    for cls in ("healthy", "broken5", "broken15"):
+        sets = {tuple(f.meta["imbalance_pct"]) for f in per_class if f.label == cls}
+        assert len(sets) == 1, (cls, sets)
+        assert {f.meta["split"] for f in per_class if f.label == cls} == {"train", "test"}
+    broken5 = [f.meta["imbalance_pct"] for f in per_flight if f.label == "broken5"]
+    assert len({tuple(p) for p in broken5}) == len(broken5) >= 2
+    assert all(np.allclose(p[2:], 2.0) for p in broken5)
+    # the flights' other random inputs are the same in both variants
+    a = next(f for f in per_class if f.label == HEALTHY)
+    b = next(f for f in per_flight if f.label == HEALTHY)
+    assert np.array_equal(a.u, b.u)
+    with pytest.raises(SimulationError, match="'propellers'.*per_class"):
+        scenarios.ardrone(propellers="random")

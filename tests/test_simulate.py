@@ -347,3 +347,28 @@ def test_custom_airframe_simulates():
     f = simulate(heavy, duration_s=2.0)
     assert f.meta["airframe"] == "mambo_heavy"
     assert f.u.mean() == pytest.approx(heavy.hover_speed, rel=0.02)
+
+
+def test_propeller_seeds_fix_the_imbalance_and_leave_the_other_draws_alone():
+    # 5 % mass loss on rotor 1: its total imbalance |0.02 e^{ja} + 0.05 e^{jb}| lies in
+    # [3 %, 7 %] of a blade's mass; the other rotors keep the residual 2 % exactly.
+    af = "ardrone"
+    fault = RotorFault(rotor=1, mass_loss=0.05)
+    kw = dict(faults=[fault] * 3, seeds=[1, 2, 1], airframe=af, duration_s=0.5)
+    free = simulate_batch(**kw)
+    fixed = simulate_batch(**kw, propeller_seeds=[7, 7, 8])
+    base = get_airframe(af).baseline_imbalance * 100
+    for f in free + fixed:
+        pct = np.asarray(f.meta["imbalance_pct"])
+        assert np.allclose(pct[1:], base, rtol=1e-12)
+        assert abs(5.0 - base) - 1e-9 <= pct[0] <= 5.0 + base + 1e-9
+    # same propeller seed, same imbalance, whatever the flight's own seed
+    assert fixed[0].meta["imbalance_pct"] == fixed[1].meta["imbalance_pct"]
+    assert fixed[0].meta["imbalance_pct"] != fixed[2].meta["imbalance_pct"]
+    assert fixed[0].meta["propeller_seed"] == 7 and free[0].meta["propeller_seed"] is None
+    # without propeller seeds the imbalance follows the flight seed (as before the option)
+    assert free[0].meta["imbalance_pct"] == free[2].meta["imbalance_pct"]
+    assert np.array_equal(free[0].y, free[2].y)
+    # the propellers change only the vibration: the closed loop (commands) is untouched
+    assert np.array_equal(free[1].u, fixed[1].u)
+    assert not np.array_equal(free[1].y, fixed[1].y)

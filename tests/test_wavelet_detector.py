@@ -13,7 +13,7 @@ from flightdata import HEALTHY, Flight
 torch.set_num_threads(1)
 
 FS = 200.0
-LSTM_SMALL = dict(hidden_size=8, max_epochs=200, patience=50, lr=0.05, batch_size=16)
+LSTM_SMALL = dict(hidden_size=16, max_epochs=200, patience=50, lr=0.05, batch_size=16)
 
 
 def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=None) -> Flight:
@@ -82,7 +82,19 @@ def test_features_follow_the_axes(toy_flights):
     f = toy_flights[0][0]
     w = f.window_array(1.0)
     det = BPDetector(axes=("x", "z"))
-    np.testing.assert_array_equal(det.features(w), wpd_features(w.y[:, :, [0, 2]]))
+    np.testing.assert_array_equal(det.features(w), np.log(wpd_features(w.y[:, :, [0, 2]])))
+    raw = BPDetector(axes=("x", "z"), log_features=False)
+    np.testing.assert_array_equal(raw.features(w), wpd_features(w.y[:, :, [0, 2]]))
+
+
+def test_log_features_refuse_a_dead_gyro_window(toy_flights):
+    f = toy_flights[0][0]
+    y = f.y.copy()
+    y[400:600, 1] = 0.25  # a stuck pitch-rate channel for the third second
+    w = f.replace(y=y).window_array(1.0)
+    with pytest.raises(DetectionError, match=r"window 2 \(starting at t = 2 s\).*stuck"):
+        WaveletLSTMDetector().features(w)
+    assert np.isfinite(WaveletLSTMDetector(log_features=False).features(w)).all()
 
 
 def test_bp_detector_on_the_same_features(toy_flights):
