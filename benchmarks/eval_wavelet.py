@@ -7,7 +7,9 @@ Part 1 (``sim``): the simulated ``ardrone`` scenario with the paper's split (tra
 accuracy of the LSTM on x, x+y, x+y+z and of the BP network on x+y+z, beside the paper's
 75 %, 91.33 %, 96 % and 65 %. The LSTM's sequence length (consecutive 1 s windows) is
 chosen by grouped 4-fold cross-validation over the training flights only, never by the
-test accuracy; the table also prints the seq_len = 1 LSTM for reference.
+test accuracy; the table also prints the seq_len = 1 LSTM and the plain-std ablation for
+reference. Part 1b repeats the x+y+z study over scenario seeds 0..N-1 (``--seeds``), with
+one propeller set per class (the paper's experiment) and with a new set every flight.
 
 Part 2 (``real``): the CrazyPAD Crazyflie 2.1 flights in ``../shared/data/crazypad``
 (100 Hz gyro ``r_roll, r_pitch, r_yaw``; both airborne segments of each log, trimmed,
@@ -120,32 +122,41 @@ def _subsample(flights: list[Flight], counts: dict[str, int], seed: int) -> list
     return out
 
 
-def part_sim(seed: int = 0) -> None:
+def _paper_split(seed: int, propellers: str) -> tuple[list[Flight], list[Flight], list]:
+    """Training and test flights of ``scenarios.ardrone`` cut to the paper's split."""
     from flightdata import scenarios
 
-    print("=" * 78)
-    print("Part 1. Simulated ardrone scenario, the paper's split")
-    print("=" * 78)
-    t0 = time.perf_counter()
-    flights = [f.airborne() for f in scenarios.ardrone(seed=seed)]
-    splits = {str(f.meta.get("split")) for f in flights}
-    if {"train", "test"} <= splits:
-        train = [f for f in flights if f.meta.get("split") == "train"]
-        test = [f for f in flights if f.meta.get("split") == "test"]
-    else:
-        half = len(flights) // 2
-        train, test = flights[:half], flights[half:]
+    flights = [f.airborne() for f in scenarios.ardrone(seed=seed, propellers=propellers)]
+    train = [f for f in flights if f.meta.get("split") == "train"]
+    test = [f for f in flights if f.meta.get("split") == "test"]
     # cut to the paper's window counts when the scenario gives more
     if _count(train) != PAPER_TRAIN:
         train = _subsample(train, PAPER_TRAIN, seed)
     if _count(test) != PAPER_TEST:
         test = _subsample(test, PAPER_TEST, seed + 1)
+    sets = {}
+    for f in flights:
+        sets.setdefault(f.label, tuple(round(x, 1) for x in f.meta["imbalance_pct"]))
+    return train, test, sets
+
+
+def part_sim(seed: int = 0, propellers: str = "per_class") -> None:
+    print("=" * 78)
+    print(f"Part 1. Simulated ardrone scenario, the paper's split (propellers={propellers!r})")
+    print("=" * 78)
+    t0 = time.perf_counter()
+    train, test, sets = _paper_split(seed, propellers)
     n_tr, n_te = _count(train), _count(test)
     print(
-        f"scenarios.ardrone(seed={seed}): {len(flights)} flights, "
-        f"{time.perf_counter() - t0:.1f} s to simulate"
+        f"scenarios.ardrone(seed={seed}, propellers={propellers!r}): "
+        f"{len(train) + len(test)} flights, {time.perf_counter() - t0:.1f} s to simulate"
     )
     print(f"train windows {n_tr}; test windows {n_te}")
+    if propellers == "per_class":
+        print(
+            "propeller sets (total imbalance per rotor, % of a blade's mass): "
+            + "; ".join(f"{c} {list(v)}" for c, v in sets.items())
+        )
     T, cv = _select_seq_len(train, seed)
     print(
         "seq_len chosen by 4-fold cross-validation over the TRAINING flights only (whole "
@@ -153,15 +164,19 @@ def part_sim(seed: int = 0) -> None:
     )
     print("  " + ", ".join(f"seq_len {k}: {a:.2f} %" for k, a in cv.items()) + f" -> {T}")
     rows = _fusion_table(train, test, seed, seq_len=T)
+    print(
+        f"\nLSTM rows: sequences of the last {T} consecutive 1 s windows of a flight (a "
+        "flight's\nfirst windows with the shorter history they have), each window gets a "
+        "decision;\nBP sees one window. Both read log wavelet-packet std features."
+    )
     if T > 1:
-        print(
-            f"\nLSTM rows: sequences of the last {T} consecutive 1 s windows of a flight, each"
-            "\n window still gets a decision; BP sees one window (issue 7: the LSTM reads a"
-            "\n sequence of consecutive windows)."
-            "\nThe same LSTM with seq_len 1 for reference:"
-        )
         one = _fusion_table(train, test, seed, seq_len=1, bp=False)
-        print("  " + ", ".join(f"{n} {a:.2f} %" for n, a, _, _ in one))
+        print("The same LSTM with seq_len 1: " + ", ".join(f"{n} {a:.2f} %" for n, a, _, _ in one))
+    raw = _fusion_table(train, test, seed, seq_len=T, log_features=False)
+    print(
+        "Ablation, plain std features as the paper (log_features=False): "
+        + ", ".join(f"{n} {a:.2f} %" for n, a, _, _ in raw[2:])
+    )
     print(
         f"\n{'method':<12} {'ours %':>7} {'paper %':>8}   recall healthy/broken5/broken15"
         f"   fit+test s"
@@ -191,6 +206,35 @@ def part_sim(seed: int = 0) -> None:
         print(f"{sigma:<12g}" + "".join(f"{a:12.2f}" for a in accs))
 
 
+def part_seeds(seeds: list[int], propellers: tuple[str, ...]) -> None:
+    """LSTM x+y+z (seq_len by CV on training flights) and BP x+y+z over scenario seeds."""
+    print("=" * 78)
+    print(f"Part 1b. The x+y+z study over scenario seeds {seeds}")
+    print("=" * 78)
+    print(
+        "Each seed is a new simulated aircraft campaign (new propeller sets, wind, noise);"
+        "\nthe LSTM's seq_len is chosen by the same training-flight CV for every seed."
+    )
+    for props in propellers:
+        print(f"\npropellers={props!r}")
+        print(f"{'seed':>4} {'seq_len':>7} {'LSTM x+y+z %':>13} {'BP x+y+z %':>11}  broken5 set %")
+        lstm, bp = [], []
+        for seed in seeds:
+            train, test, sets = _paper_split(seed, props)
+            T, _ = _select_seq_len(train, seed)
+            rows = _fusion_table(train, test, seed, seq_len=T, axes=(("x", "y", "z"),))
+            lstm.append(rows[0][1])
+            bp.append(rows[1][1])
+            b5 = list(sets["broken5"][:2]) if props == "per_class" else "one per flight"
+            print(f"{seed:>4} {T:>7} {rows[0][1]:>13.2f} {rows[1][1]:>11.2f}  {b5}")
+        wins = sum(a > b for a, b in zip(lstm, bp))
+        print(
+            f"mean {'':>7} {np.mean(lstm):>13.2f} {np.mean(bp):>11.2f}  "
+            f"(LSTM min {min(lstm):.2f} %, >= 96 % on {sum(a >= 96 for a in lstm)} of "
+            f"{len(seeds)} seeds, beats BP on {wins} of {len(seeds)})"
+        )
+
+
 def _select_seq_len(
     train: list[Flight], seed: int, candidates: tuple[int, ...] = (1, 2, 3, 5, 8, 10)
 ) -> tuple[int, dict[int, float]]:
@@ -218,19 +262,24 @@ def _select_seq_len(
 
 
 def _fusion_table(
-    train: list[Flight], test: list[Flight], seed: int, seq_len: int = 1, bp: bool = True
+    train: list[Flight],
+    test: list[Flight],
+    seed: int,
+    seq_len: int = 1,
+    bp: bool = True,
+    axes: tuple[tuple[str, ...], ...] = (("x",), ("x", "y"), ("x", "y", "z")),
+    log_features: bool = True,
 ) -> list[tuple]:
-    """(name, accuracy %, recalls, seconds) of LSTM x, x+y, x+y+z and BP x+y+z."""
+    """(name, accuracy %, recalls, seconds) of the LSTM on each of ``axes``, then BP x+y+z."""
     healthy = [f for f in train if f.label == HEALTHY]
     faulty = [f for f in train if f.label != HEALTHY]
     rows = []
+    kw = dict(seed=seed, log_features=log_features)
     models = [
-        ("LSTM x", WaveletLSTMDetector(axes=("x",), seed=seed, seq_len=seq_len)),
-        ("LSTM x+y", WaveletLSTMDetector(axes=("x", "y"), seed=seed, seq_len=seq_len)),
-        ("LSTM x+y+z", WaveletLSTMDetector(axes=("x", "y", "z"), seed=seed, seq_len=seq_len)),
+        ("LSTM " + "+".join(a), WaveletLSTMDetector(axes=a, seq_len=seq_len, **kw)) for a in axes
     ]
     if bp:
-        models.append(("BP x+y+z", BPDetector(axes=("x", "y", "z"), seed=seed)))
+        models.append(("BP x+y+z", BPDetector(axes=("x", "y", "z"), **kw)))
     for name, det in models:
         t1 = time.perf_counter()
         with warnings.catch_warnings():
@@ -372,9 +421,25 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=["all", "real", "sim"], default="all")
     ap.add_argument("--quick", action="store_true", help="real part: 1 s windows only")
+    ap.add_argument("--seed", type=int, default=0, help="scenario seed of part 1 (default 0)")
+    ap.add_argument(
+        "--propellers",
+        choices=["per_class", "per_flight"],
+        default="per_class",
+        help="part 1: one propeller set per class (the paper) or a new set every flight",
+    )
+    ap.add_argument(
+        "--seeds",
+        type=int,
+        default=5,
+        help="part 1b: repeat the x+y+z study on seeds 0..N-1 for both propeller models "
+        "(0 skips it; default 5)",
+    )
     args = ap.parse_args(argv)
     if args.part in ("all", "sim"):
-        part_sim()
+        part_sim(args.seed, args.propellers)
+        if args.seeds > 0:
+            part_seeds(list(range(args.seeds)), ("per_class", "per_flight"))
     if args.part in ("all", "real"):
         part_real(args.quick)
     return 0
