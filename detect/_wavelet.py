@@ -107,8 +107,9 @@ class _WaveletDetector(Detector):
         stuck = np.ptp(windows.y[:, :, cols], axis=1) == 0
         dead = np.flatnonzero(stuck.any(axis=1) | (F <= 0).any(axis=1))
         if dead.size:
+            k = int(dead[0])
             raise DetectionError(
-                f"{owner}: window {int(dead[0])} (starting at t = {windows.t_start[dead[0]]:.6g} s) "
+                f"{owner}: window {k} (starting at t = {windows.t_start[k]:.6g} s) "
                 f"has a wavelet-packet node with zero {self.stat}, so log_features cannot "
                 "take its logarithm: the gyro is constant there (stuck sensor or zero-filled "
                 "log); drop those samples or pass log_features=False"

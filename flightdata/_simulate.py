@@ -370,7 +370,8 @@ def simulate_batch(
     labels = list(labels) if labels is not None else [None] * B
     metas = list(metas) if metas is not None else [{}] * B
     u_names = af.u_names()
-    unit = af.blade_mass_kg * af.loss_radius * af.prop_diameter_m / 2.0
+    # total imbalance of each rotor in % of a blade's mass at the loss radius
+    pct = 100.0 / (af.blade_mass_kg * af.loss_radius * af.prop_diameter_m / 2.0)
     for b in range(B):
         on = (tk[:, None] >= fa.mass_onset[:, b][None, :]).astype(float)
         eps = eps_base[None, :, b] + eps_fault[None, :, b] * on
@@ -411,7 +412,7 @@ def simulate_batch(
             "airborne_threshold": float(af.speed_to_u(np.array(0.5 * af.hover_speed))),
             "airborne_trim_s": [AIRBORNE_TRIM_S, 0.0],
             "propeller_seed": None if props is None else _seed_repr(props[b]),
-            "imbalance_pct": [float(x) for x in 100 * np.abs(eps_base[:, b] + eps_fault[:, b]) / unit],
+            "imbalance_pct": [float(x) for x in np.abs(eps_base[:, b] + eps_fault[:, b]) * pct],
         }
         meta.update(dict(metas[b]))
         flights.append(

@@ -89,9 +89,7 @@ def test_network_is_an_lstm_then_softmax(fitted):
     S, lengths = make_sequences(X, 4)
     full = lengths == 4
     assert full.sum() == X.shape[0] - 3
-    np.testing.assert_allclose(
-        m.predict_proba(S[full]), _numpy_lstm_proba(m, S[full]), rtol=1e-10
-    )
+    np.testing.assert_allclose(m.predict_proba(S[full]), _numpy_lstm_proba(m, S[full]), rtol=1e-10)
     # a row near the start is read with the history it has: the LSTM over those steps only
     for i in range(3):
         short = S[i : i + 1, : lengths[i]]
