@@ -491,7 +491,9 @@ def simulate(
     -------
     Flight
         ``y`` = gyro p, q, r in rad/s; ``u`` = commanded rotor speeds (rad/s) or PWM (us);
-        ``meta`` with ``airframe``, ``fault``, ``fault_onset_s``, ``wind``, ``seed``.
+        ``meta`` with ``airframe``, ``fault``, ``fault_onset_s``, ``wind``, ``seed`` and
+        ``imbalance_pct``, each rotor's total static imbalance (residual plus any broken
+        blade, after the fault onset) in % of a blade's mass at ``loss_radius``.
 
     Raises
     ------
