@@ -9,8 +9,10 @@ health class. The ``axes`` parameter selects the fusion method of the paper: ``(
 
 from __future__ import annotations
 
+import json
 from abc import abstractmethod
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -18,11 +20,22 @@ import numpy as np
 from classify import BPNet, WaveletLSTM, wpd_features
 from classify._lstm import make_sequences
 from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import ClassificationError, DetectionError, FlightDataError
+from flightdata._atomic import atomic_write
+from flightdata._errors import (
+    ClassificationError,
+    DetectionError,
+    FlightDataError,
+    ModelFileError,
+)
 
-from ._base import Decision, Detector, check_flights
+from ._base import Decision, Detector, check_flights, check_is_fitted
 
 __all__ = ["WaveletLSTMDetector", "BPDetector"]
+
+#: Identifies a saved wavelet detector file; :meth:`_WaveletDetector.load` checks it.
+SCHEMA = "multirotor-fdi/wavelet-detector"
+#: Bumped whenever the file layout changes; other versions are refused.
+SCHEMA_VERSION = 1
 
 #: Gyro axis names and the column of ``Flight.y`` they read (body rates p, q, r).
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -46,6 +59,9 @@ def _check_axes(axes: Any, owner: str) -> list[int]:
 
 class _WaveletDetector(Detector):
     """Shared machinery: windows -> WPD features -> classifier -> decisions."""
+
+    #: The classifier class (its ``load`` reads the network file).
+    _net_type: Any = None
 
     @abstractmethod
     def _classifier(self) -> Any:
@@ -202,6 +218,96 @@ class _WaveletDetector(Detector):
         self._history = None
         return self
 
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | Path) -> Path:
+        """Save the fitted detector: ``path`` (JSON) and its network beside it. No pickle.
+
+        The network goes to ``<stem>.net.json`` (plus ``.pt``, torch tensors only, for the
+        LSTM), written by the classifier's own ``save``; ``path`` holds the detector's
+        parameters and the window geometry and is written last, so it only exists once
+        everything it refers to does.
+
+        Parameters
+        ----------
+        path : str or Path
+            The JSON file to write, conventionally ``*.json``.
+
+        Returns
+        -------
+        Path
+            The JSON path.
+        """
+        check_is_fitted(self)
+        path = Path(path)
+        net_path = path.with_name(path.stem + ".net.json")
+        self.classifier_.save(net_path)
+        doc = {
+            "schema": SCHEMA,
+            "schema_version": SCHEMA_VERSION,
+            "detector": type(self).__name__,
+            "params": {k: (list(v) if k == "axes" else v) for k, v in self.get_params().items()},
+            "classifier": net_path.name,
+            "classes": list(self.classes_),
+            "fs": self.fs_,
+            "window_length": self.window_length_,
+            "n_windows": self.n_windows_,
+        }
+        atomic_write(path, json.dumps(doc, indent=1))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path) -> _WaveletDetector:
+        """Load a detector written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            If a file is missing or malformed, of another schema version, holds another
+            detector, or the network's weights do not match their recorded checksum.
+        """
+        path = Path(path)
+        try:
+            doc = json.loads(path.read_text())
+        except OSError as exc:
+            raise ModelFileError(
+                f"cannot read detector file {str(path)!r} ({exc.strerror or exc}); check the path"
+            ) from None
+        except ValueError as exc:
+            raise ModelFileError(
+                f"detector file {str(path)!r} is not valid JSON ({exc}); save the detector again"
+            ) from None
+        if (
+            not isinstance(doc, dict)
+            or doc.get("schema") != SCHEMA
+            or doc.get("schema_version") != SCHEMA_VERSION
+        ):
+            found = (doc.get("schema"), doc.get("schema_version")) if isinstance(doc, dict) else ()
+            raise ModelFileError(
+                f"{str(path)!r} is not a {SCHEMA} file of version {SCHEMA_VERSION} (found "
+                f"{found!r}); save the detector again with this version"
+            )
+        if doc.get("detector") != cls.__name__:
+            raise ModelFileError(
+                f"{str(path)!r} holds a {doc.get('detector')!r}, not a {cls.__name__}; load it "
+                f"with {doc.get('detector')}.load"
+            )
+        try:
+            params = dict(doc["params"])
+            params["axes"] = tuple(params["axes"])
+            det = cls(**params)
+            det.classifier_ = cls._net_type.load(path.parent / str(doc["classifier"]))
+            det.classes_ = [str(c) for c in doc["classes"]]
+            det.fs_ = float(doc["fs"])
+            det.window_length_ = int(doc["window_length"])
+            det.n_windows_ = int(doc["n_windows"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ModelFileError(
+                f"detector file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
+                "save the detector again"
+            ) from None
+        det._history = None
+        return det
+
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         owner = type(self).__name__
         if windows.length != self.window_length_ or abs(windows.fs - self.fs_) > 1e-6 * self.fs_:
@@ -310,6 +416,8 @@ class WaveletLSTMDetector(_WaveletDetector):
     (True, True)
     """
 
+    _net_type = WaveletLSTM
+
     def __init__(
         self,
         axes: Sequence[str] = ("x", "y", "z"),
@@ -408,6 +516,8 @@ class BPDetector(_WaveletDetector):
     fs_, window_length_, n_windows_
         As in :class:`WaveletLSTMDetector`.
     """
+
+    _net_type = BPNet
 
     def __init__(
         self,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import torch
@@ -215,3 +217,51 @@ def test_monitor_timeline_with_a_sequential_lstm(toy_flights):
     assert list(tl["decision"]) == [d.label for d in ds]
     np.testing.assert_allclose(tl["statistic"], [d.statistic for d in ds], rtol=0, atol=1e-12)
     assert list(tl["truth"]) == ["broken5"] * len(ds)
+
+
+@pytest.mark.parametrize("kind", ["lstm", "bp"])
+def test_save_load_gives_the_same_decisions(toy_flights, tmp_path, kind):
+    healthy, faulty, test = toy_flights
+    if kind == "lstm":
+        det = WaveletLSTMDetector(axes=("x", "y"), seq_len=2, **LSTM_SMALL).fit(healthy, faulty)
+    else:
+        det = BPDetector(axes=("x", "y"), max_epochs=1000).fit(healthy, faulty)
+    path = det.save(tmp_path / "det.json")
+    files = sorted(p.name for p in tmp_path.iterdir())
+    net_files = ["det.net.json", "det.net.json.pt"] if kind == "lstm" else ["det.net.json"]
+    assert files == sorted(["det.json", *net_files])
+    back = type(det).load(path)
+    assert back.get_params() == det.get_params()
+    assert back.classes_ == det.classes_ and back.window_length_ == det.window_length_
+    for f in test:
+        w = f.window_array(1.0)
+        a = det.reset().decide_batch(w)
+        b = back.reset().decide_batch(w)
+        assert [d.label for d in a] == [d.label for d in b]
+        np.testing.assert_array_equal([d.score for d in a], [d.score for d in b])
+
+
+def test_load_refuses_bad_files(fitted_lstm, tmp_path):
+    from flightdata import ModelFileError
+
+    with pytest.raises(NotFittedError):
+        WaveletLSTMDetector().save(tmp_path / "unfitted.json")
+    path = fitted_lstm.save(tmp_path / "det.json")
+    with pytest.raises(ModelFileError, match="holds a 'WaveletLSTMDetector', not a BPDetector"):
+        BPDetector.load(path)
+    doc = json.loads(path.read_text())
+    bad = tmp_path / "old.json"
+    bad.write_text(json.dumps({**doc, "schema_version": 0}))
+    with pytest.raises(ModelFileError, match="version 1"):
+        WaveletLSTMDetector.load(bad)
+    weights = tmp_path / "det.net.json.pt"
+    data = bytearray(weights.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    weights.write_bytes(bytes(data))
+    with pytest.raises(ModelFileError, match="checksum"):
+        WaveletLSTMDetector.load(path)
+    weights.unlink()
+    with pytest.raises(ModelFileError, match="missing"):
+        WaveletLSTMDetector.load(path)
+    with pytest.raises(ModelFileError, match="cannot read detector file"):
+        WaveletLSTMDetector.load(tmp_path / "nothing.json")
