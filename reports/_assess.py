@@ -7,7 +7,7 @@ this build is listed as *unavailable*, never silently dropped), and only then lo
 fits and decides. It computes nothing itself: models come from :mod:`sysid`, decisions
 from :mod:`detect`; here they are counted into tables (accuracy, false alarms, missed
 faults, identification, detection delay, with Wilson intervals) and laid out by
-:mod:`reports._content` into one :class:`~reports._content.Document`.
+:mod:`reports._content` into one :class:`~reports._document.Document`.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from flightdata import HEALTHY, Flight
 from flightdata._errors import ConfigError, FDIError
 
 from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
-from ._content import Document
+from ._document import Document
 from ._results import Assessment, DatasetResult, DetectorRun
 
 __all__ = [

@@ -19,7 +19,7 @@ from flightdata import HEALTHY, Flight
 from flightdata._atomic import atomic_write
 
 from ._config import AssessConfig, DatasetSpec
-from ._content import Document
+from ._document import Document
 
 __all__ = ["Assessment", "DatasetResult", "DetectorRun"]
 

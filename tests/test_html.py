@@ -12,7 +12,7 @@ import pytest
 from test_assess import synth_flight, tiny_assessment
 
 from reports import assess
-from reports._content import Document, Section
+from reports._document import Document, Section
 from reports._html import render_html
 
 SECTIONS = ("summary", "data", "model", "detectors", "ablation", "wavelet", "config")

@@ -67,7 +67,9 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         mambo_opts, hexa_opts, ardrone_opts = {}, {}, {}
         mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
         hexa_model = {"na": [1, 2, 3, 4], "nb": [1, 2, 3, 4], "nk": 0}
-        lstm = {"axes_study": True}
+        # Choice: sequences of 8 one-second windows, the length that grouped
+        # cross-validation on the training flights picks (benchmarks/eval_wavelet.py, seed 0)
+        lstm = {"axes_study": True, "seq_len": 8}
         # Choice: one network start and at most 20 Levenberg-Marquardt iterations, so the
         # full demo stays within 5 minutes on 2 cores (a 1029-input network is costly)
         tsnn = {"n_restarts": 1, "max_iter": 20}
