@@ -7,7 +7,8 @@ run, on this machine:
    against the baseline of a per-window, per-axis ``pywt.WaveletPacket`` loop (the same
    numbers, checked exactly); best of 3 runs each, as the machine is shared; target
    >= 5,000 windows/s batched.
-2. seconds to train :class:`detect.WaveletLSTMDetector` on the ``ardrone`` training
+2. seconds to train :class:`detect.WaveletLSTMDetector` (sequences of 1 and of 8
+   windows, the length the study picks) on the ``ardrone`` training
    protocol (277/91/77 one-second windows; the scenario's training flights when
    ``flightdata.scenarios.ardrone`` is available, else synthetic vibration flights of
    the same size); target < 60 s on the 2-core machine.
@@ -88,10 +89,11 @@ def _training_flights() -> tuple[list[Flight], list[Flight], str]:
     return out["healthy"], out["broken5"] + out["broken15"], "synthetic 277/91/77 s flights"
 
 
-def bench_training() -> tuple[float, int, str]:
+def bench_training(seq_len: int = 1) -> tuple[float, int, str]:
     healthy, faulty, source = _training_flights()
     t0 = time.perf_counter()
-    det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0, seq_len=seq_len)
+    det.fit(healthy, faulty)
     return time.perf_counter() - t0, det.n_windows_, source
 
 
@@ -104,12 +106,13 @@ def main() -> None:
         f"  speed-up                      : {rate_b / rate_l:10.1f} x   (target >= 5,000/s: "
         f"{'met' if rate_b >= 5000 else 'NOT met'})"
     )
-    secs, n, source = bench_training()
-    print(f"WaveletLSTMDetector training on {n} windows ({source})")
-    print(
-        f"  wall time                     : {secs:10.1f} s   (target < 60 s: "
-        f"{'met' if secs < 60 else 'NOT met'})"
-    )
+    for T in (1, 8):
+        secs, n, source = bench_training(T)
+        print(f"WaveletLSTMDetector(seq_len={T}) training on {n} windows ({source})")
+        print(
+            f"  wall time                     : {secs:10.1f} s   (target < 60 s: "
+            f"{'met' if secs < 60 else 'NOT met'})"
+        )
 
 
 if __name__ == "__main__":

@@ -265,3 +265,24 @@ def test_load_refuses_bad_files(fitted_lstm, tmp_path):
         WaveletLSTMDetector.load(path)
     with pytest.raises(ModelFileError, match="cannot read detector file"):
         WaveletLSTMDetector.load(tmp_path / "nothing.json")
+
+
+@pytest.mark.slow
+def test_the_papers_axis_fusion_claim_on_the_ardrone_protocol():
+    # Issue 7's evidence, seed 0, the paper's split (train 277/91/77, test 200/50/50):
+    # the three-axis LSTM over 8-window sequences (the length grouped cross-validation on
+    # the training flights picks in benchmarks/eval_wavelet.py) must reach the paper's
+    # 96 % and beat the BP network on the same log wavelet-packet features.
+    from flightdata import scenarios
+
+    flights = [f.airborne() for f in scenarios.ardrone(seed=0)]
+    train = [f for f in flights if f.meta["split"] == "train"]
+    test = [f for f in flights if f.meta["split"] == "test"]
+    healthy = [f for f in train if f.label == HEALTHY]
+    faulty = [f for f in train if f.label != HEALTHY]
+    lstm = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0, seq_len=8).fit(healthy, faulty)
+    bp = BPDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    acc_lstm, acc_bp = _accuracy(lstm, test), _accuracy(bp, test)
+    assert sum(len(f.window_array(1.0)) for f in test) == 300
+    assert acc_lstm >= 0.96
+    assert acc_lstm > acc_bp
