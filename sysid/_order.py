@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import sys
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -47,24 +46,23 @@ _COLUMNS = [
 ]
 
 
-@dataclass(frozen=True, eq=False)
-class OrderSelection:
-    """The result of :func:`select_order`: the sweep table and the chosen order.
+class OrderSelection(pd.DataFrame):
+    """The result of :func:`select_order`: the sweep table, a DataFrame, and the choice.
 
-    Behaves like its table for reading (``sel["bic"]``, ``sel.loc[...]``, ``len(sel)``).
+    A :class:`pandas.DataFrame` with one row per candidate (columns ``na, nb, nk,
+    n_params`` (d), ``spp``, ``bic`` (ln trace), ``bic_det``, ``aic``, ``rss_sss`` (%),
+    ``max_lag``, ``eligible`` (``spp >= min_spp``), ``chosen``), carrying the choice and
+    the sweep's facts as attributes. Operations that make a new frame (filtering,
+    sorting, ``copy()``) return plain DataFrames; the attributes belong to the result.
 
     Attributes
     ----------
-    table : DataFrame
-        One row per candidate: ``na, nb, nk, n_params`` (d), ``spp``, ``bic`` (ln trace),
-        ``bic_det``, ``aic``, ``rss_sss`` (%), ``max_lag``, ``eligible``
-        (``spp >= min_spp``), ``chosen``.
     criterion : str
         The criterion minimised.
     min_spp : float
         The samples-per-parameter floor for eligibility.
     na, nb, nk : int
-        The chosen order.
+        The chosen order (the columns of the same names: ``sel["na"]``).
     n_obs : int
         Regression rows every candidate was scored on (N_eff).
     n_samples : int
@@ -73,15 +71,39 @@ class OrderSelection:
         ``"n"`` or ``"c"``.
     """
 
-    table: pd.DataFrame
-    criterion: str
-    min_spp: float
-    na: int
-    nb: int
-    nk: int
-    n_obs: int
-    n_samples: int
-    trend: str = "n"
+    _metadata = ["criterion", "min_spp", "na", "nb", "nk", "n_obs", "n_samples", "trend"]
+
+    def __init__(
+        self,
+        table: pd.DataFrame,
+        *,
+        criterion: str,
+        min_spp: float,
+        na: int,
+        nb: int,
+        nk: int,
+        n_obs: int,
+        n_samples: int,
+        trend: str = "n",
+    ) -> None:
+        super().__init__(table)
+        self.criterion = criterion
+        self.min_spp = min_spp
+        self.na = na
+        self.nb = nb
+        self.nk = nk
+        self.n_obs = n_obs
+        self.n_samples = n_samples
+        self.trend = trend
+
+    @property
+    def _constructor(self) -> type[pd.DataFrame]:
+        return pd.DataFrame
+
+    @property
+    def table(self) -> pd.DataFrame:
+        """The sweep table as a plain DataFrame (a copy)."""
+        return pd.DataFrame(self, copy=True)
 
     @property
     def order(self) -> tuple[int, int, int]:
@@ -91,22 +113,12 @@ class OrderSelection:
     @property
     def best(self) -> pd.Series:
         """The chosen row of the table."""
-        return self.table.loc[self.table["chosen"]].iloc[0]
+        t = self.table
+        return t.loc[t["chosen"]].iloc[0]
 
     def to_frame(self) -> pd.DataFrame:
-        """The sweep table (a copy)."""
-        return self.table.copy()
-
-    def __getitem__(self, key: Any) -> Any:
-        return self.table[key]
-
-    def __len__(self) -> int:
-        return len(self.table)
-
-    def __getattr__(self, name: str) -> Any:
-        if name.startswith("_") or name == "table":
-            raise AttributeError(name)
-        return getattr(self.table, name)
+        """The sweep table as a plain DataFrame (a copy)."""
+        return self.table
 
     def summary(self, top: int = 10) -> str:
         """The ``top`` eligible orders by criterion, and the choice. Deterministic text."""

@@ -47,7 +47,7 @@ def sweep(flights):
 
 
 def test_table_layout(sweep):
-    assert isinstance(sweep, OrderSelection)
+    assert isinstance(sweep, OrderSelection) and isinstance(sweep, pd.DataFrame)
     # nb = 0 is scored once, not once per nk: 6 * (1 + 4 * 2) orders
     assert len(sweep) == 6 * 9
     assert list(sweep.columns[:9]) == [

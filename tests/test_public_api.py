@@ -61,7 +61,10 @@ def test_sysid_names(mambo, tmp_path):
     assert e.shape == (healthy[1].n_samples - 4, m)
     table = select_order(healthy[:1], na=range(1, 3), nb=range(1, 3), nk=range(0, 2))
     assert len(table) == 8 and {"na", "nb", "nk", "bic", "rss_sss"} <= set(table.columns)
-    assert isinstance(table.to_frame(), pd.DataFrame)
+    # DESIGN.md: "pandas DataFrame"; the choice rides along as attributes
+    assert isinstance(table, pd.DataFrame) and isinstance(table.to_frame(), pd.DataFrame)
+    assert table.loc[table["chosen"], ["na", "nb", "nk"]].iloc[0].tolist() == list(table.order)
+    assert type(table[table["eligible"]]) is pd.DataFrame
     report = validate(model, healthy[1], max_lag=20, alpha=0.05)
     assert "Validation" in str(report)
     model.save(tmp_path / "healthy.json")
