@@ -396,9 +396,10 @@ class WaveletLSTMDetector(_WaveletDetector):
     window is close to Gaussian in the log, with standard deviation about
     :math:`1/\sqrt{2 n_k}` (0.14 for the 25 coefficients of a 200-sample window at
     level 3), where :math:`\sigma_k` itself is skewed. The paper feeds the standard
-    deviations and leaves their scaling open. Grouped cross-validation on the training
-    flights of the ``ardrone`` scenario, three seeds, favoured the log at every
-    sequence length of 3 windows or more (``benchmarks/eval_wavelet.py``).
+    deviations and leaves their scaling open. Grouped 4-fold cross-validation on the
+    training flights of the ``ardrone`` scenario (seeds 0-2) favoured the log at every
+    sequence length from 1 to 12 windows, by 0.4-5 points (``log_features=False``
+    reproduces the paper's input; ``benchmarks/eval_wavelet.py`` prints both).
 
     Examples
     --------
