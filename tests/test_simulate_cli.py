@@ -67,3 +67,21 @@ def test_help_has_an_example(capsys):
         main(["simulate", "--help"])
     out = capsys.readouterr().out
     assert "fdi simulate mambo --out" in out and "--seed" in out
+
+
+def test_propellers_option_reaches_the_ardrone_scenario(tmp_path, capsys):
+    out = tmp_path / "pf"
+    args = ["simulate", "ardrone", "--out", str(out), "--quick", "--quiet"]
+    assert main([*args, "--propellers", "per_flight"]) == 0
+    reference = scenarios.ardrone(seed=0, quick=True, propellers="per_flight")
+    for ref in reference:
+        f = read_log(out / f"{ref.name}.parquet")
+        assert f.meta["imbalance_pct"] == ref.meta["imbalance_pct"]
+        np.testing.assert_array_equal(f.y, ref.y)
+    broken5 = {tuple(r.meta["imbalance_pct"]) for r in reference if r.label == "broken5"}
+    assert len(broken5) > 1  # a new propeller set every flight
+    assert (
+        main(["simulate", "mambo", "--out", str(tmp_path / "m"), "--propellers", "per_class"]) == 2
+    )
+    assert "ardrone scenario only" in capsys.readouterr().err
+    assert not (tmp_path / "m").exists()

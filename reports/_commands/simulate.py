@@ -19,7 +19,8 @@ HELP = "Simulate a paper protocol (mambo, hexacopter, ardrone): one Parquet file
 EXAMPLE = """\
 fdi simulate mambo --out sim/mambo
 fdi simulate hexacopter --out sim/hexa --seed 3
-fdi simulate ardrone --out sim/ardrone --quick"""
+fdi simulate ardrone --out sim/ardrone --quick
+fdi simulate ardrone --out sim/ardrone-new-props --propellers per_flight"""
 
 #: Columns of ``manifest.csv``, in order.
 MANIFEST_COLUMNS = (
@@ -54,6 +55,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="scenario seed (0)")
     parser.add_argument(
         "--quick", action="store_true", help="the small test version of the scenario"
+    )
+    parser.add_argument(
+        "--propellers",
+        choices=["per_class", "per_flight"],
+        default=None,
+        help="ardrone only: one propeller set per class, as the paper flew (default), or a "
+        "new set every flight",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
 
@@ -115,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        Parsed ``scenario``, ``out``, ``seed``, ``quick``, ``quiet``.
+        Parsed ``scenario``, ``out``, ``seed``, ``quick``, ``propellers``, ``quiet``.
 
     Returns
     -------
@@ -125,7 +133,8 @@ def run(args: argparse.Namespace) -> int:
     Raises
     ------
     SimulationError
-        On an unknown scenario (the message lists the known ones) or a negative seed.
+        On an unknown scenario (the message lists the known ones), a negative seed, or
+        ``--propellers`` for a scenario other than ardrone.
     """
     make = scenarios.get(args.scenario)
     if args.seed < 0:
@@ -134,7 +143,15 @@ def run(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise SimulationError(f"--out {str(out)!r} exists and is not a folder; pass a folder")
     show = not args.quiet
-    flights = make(seed=args.seed, quick=args.quick, progress=show)
+    extra = {}
+    if getattr(args, "propellers", None) is not None:
+        if args.scenario != "ardrone":
+            raise SimulationError(
+                f"--propellers applies to the ardrone scenario only, not {args.scenario!r}; "
+                "drop it"
+            )
+        extra["propellers"] = args.propellers
+    flights = make(seed=args.seed, quick=args.quick, progress=show, **extra)
     out.mkdir(parents=True, exist_ok=True)
     files = [f"{f.name}.parquet" for f in flights]
     items: Any = zip(flights, files)
