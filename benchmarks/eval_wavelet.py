@@ -191,6 +191,24 @@ def part_sim(seed: int = 0, propellers: str = "per_class") -> None:
         f"\nLSTM x+y+z >= 96 %: {'yes' if lstm3 >= 96 else 'NO'} ({lstm3:.2f} %); "
         f"beats BP: {verdict} ({lstm3:.2f} vs {bp:.2f} %)"
     )
+    spread = [
+        _fusion_table(train, test, k, seq_len=T, bp=False, axes=(("x", "y", "z"),))[0][1]
+        for k in range(5)
+    ]
+    print(
+        "The same LSTM x+y+z with network seeds 0-4 (weights, validation split, batches): "
+        + ", ".join(f"{a:.2f}" for a in spread)
+        + f" %; mean {np.mean(spread):.2f} %, >= 96 % for {sum(a >= 96 for a in spread)} of 5"
+    )
+    shift = _axis_shift(train)
+    print(
+        "Where the fault shows: the largest mean shift of a node's log std from healthy, in"
+        "\nhealthy standard deviations, per gyro axis (training windows): "
+        + "; ".join(
+            f"{c} " + ", ".join(f"{a} {v:.1f}" for a, v in zip("xyz", row))
+            for c, row in shift.items()
+        )
+    )
     print(
         "\nStress test (not in the paper): white noise of standard deviation sigma added to"
         "\nevery gyro sample of the same flights (train and test, seed 123), same models:"
@@ -204,6 +222,20 @@ def part_sim(seed: int = 0, propellers: str = "per_class") -> None:
         ]
         accs = [acc for _, acc, _, _ in _fusion_table(noisy[0], noisy[1], seed, seq_len=T)]
         print(f"{sigma:<12g}" + "".join(f"{a:12.2f}" for a in accs))
+
+
+def _axis_shift(flights: list[Flight]) -> dict[str, list[float]]:
+    """Per fault class and axis, max over nodes of |mean - healthy mean| / healthy std."""
+    det = WaveletLSTMDetector()
+    feats: dict[str, list[np.ndarray]] = {}
+    for f in flights:
+        feats.setdefault(str(f.label), []).append(det.features(f.window_array(1.0, 1.0)))
+    H = np.vstack(feats.pop(HEALTHY))
+    out = {}
+    for c, xs in sorted(feats.items()):
+        z = np.abs(np.vstack(xs).mean(0) - H.mean(0)) / H.std(0)
+        out[c] = [float(z[8 * a : 8 * a + 8].max()) for a in range(3)]
+    return out
 
 
 def part_seeds(seeds: list[int], propellers: tuple[str, ...]) -> None:
