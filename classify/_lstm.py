@@ -95,6 +95,11 @@ def make_sequences(X: Any, seq_len: int, groups: Any = None) -> tuple[np.ndarray
     return S, lengths
 
 
+def _steps(lengths: np.ndarray, T: int) -> np.ndarray:
+    """Boolean mask (N, T) of the steps each sequence holds (the rest is padding)."""
+    return np.arange(T)[None, :] < lengths[:, None]
+
+
 def _validation_split(yi: np.ndarray, groups: Any, fraction: float, rng) -> np.ndarray:
     """Boolean mask of validation rows: ``fraction`` of each class, whole flights if possible.
 
@@ -387,6 +392,11 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             )
         return make_sequences(a, int(self.seq_len), groups)
 
+    def _scaled(self, S: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+        """Standardised sequences; the padding after each sequence's length stays 0."""
+        keep = _steps(lengths, S.shape[1])[:, :, None]
+        return np.where(keep, (S - self.mean_) / self.scale_, 0.0)
+
     # ------------------------------------------------------------------ fit
     def fit(self, X: Any, y: Any, groups: Any = None) -> WaveletLSTM:
         """Train on feature rows (or ready sequences) and their labels.
@@ -424,15 +434,14 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
         val = _validation_split(yi, groups, float(self.validation_fraction), rng)
         tr = ~val
-        steps = np.arange(S.shape[1])[None, :] < lengths[:, None]
-        flat = S[tr][steps[tr]]
+        flat = S[tr][_steps(lengths[tr], S.shape[1])]
         if self.standardize:
             self.mean_ = flat.mean(axis=0)
             sd = flat.std(axis=0)
             self.scale_ = np.where(sd > 0, sd, 1.0)
         else:
             self.mean_, self.scale_ = np.zeros(p), np.ones(p)
-        Z = np.where(steps[:, :, None], (S - self.mean_) / self.scale_, 0.0)
+        Z = self._scaled(S, lengths)
 
         hist: dict[str, list[float]] = {"train_loss": [], "val_loss": [], "val_accuracy": []}
         with _torch_context(int(self.seed), int(self.n_threads)) as torch:
@@ -522,8 +531,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         """
         _check_is_fitted(self, "net_")
         S, lengths = self._sequences(X, groups, self.n_features_in_, lengths)
-        steps = np.arange(S.shape[1])[None, :] < lengths[:, None]
-        Z = np.where(steps[:, :, None], (S - self.mean_) / self.scale_, 0.0)
+        Z = self._scaled(S, lengths)
         with _torch_context(int(self.seed), int(self.n_threads)) as torch:
             with torch.no_grad():
                 logits = self.net_(torch.from_numpy(Z), torch.from_numpy(lengths))
