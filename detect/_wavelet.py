@@ -240,7 +240,6 @@ class _WaveletDetector(Detector):
         check_is_fitted(self)
         path = Path(path)
         net_path = path.with_name(path.stem + ".net.json")
-        self.classifier_.save(net_path)
         doc = {
             "schema": SCHEMA,
             "schema_version": SCHEMA_VERSION,
@@ -252,7 +251,9 @@ class _WaveletDetector(Detector):
             "window_length": self.window_length_,
             "n_windows": self.n_windows_,
         }
-        atomic_write(path, json.dumps(doc, indent=1))
+        text = json.dumps(doc, indent=1)  # fails before any file is written
+        self.classifier_.save(net_path)
+        atomic_write(path, text)
         return path
 
     @classmethod
