@@ -10,7 +10,7 @@ run, on this machine:
 2. seconds to train :class:`detect.WaveletLSTMDetector` (sequences of 1 and of 8
    windows, the length the study picks) on the ``ardrone`` training
    protocol (277/91/77 one-second windows; the scenario's training flights when
-   ``flightdata.scenarios.ardrone`` is available, else synthetic vibration flights of
+   ``flightdata.sim.scenarios.ardrone`` is available, else synthetic vibration flights of
    the same size); target < 60 s on the 2-core machine.
 """
 
@@ -78,7 +78,7 @@ def _training_flights() -> tuple[list[Flight], list[Flight], str]:
         train = [f for f in flights if f.meta.get("split", "train") == "train"]
         healthy = [f for f in train if f.label == HEALTHY]
         faulty = [f for f in train if f.label != HEALTHY]
-        return healthy, faulty, "flightdata.scenarios.ardrone(seed=0), training flights"
+        return healthy, faulty, "flightdata.sim.scenarios.ardrone(seed=0), training flights"
     rng = np.random.default_rng(0)
     out: dict[str, list[Flight]] = {}
     for label, n, amp in (("healthy", 277, 0.0), ("broken5", 91, 0.05), ("broken15", 77, 0.15)):

@@ -3,7 +3,7 @@
 It never reads files.
 """
 
-from flightdata._errors import ClassificationError, NotFittedError
+from flightdata import ClassificationError, NotFittedError
 
 from ._bayes_mlp import TSNN, trainbr
 from ._bp import BPNet

@@ -22,7 +22,7 @@ from sklearn.exceptions import DataConversionWarning
 from sklearn.exceptions import NotFittedError as _SkNotFittedError
 from sklearn.utils.multiclass import type_of_target
 
-from flightdata._errors import ClassificationError, NotFittedError
+from flightdata import ClassificationError, NotFittedError
 
 from ._validation import check_int, check_option, check_positive_float
 

@@ -17,13 +17,13 @@ from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.utils import check_array, column_or_1d
 from sklearn.utils.multiclass import check_classification_targets
 
-from flightdata._atomic import atomic_write
-from flightdata._errors import (
+from flightdata import (
     ClassificationError,
     ConvergenceWarning,
     ModelFileError,
     NotFittedError,
 )
+from flightdata._atomic import atomic_write
 
 from ._validation import check_int, check_option, check_positive_float
 

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from scipy import fft as sfft
 
-from flightdata._errors import ClassificationError
+from flightdata import ClassificationError
 
 from ._validation import check_int, check_option, check_windows_3d
 

@@ -19,8 +19,8 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
+from flightdata import ClassificationError, ModelFileError
 from flightdata._atomic import atomic_write
-from flightdata._errors import ClassificationError, ModelFileError
 
 from ._bp import (
     _check_is_fitted,

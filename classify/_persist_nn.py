@@ -16,8 +16,8 @@ from typing import Any
 
 import numpy as np
 
+from flightdata import ModelFileError
 from flightdata._atomic import atomic_write
-from flightdata._errors import ModelFileError
 
 from ._bayes_mlp import TSNN
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata._errors import ClassificationError
+from flightdata import ClassificationError
 
 __all__ = [
     "check_windows_3d",

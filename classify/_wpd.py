@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 import pywt
 
-from flightdata._errors import ClassificationError
+from flightdata import ClassificationError
 
 from ._validation import check_int, check_option
 

@@ -4,7 +4,7 @@ online monitoring of a flight, and decision metrics.
 It never draws.
 """
 
-from flightdata._errors import DetectionError, NotFittedError
+from flightdata import DetectionError, NotFittedError
 
 from ._base import Decision, Detector
 from ._chi2 import ChiSquareDetector

@@ -22,8 +22,7 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import DetectionError, NotFittedError
+from flightdata import HEALTHY, DetectionError, Flight, NotFittedError, Windows
 
 __all__ = [
     "Decision",

@@ -9,8 +9,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import CalibrationWarning, DetectionError
+from flightdata import FAULT, HEALTHY, CalibrationWarning, DetectionError, Flight, Windows
 
 from ._base import Decision, as_windows, check_flights, check_is_fitted
 from ._threshold import (
@@ -22,10 +21,9 @@ from ._threshold import (
 )
 from ._validation import check_alpha, check_option
 
-__all__ = ["ChiSquareDetector", "FAULT"]
+__all__ = ["ChiSquareDetector"]
 
 #: The label statistical detectors give a window that fails the healthy test.
-FAULT = "fault"
 
 _MODES = ("mean", "nis")
 

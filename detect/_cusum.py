@@ -9,11 +9,9 @@ from typing import Any
 import numpy as np
 from scipy import optimize, stats
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import DetectionError
+from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision
-from ._chi2 import FAULT
 from ._sprt import SequentialResidualDetector
 from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive

@@ -7,8 +7,7 @@ import time
 import numpy as np
 import pandas as pd
 
-from flightdata import Flight, Windows
-from flightdata._errors import DetectionError
+from flightdata import DetectionError, Flight, Windows
 
 from ._base import Detector, check_is_fitted
 from ._validation import check_positive

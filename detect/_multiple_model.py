@@ -7,11 +7,10 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import DetectionError, FDIError
+from flightdata import FAULT, HEALTHY, DetectionError, FDIError, Flight, Windows
 
 from ._base import Decision, check_flights
-from ._chi2 import FAULT, ChiSquareDetector
+from ._chi2 import ChiSquareDetector
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, residuals_in_chunks
 from ._validation import check_alpha, check_model, check_option, check_windows_for_model
 

@@ -13,11 +13,9 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import DetectionError
+from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, check_flights
-from ._chi2 import FAULT
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive, check_vector
 

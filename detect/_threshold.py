@@ -22,8 +22,7 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from flightdata import Flight, Windows
-from flightdata._errors import DetectionError
+from flightdata import DetectionError, Flight, Windows
 
 from ._base import Detector, check_flights
 from ._validation import check_model, check_positive, check_windows_for_model

@@ -19,13 +19,15 @@ from sklearn.base import clone
 
 from classify import TSNN, residual_ccf_features, signal_ccf_features
 from classify._persist_nn import load_tsnn, save_tsnn
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import (
+from flightdata import (
+    HEALTHY,
     ClassificationError,
     DetectionError,
+    Flight,
     FlightDataError,
     IdentificationError,
     ModelFileError,
+    Windows,
 )
 
 from ._base import Decision, Detector, check_flights
@@ -125,7 +127,7 @@ class TSNNDetector(Detector):
     new healthy data would. Faulty flights never trained the model and use it as is.
     This needs at least two model flights; with a fitted ``healthy_model`` and no
     ``model_flights``, no flight is cross-fitted (``cross_fitted_`` is empty). Measured in
-    ``benchmarks/eval_tsnn.py``: cross-fitting does not pay on the few-flight protocols
+    ``studies/tsnn_real_and_sim.py``: cross-fitting does not pay on the few-flight protocols
     there (ArduPilot hover leave-one-flight-out: 31.5 % false alarms with it, 7.4 %
     without; simulated hexacopter: more false alarms too), so compare both on your data.
 

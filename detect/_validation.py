@@ -12,8 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import Windows
-from flightdata._errors import DetectionError, NotFittedError
+from flightdata import DetectionError, NotFittedError, Windows
 
 __all__ = [
     "check_alpha",

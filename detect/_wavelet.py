@@ -19,14 +19,16 @@ import numpy as np
 
 from classify import BPNet, WaveletLSTM, wpd_features
 from classify._lstm import make_sequences
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._atomic import atomic_write
-from flightdata._errors import (
+from flightdata import (
+    HEALTHY,
     ClassificationError,
     DetectionError,
+    Flight,
     FlightDataError,
     ModelFileError,
+    Windows,
 )
+from flightdata._atomic import atomic_write
 
 from ._base import Decision, Detector, check_flights, check_is_fitted
 
@@ -400,7 +402,7 @@ class WaveletLSTMDetector(_WaveletDetector):
     deviations and leaves their scaling open. Grouped 4-fold cross-validation on the
     training flights of the ``ardrone`` scenario (seeds 0-2) favoured the log at every
     sequence length from 1 to 12 windows, by 0.4-5 points (``log_features=False``
-    reproduces the paper's input; ``benchmarks/eval_wavelet.py`` prints both).
+    reproduces the paper's input; ``studies/wavelet_axis_fusion.py`` prints both).
 
     Examples
     --------

@@ -9,8 +9,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 
-from flightdata import HEALTHY, Flight, Windows
-from flightdata._errors import DetectionError
+from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
 from ._validation import check_positive

@@ -18,10 +18,8 @@ import numpy as np
 import pandas as pd
 from statsmodels.stats.proportion import proportion_confint
 
-from flightdata import HEALTHY, Flight
-from flightdata._errors import DetectionError
+from flightdata import FAULT, HEALTHY, DetectionError, Flight
 
-from ._chi2 import FAULT
 from ._validation import check_alpha
 
 __all__ = [

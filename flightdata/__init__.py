@@ -1,9 +1,10 @@
-"""flightdata: the Flight record, log readers, resampling, windows and the simulator.
+"""flightdata: the Flight record (resampling, airborne trimming, windows), the errors of
+the whole toolkit, log readers (:mod:`flightdata.logs`) and the simulator
+(:mod:`flightdata.sim`).
 
 The bottom layer of multirotor-fdi: it never fits models.
 """
 
-from . import scenarios
 from ._errors import (
     CalibrationWarning,
     ClassificationError,
@@ -19,14 +20,12 @@ from ._errors import (
     NotFittedError,
     SimulationError,
 )
-from ._faults import RotorFault
-from ._flight import HEALTHY, Flight, Windows
-from ._readers import read_log
-from ._simulate import simulate, simulate_batch
-from ._tabular import write_csv, write_parquet
-from ._wind import Wind
+from ._flight import FAULT, HEALTHY, Flight, Windows
+from .logs import read_log, write_csv, write_parquet
+from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
 
 __all__ = [
+    "FAULT",
     "HEALTHY",
     "RotorFault",
     "Wind",

@@ -22,10 +22,13 @@ from numpy.lib.stride_tricks import sliding_window_view
 from ._errors import FlightDataError
 from ._validation import check_2d, check_names, check_positive
 
-__all__ = ["Flight", "Windows", "HEALTHY"]
+__all__ = ["FAULT", "Flight", "Windows", "HEALTHY"]
 
 #: The label of a healthy flight. Every other label names a fault class.
 HEALTHY = "healthy"
+
+#: The label a detection-only (two-class) detector gives a window it does not call healthy.
+FAULT = "fault"
 
 # Relative jitter of the sample interval above which a flight counts as non-uniform.
 _UNIFORM_RTOL = 0.25

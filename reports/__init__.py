@@ -3,7 +3,7 @@
 It never estimates anything itself.
 """
 
-from flightdata._errors import ConfigError
+from flightdata import ConfigError
 
 from ._assess import Assessment, assess
 from ._config import AssessConfig, load_config

@@ -26,8 +26,7 @@ from typing import Any
 import pandas as pd
 
 from detect.metrics import timeline_metrics
-from flightdata import HEALTHY, Flight
-from flightdata._errors import ConfigError, FDIError
+from flightdata import HEALTHY, ConfigError, FDIError, Flight
 
 from ._config import AssessConfig, DatasetSpec, DetectorSpec, load_config
 from ._document import Document
@@ -50,9 +49,6 @@ _MODEL_PARAMS = ("healthy_model", "model")
 
 #: Names of parameters consumed by the runner, never passed to a detector.
 _RUNNER_PARAMS = ("axes_study",)
-
-#: The label statistical detectors give a window that fails the healthy test.
-FAULT = "fault"
 
 #: Progress callback: ``progress(stage, done, total)``.
 Progress = Callable[[str, int, int], None]
@@ -118,10 +114,10 @@ def _resolve(spec: DetectorSpec, ds: DatasetSpec, seed: int) -> _Resolved:
 def _check_scenario(ds: DatasetSpec) -> str:
     """Return '' when the scenario function exists (checking options), else the reason."""
     try:
-        scenarios = importlib.import_module("flightdata.scenarios")
+        scenarios = importlib.import_module("flightdata.sim.scenarios")
         fn = getattr(scenarios, ds.scenario)
     except (ImportError, AttributeError) as exc:
-        return f"flightdata.scenarios.{ds.scenario} is not in this build ({exc})"
+        return f"flightdata.sim.scenarios.{ds.scenario} is not in this build ({exc})"
     try:
         sig = inspect.signature(fn)
     except (TypeError, ValueError):
@@ -131,7 +127,7 @@ def _check_scenario(ds: DatasetSpec) -> str:
         if unknown:
             raise ConfigError(
                 f"configuration key 'datasets.{ds.name}.options.{unknown[0]}' is not a "
-                f"parameter of flightdata.scenarios.{ds.scenario}; its parameters are "
+                f"parameter of flightdata.sim.scenarios.{ds.scenario}; its parameters are "
                 f"{sorted(k for k in sig.parameters if k != 'seed')}"
             )
     return ""
@@ -161,7 +157,7 @@ class _Clock:
 def _load_flights(ds: DatasetSpec, seed: int) -> tuple[list[Flight], list[str]]:
     notes: list[str] = []
     if ds.source == "scenario":
-        fn = getattr(importlib.import_module("flightdata.scenarios"), ds.scenario)
+        fn = getattr(importlib.import_module("flightdata.sim.scenarios"), ds.scenario)
         flights = list(fn(seed=seed, **dict(ds.options)))
     elif ds.source == "flights":
         flights = list(ds.flights)

@@ -14,7 +14,7 @@ import os
 import sys
 from collections.abc import Sequence
 
-from flightdata._errors import FDIError
+from flightdata import FDIError
 
 __all__ = ["main", "build_parser"]
 

@@ -44,8 +44,7 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # Python 3.10: the tomli backport (a declared dependency)
     import tomli as tomllib
 
-from flightdata import HEALTHY, Flight
-from flightdata._errors import ConfigError
+from flightdata import HEALTHY, ConfigError, Flight
 
 __all__ = [
     "AssessConfig",
@@ -115,7 +114,7 @@ DETECTOR_TYPES: dict[str, DetectorType] = {
 #: The baseline that every dataset runs, whether listed or not.
 BASELINE = "window_stats"
 
-#: Built-in scenarios (functions of :mod:`flightdata.scenarios`) with default windows.
+#: Built-in scenarios (functions of :mod:`flightdata.sim.scenarios`) with default windows.
 SCENARIOS: dict[str, dict[str, Any]] = {
     "mambo": {"windows": {"length_s": 1.0, "step_s": 1.0}, "paper": "TSNN quad"},
     "hexacopter": {"windows": {"length_s": 10.0, "step_s": 1.0}, "paper": "TSNN hexa"},

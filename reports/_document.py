@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from flightdata._errors import ConfigError
+from flightdata import ConfigError
 
 __all__ = ["Document", "Figure", "Paragraph", "Section", "Table", "format_cell"]
 

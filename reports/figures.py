@@ -100,7 +100,7 @@ def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residu
     -------
     matplotlib.figure.Figure
     """
-    from flightdata._errors import FDIError
+    from flightdata import FDIError
 
     if which not in ("input", "residual"):
         raise FDIError(

@@ -3,7 +3,7 @@
 It never knows about faults.
 """
 
-from flightdata._errors import IdentificationError, ModelFileError, NotFittedError
+from flightdata import IdentificationError, ModelFileError, NotFittedError
 
 from ._order import OrderSelection, select_order
 from ._persist import load_model, save_model

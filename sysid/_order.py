@@ -18,8 +18,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flightdata import Flight
-from flightdata._errors import IdentificationError
+from flightdata import Flight, IdentificationError
 
 from ._regressors import as_segments, check_inputs_vary, column_labels, lag_regressor, max_lag
 from ._validation import check_option, check_orders

@@ -19,8 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from flightdata import ModelFileError
 from flightdata._atomic import atomic_write
-from flightdata._errors import ModelFileError
 
 __all__ = ["SCHEMA", "SCHEMA_VERSION", "save_model", "load_model"]
 

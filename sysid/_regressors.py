@@ -23,8 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import Flight
-from flightdata._errors import IdentificationError
+from flightdata import Flight, IdentificationError
 
 from ._validation import check_finite
 

@@ -18,8 +18,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from flightdata import Flight
-from flightdata._errors import IdentificationError
+from flightdata import Flight, IdentificationError
 
 from ._validation import check_alpha, check_lag
 from ._whiteness import (

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata._errors import FDIError, IdentificationError
+from flightdata import FDIError, IdentificationError
 
 __all__ = [
     "check_order",

@@ -19,8 +19,7 @@ from scipy import stats
 from scipy.linalg import solve_triangular
 from sklearn.base import BaseEstimator
 
-from flightdata import Flight
-from flightdata._errors import IdentificationError, NotFittedError
+from flightdata import Flight, IdentificationError, NotFittedError
 
 from ._regressors import (
     Segments,

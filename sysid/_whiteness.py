@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from flightdata._errors import IdentificationError
+from flightdata import IdentificationError
 
 from ._validation import check_alpha, check_lag, check_option
 

@@ -68,7 +68,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         mambo_model = {"na": [4, 8, 12], "nb": [4, 8, 12], "nk": 0}
         hexa_model = {"na": [1, 2, 3, 4], "nb": [1, 2, 3, 4], "nk": 0}
         # Choice: sequences of 8 one-second windows, the length that grouped
-        # cross-validation on the training flights picks (benchmarks/eval_wavelet.py, seed 0)
+        # cross-validation on the training flights picks (studies/wavelet_axis_fusion.py, seed 0)
         lstm = {"axes_study": True, "seq_len": 8}
         # Choice: one network start and at most 20 Levenberg-Marquardt iterations, so the
         # full demo stays within 5 minutes on 2 cores (a 1029-input network is costly)

@@ -6,9 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from flightdata import HEALTHY, Flight
+from flightdata import HEALTHY, ConfigError, Flight, FlightDataError
 from flightdata._atomic import atomic_path
-from flightdata._errors import ConfigError, FlightDataError
 
 __all__ = [
     "HELP",
@@ -98,7 +97,7 @@ def load_flights(
 
 
 def scenario_flights(name: str, seed: int, quick: bool, which: str) -> list[Flight]:
-    """Steady segments of a simulated scenario's flights (``flightdata.scenarios``).
+    """Steady segments of a simulated scenario's flights (``flightdata.sim.scenarios``).
 
     Parameters
     ----------
@@ -114,7 +113,7 @@ def scenario_flights(name: str, seed: int, quick: bool, which: str) -> list[Flig
     try:
         from flightdata import scenarios
     except ImportError as exc:  # pragma: no cover - depends on the simulator
-        raise FlightDataError(f"flightdata.scenarios is not available: {exc}") from None
+        raise FlightDataError(f"flightdata.sim.scenarios is not available: {exc}") from None
     fn = scenarios.get(name)
     kwargs: dict[str, Any] = {"seed": seed}
     if quick:

@@ -8,7 +8,7 @@ import math
 from typing import Any
 
 from flightdata import Flight, FlightDataError, read_log
-from flightdata._readers import sniff_format
+from flightdata.logs._readers import sniff_format
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "describe"]
 

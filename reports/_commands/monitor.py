@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from flightdata import ConfigError
 from flightdata._atomic import atomic_write
-from flightdata._errors import ConfigError
 
 __all__ = ["HELP", "EXAMPLE", "DETECTORS", "add_arguments", "run", "build_detector"]
 

@@ -9,9 +9,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from flightdata import Flight, scenarios, write_parquet
+from flightdata import Flight, SimulationError, scenarios, write_parquet
 from flightdata._atomic import atomic_write
-from flightdata._errors import SimulationError
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "manifest_rows", "MANIFEST_COLUMNS"]
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flightdata._errors import ConfigError
+from flightdata import ConfigError
 
 from .identify import load_flights, save_figure, scenario_flights
 

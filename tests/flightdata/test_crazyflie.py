@@ -12,7 +12,7 @@ from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 from flightdata import CRCMismatchWarning, FDIWarning, FlightDataError
-from flightdata._crazyflie import CRAZYFLIE_U, CRAZYFLIE_Y, decode_usd, read_crazyflie
+from flightdata.logs._crazyflie import CRAZYFLIE_U, CRAZYFLIE_Y, decode_usd, read_crazyflie
 
 # ---------------------------------------------------------------- a tiny independent encoder
 # struct letters the format allows, with a value strategy for each

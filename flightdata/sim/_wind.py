@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 from scipy import signal
 
-from ._errors import SimulationError
+from .._errors import SimulationError
 
 __all__ = ["Wind", "wind_field", "dryden_scales"]
 

@@ -10,12 +10,12 @@ from scipy import stats
 from scipy.spatial.transform import Rotation
 
 from flightdata import FDIError, RotorFault, SimulationError, Wind, simulate, simulate_batch
-from flightdata._airframes import AIRFRAMES, G, get_airframe
-from flightdata._control import Mixer
-from flightdata._dynamics import Plant, euler_angles, hover_state, rotation_matrices
-from flightdata._faults import fault_arrays
-from flightdata._sensors import imu_noise, vibration
-from flightdata._wind import dryden_scales, wind_field
+from flightdata.sim._airframes import AIRFRAMES, G, get_airframe
+from flightdata.sim._control import Mixer
+from flightdata.sim._dynamics import Plant, euler_angles, hover_state, rotation_matrices
+from flightdata.sim._faults import fault_arrays
+from flightdata.sim._sensors import imu_noise, vibration
+from flightdata.sim._wind import dryden_scales, wind_field
 
 
 def _block_mean_bound(x: np.ndarray, n_blocks: int, alpha: float) -> tuple[np.ndarray, np.ndarray]:

@@ -6,13 +6,13 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_assess import synth_flight, tiny_config
+from _assess_helpers import synth_flight, tiny_config
 
 from reports import load_config
 from reports._cli import main
 from reports._commands import demo
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_demo_writes_the_report_and_prints_its_path(tmp_path, monkeypatch, capsys):
@@ -37,7 +37,7 @@ def test_demo_config_is_valid(quick):
 
 
 def _write_logs(folder: Path) -> None:
-    from flightdata._tabular import write_csv
+    from flightdata.logs._tabular import write_csv
 
     for i in range(2):
         write_csv(synth_flight(i, duration_s=5), folder / f"good_{i}.csv")

@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import FDIWarning, FlightDataError
-from ._flight import Flight
+from .._errors import FDIWarning, FlightDataError
+from .._flight import Flight
 
 __all__ = ["DATAFLASH_MAGIC", "DataFlashLog", "read_dataflash", "ARDUPILOT_Y", "ARDUPILOT_IMU_Y"]
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import io
 
 import pytest
-from test_assess import tiny_assessment
+from _assess_helpers import tiny_assessment
 
 from reports._pdf import render_pdf
 

@@ -4,7 +4,7 @@ naming the key, before any heavy work (no log read, no scenario simulated)."""
 from __future__ import annotations
 
 import pytest
-from test_assess import synth_flight
+from _assess_helpers import synth_flight
 
 import flightdata
 from flightdata import ConfigError
@@ -15,7 +15,7 @@ from reports._config import BASELINE, DETECTOR_TYPES
 @pytest.fixture
 def logs(tmp_path):
     """Three healthy and two cut CSV logs written with the project's writer."""
-    from flightdata._tabular import write_csv
+    from flightdata.logs._tabular import write_csv
 
     folder = tmp_path / "logs"
     for i in range(3):

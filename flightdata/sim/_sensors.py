@@ -33,8 +33,8 @@ import math
 
 import numpy as np
 
+from .._errors import SimulationError
 from ._airframes import Airframe
-from ._errors import SimulationError
 
 __all__ = ["imu_noise", "imbalance", "vibration", "decimate"]
 

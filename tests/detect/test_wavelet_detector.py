@@ -181,7 +181,7 @@ def test_end_to_end_on_real_crazypad_logs(shared_data):
 
 @pytest.fixture(scope="module")
 def ardrone_small():
-    scenarios = pytest.importorskip("flightdata.scenarios")
+    scenarios = pytest.importorskip("flightdata.sim.scenarios")
     flights = [f.airborne() for f in scenarios.ardrone(seed=0, quick=True)]
     train = [f for f in flights if f.meta["split"] == "train"]
     test = [f for f in flights if f.meta["split"] == "test"]
@@ -271,7 +271,7 @@ def test_load_refuses_bad_files(fitted_lstm, tmp_path):
 def test_the_papers_axis_fusion_claim_on_the_ardrone_protocol():
     # Issue 7's evidence, seed 0, the paper's split (train 277/91/77, test 200/50/50):
     # the three-axis LSTM over 8-window sequences (the length grouped cross-validation on
-    # the training flights picks in benchmarks/eval_wavelet.py) must reach the paper's
+    # the training flights picks in studies/wavelet_axis_fusion.py) must reach the paper's
     # 96 % and beat the BP network on the same log wavelet-packet features.
     from flightdata import scenarios
 

@@ -16,7 +16,7 @@ blade mass loss
     One blade of each rotor in ``blades`` loses the fraction ``mass_loss`` of its mass at
     ``Airframe.loss_radius`` of the blade radius, a static imbalance
     :math:`\\epsilon = \\Delta m\\, r` that spins with the rotor and shakes the airframe at
-    the rotor frequency (see :mod:`flightdata._sensors`).
+    the rotor frequency (see :mod:`flightdata.sim._sensors`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import SimulationError
+from .._errors import SimulationError
 
 __all__ = ["RotorFault", "FaultArrays", "fault_arrays"]
 

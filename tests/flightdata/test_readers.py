@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from flightdata import FDIWarning, Flight, FlightDataError, read_log, write_csv, write_parquet
-from flightdata._readers import PRESETS, sniff_format
+from flightdata.logs._readers import PRESETS, sniff_format
 
 # ------------------------------------------------------------- a tiny DataFlash encoder
 _FMT_TYPE = 0x80

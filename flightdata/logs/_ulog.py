@@ -20,8 +20,8 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import FlightDataError
-from ._flight import Flight
+from .._errors import FlightDataError
+from .._flight import Flight
 
 __all__ = ["ULOG_MAGIC", "read_ulog", "PX4_Y", "PX4_Y_FALLBACK"]
 

@@ -36,10 +36,10 @@ from typing import Any
 
 import numpy as np
 
+from .._errors import SimulationError
+from .._flight import HEALTHY, Flight
 from ._airframes import Airframe, get_airframe
-from ._errors import SimulationError
 from ._faults import RotorFault
-from ._flight import HEALTHY, Flight
 from ._simulate import AIRBORNE_TRIM_S, simulate_batch
 from ._wind import Wind
 

@@ -9,7 +9,7 @@ from html.parser import HTMLParser
 
 import pandas as pd
 import pytest
-from test_assess import synth_flight, tiny_assessment
+from _assess_helpers import synth_flight, tiny_assessment
 
 from reports import assess
 from reports._document import Document, Section
@@ -88,7 +88,7 @@ def test_text_is_escaped_by_the_renderer():
 
 
 def test_log_with_script_in_channel_and_file_name_is_escaped(tmp_path):
-    from flightdata._tabular import write_csv
+    from flightdata.logs._tabular import write_csv
 
     names = ("p", EVIL_CHANNEL, "r")
     folder = tmp_path / "logs"

@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import SimulationError
+from .._errors import SimulationError
 
 __all__ = ["Airframe", "Gains", "AIRFRAMES", "get_airframe", "rotor_constants"]
 
@@ -473,5 +473,5 @@ def get_airframe(airframe: str | Airframe) -> Airframe:
         raise SimulationError(
             f"parameter 'airframe' of simulate must be one of {sorted(AIRFRAMES)} or an "
             f"Airframe object, got {airframe!r}; build a custom one with "
-            "flightdata._airframes.Airframe(...) or AIRFRAMES['mambo'].with_changes(...)"
+            "flightdata.sim._airframes.Airframe(...) or AIRFRAMES['mambo'].with_changes(...)"
         ) from None

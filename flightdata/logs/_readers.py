@@ -20,10 +20,10 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from .._errors import FlightDataError
+from .._flight import Flight
 from ._crazyflie import USD_MAGIC, read_crazyflie
 from ._dataflash import DATAFLASH_MAGIC, read_dataflash
-from ._errors import FlightDataError
-from ._flight import Flight
 from ._tabular import read_csv, read_parquet
 from ._ulog import ULOG_MAGIC, read_ulog
 

@@ -107,7 +107,7 @@ def test_bad_arguments(model):
 
 @pytest.mark.slow
 def test_mambo_selected_model_passes_healthy_and_fails_20pct_fault():
-    scenarios = pytest.importorskip("flightdata.scenarios")
+    scenarios = pytest.importorskip("flightdata.sim.scenarios")
     fl = scenarios.mambo(seed=0, quick=True)
     healthy = [f for f in fl if f.label == "healthy"]
     train = [scenarios.healthy_segment(f) for f in healthy if f.meta["split"] == "train"]

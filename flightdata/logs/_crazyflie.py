@@ -34,8 +34,8 @@ from typing import Any
 
 import numpy as np
 
-from ._errors import CRCMismatchWarning, FDIWarning, FlightDataError
-from ._flight import Flight
+from .._errors import CRCMismatchWarning, FDIWarning, FlightDataError
+from .._flight import Flight
 
 __all__ = [
     "USD_MAGIC",

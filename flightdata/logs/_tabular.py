@@ -18,9 +18,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ._atomic import atomic_path
-from ._errors import FlightDataError
-from ._flight import Flight
+from .._atomic import atomic_path
+from .._errors import FlightDataError
+from .._flight import Flight
 
 __all__ = ["write_parquet", "write_csv", "read_parquet", "read_csv", "METADATA_KEY"]
 

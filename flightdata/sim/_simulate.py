@@ -19,12 +19,12 @@ from typing import Any
 
 import numpy as np
 
+from .._errors import SimulationError
+from .._flight import HEALTHY, Flight
 from ._airframes import Airframe, get_airframe
 from ._control import CascadedPID
 from ._dynamics import Plant, hover_state, rotation_matrices
-from ._errors import SimulationError
 from ._faults import RotorFault, fault_arrays, fault_meta, fault_onset
-from ._flight import HEALTHY, Flight
 from ._sensors import decimate, imbalance, imu_noise, vibration
 from ._wind import Wind, wind_field
 
@@ -191,7 +191,7 @@ def simulate_batch(
         Manoeuvre speed (m/s), turn radius (m) and start time (s).
     decimation : {"mean", "snapshot"}, default="snapshot"
         How the controller-rate signals are reduced to ``fs`` (see
-        :func:`flightdata._sensors.decimate`).
+        :func:`flightdata.sim._sensors.decimate`).
     integration_hz : float, default=500.0
         Lowest RK4 integration rate, Hz.
     names, labels, metas : sequence, optional
