@@ -65,7 +65,7 @@ def bench_training(quick: bool) -> None:
     na = 4 if quick else 12
     det = TSNNDetector(VARX(na, na, 0), max_lag=20, hidden=8, model_flights=model_flights)
     model = VARX(na, na, 0).fit(model_flights)
-    det.set_params(healthy_model=model)
+    det.set_params(model=model)
     t0 = time.perf_counter()
     det.fit(healthy, faulty)
     dt = time.perf_counter() - t0

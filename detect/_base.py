@@ -9,6 +9,19 @@ A detector is fitted on labelled flights, then decides window by window::
 Windows are :class:`flightdata.Flight` objects (e.g. from ``Flight.windows``) or a
 :class:`flightdata.Windows` batch (from ``Flight.window_array``), which avoids building
 one object per window.
+
+The healthy model
+-----------------
+Every detector that filters windows through the healthy VARX takes it as its first
+parameter, ``model`` (``detect.registry`` marks them with ``needs_model``). One rule holds
+for all of them (:func:`fitted_model`):
+
+* a **fitted** :class:`sysid.VARX` is used as it is (``fit`` never refits it);
+* an **unfitted** one (e.g. ``VARX(4, 4, 0)``) is fitted by the detector's ``fit`` on the
+  healthy flights given to it, as a clone: the object passed in stays unfitted.
+
+The model used at decision time is the fitted attribute ``model_``. ``TSNNDetector``'s
+cross-fitting additionally refits clones of it per training flight (see its Notes).
 """
 
 from __future__ import annotations
@@ -20,9 +33,16 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from sklearn.base import BaseEstimator
+from sklearn.base import BaseEstimator, clone
 
-from flightdata import HEALTHY, DetectionError, Flight, NotFittedError, Windows
+from flightdata import (
+    HEALTHY,
+    DetectionError,
+    Flight,
+    IdentificationError,
+    NotFittedError,
+    Windows,
+)
 
 __all__ = [
     "Decision",
@@ -30,6 +50,8 @@ __all__ = [
     "as_windows",
     "check_flights",
     "check_is_fitted",
+    "fitted_model",
+    "is_fitted_model",
     "labels_array",
     "window_lengths_match",
 ]
@@ -91,7 +113,11 @@ class Detector(BaseEstimator, ABC):
     def fit(
         self, healthy_flights: Sequence[Flight], faulty_flights: Sequence[Flight] | None = None
     ) -> Detector:
-        """Fit thresholds or models from labelled flights; returns ``self``."""
+        """Fit thresholds or models from labelled flights; returns ``self``.
+
+        A detector with a healthy ``model`` uses a fitted one as it is and fits an
+        unfitted one on ``healthy_flights`` first (see :func:`fitted_model`).
+        """
 
     @abstractmethod
     def _decide_windows(self, windows: Windows) -> list[Decision]:
@@ -167,6 +193,66 @@ def check_is_fitted(est: Any, attributes: Sequence[str] | None = None) -> None:
         raise NotFittedError(
             f"this {type(est).__name__} is not fitted yet; call fit() before using it"
         )
+
+
+def is_fitted_model(model: Any) -> bool:
+    """True when ``model`` is a fitted healthy VARX (it has ``A_`` and ``sigma_``)."""
+    return hasattr(model, "A_") and hasattr(model, "sigma_")
+
+
+def fitted_model(model: Any, healthy_flights: Any, owner: str) -> Any:
+    """The healthy model a detector uses: the one rule for every model-based detector.
+
+    Parameters
+    ----------
+    model : sysid.VARX
+        Fitted: returned as it is. Unfitted: a clone (same orders and options) is fitted
+        by ``clone(model).fit(healthy_flights)`` (OLS) and returned; ``model`` itself is
+        left unfitted.
+    healthy_flights : sequence of Flight or None
+        The healthy flights given to the detector's ``fit``.
+    owner : str
+        The detector's class name, for messages.
+
+    Returns
+    -------
+    sysid.VARX
+        A fitted model.
+
+    Raises
+    ------
+    DetectionError
+        If ``model`` is not a model (no ``residuals_batch``/``fit``), or fitting it fails
+        (the message carries the identification error).
+    NotFittedError
+        If ``model`` is unfitted and no healthy flight was given to fit it on.
+
+    Notes
+    -----
+    Choice: an unfitted model is fitted on the same healthy flights that calibrate an
+    empirical threshold, so its residuals there are in-sample (slightly smaller than on
+    new flights). Pass a model fitted on other healthy flights when that matters.
+    """
+    if not callable(getattr(model, "residuals_batch", None)):
+        raise DetectionError(
+            f"parameter 'model' of {owner} must be a sysid.VARX (fitted, or unfitted to be "
+            f"fitted on the healthy flights), got {type(model).__name__}"
+        )
+    if is_fitted_model(model):
+        return model
+    flights = check_flights(healthy_flights, "healthy_flights", allow_empty=True)
+    if not flights:
+        raise NotFittedError(
+            f"the healthy model given to {owner} is not fitted and fit() got no healthy "
+            "flights to fit it on; pass fit(healthy_flights) or a fitted model"
+        )
+    try:
+        return clone(model).fit(flights)
+    except IdentificationError as exc:
+        raise DetectionError(
+            f"{owner}: fitting the unfitted healthy model on the {len(flights)} healthy "
+            f"flight(s) failed: {exc}"
+        ) from None
 
 
 def window_lengths_match(windows: Windows, need: int, owner: str) -> None:

@@ -53,7 +53,9 @@ class ChiSquareDetector(ResidualDetector):
     Parameters
     ----------
     model : sysid.VARX
-        The fitted healthy model (``sigma_``, ``max_lag_``, ``residuals_batch``).
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted by :meth:`fit` on the healthy flights (the rule of every model-based
+        detector, :func:`detect._base.fitted_model`).
     alpha : float, default=0.05
         Significance level: the target false-alarm probability per window, in (0, 1).
     mode : {"mean", "nis"}, default="nis"
@@ -70,6 +72,8 @@ class ChiSquareDetector(ResidualDetector):
 
     Attributes
     ----------
+    model_ : sysid.VARX
+        The fitted healthy model used at decision time (``model`` or its fitted clone).
     threshold_ : float
         Threshold for windows of the fit-time length (NaN for a theoretical ``nis``
         threshold fitted without flights: it depends on the window length).
@@ -162,7 +166,7 @@ class ChiSquareDetector(ResidualDetector):
         alpha = check_alpha(self.alpha, owner=owner)
         check_option(self.mode, "mode", _MODES, owner=owner)
         kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
-        self._setup_model()
+        self._setup_model(healthy_flights)
         flights = check_flights(healthy_flights, "healthy_flights", allow_empty=True)
         if kind == "empirical" and not flights:
             raise DetectionError(

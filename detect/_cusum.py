@@ -277,7 +277,9 @@ class CUSUMDetector(SequentialResidualDetector):
     Parameters
     ----------
     model : sysid.VARX
-        The fitted healthy model.
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted by :meth:`fit` on the healthy flights (the rule of every model-based
+        detector, :func:`detect._base.fitted_model`).
     arl0 : float, default=1000.0
         Target in-control average run length (mean samples between false alarms on a
         healthy flight), in residual samples. At 200 Hz, 1000 samples is 5 s.
@@ -302,6 +304,8 @@ class CUSUMDetector(SequentialResidualDetector):
 
     Attributes
     ----------
+    model_ : sysid.VARX
+        The fitted healthy model used at decision time (``model`` or its fitted clone).
     threshold_ : float
         The CUSUM threshold ``h``.
     threshold_kind_ : str
@@ -376,7 +380,7 @@ class CUSUMDetector(SequentialResidualDetector):
         alpha = check_alpha(self.alpha, owner=owner)
         check_positive(self.arl0, "arl0", owner=owner, minimum=1.0)
         kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
-        self._setup_model()
+        self._setup_model(healthy_flights)
         self._setup_hypotheses(faulty_flights)
         self.classes_ = [HEALTHY, FAULT]
         self.threshold_kind_ = kind

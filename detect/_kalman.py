@@ -88,7 +88,9 @@ class KalmanInnovationDetector(ChiSquareDetector):
     Parameters
     ----------
     model : sysid.VARX
-        The fitted healthy model.
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted by :meth:`fit` on the healthy flights (the rule of every model-based
+        detector, :func:`detect._base.fitted_model`).
     alpha : float, default=0.05
         Target false-alarm probability per window, in (0, 1).
     threshold : {"empirical", "theoretical"}, default="theoretical"
@@ -140,9 +142,9 @@ class KalmanInnovationDetector(ChiSquareDetector):
         self.window_s = window_s
         self.step_s = step_s
 
-    def _setup_model(self) -> None:
-        super()._setup_model()
-        self.system_ = companion_form(self.model)
+    def _setup_model(self, healthy_flights: Any = None) -> None:
+        super()._setup_model(healthy_flights)
+        self.system_ = companion_form(self.model_)
 
     def _filter(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Innovations (N, m) and their covariances (N, m, m) of one window."""
@@ -195,7 +197,7 @@ class KalmanInnovationDetector(ChiSquareDetector):
         return self._filter(np.asarray(w.y[0], float), np.asarray(w.u[0], float))
 
     def _check(self, windows: Windows) -> None:
-        check_windows_for_model(windows, self.model, type(self).__name__)
+        check_windows_for_model(windows, self.model_, type(self).__name__)
 
     def _statistic(self, windows: Windows) -> tuple[np.ndarray, int]:
         self._check(windows)

@@ -44,8 +44,10 @@ class MultipleModelDetector(ResidualDetector):
     Parameters
     ----------
     model : sysid.VARX
-        The fitted healthy model; its class and orders are reused for every class
-        (``get_params``).
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted by :meth:`fit` on the healthy flights (the rule of every model-based
+        detector, :func:`detect._base.fitted_model`).
+        Its class and orders are reused for every fault class (``get_params``).
     alpha : float, default=0.05
         Significance level of the healthy chi-square gate, in (0, 1).
     gate : bool, default=True
@@ -60,6 +62,8 @@ class MultipleModelDetector(ResidualDetector):
 
     Attributes
     ----------
+    model_ : sysid.VARX
+        The fitted healthy model used at decision time (``model`` or its fitted clone).
     classes_ : list of str
         ``"healthy"`` then the fault labels, sorted.
     models_ : dict of str to VARX
@@ -125,7 +129,7 @@ class MultipleModelDetector(ResidualDetector):
         owner = type(self).__name__
         check_alpha(self.alpha, owner=owner)
         check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
-        self._setup_model()
+        self._setup_model(healthy_flights)
         faulty = check_flights(faulty_flights, "faulty_flights")
         by_class: dict[str, list[Flight]] = {}
         for f in faulty:
@@ -136,14 +140,14 @@ class MultipleModelDetector(ResidualDetector):
                 )
             by_class.setdefault(f.label, []).append(_faulty_part(f))
         self.gate_ = ChiSquareDetector(
-            self.model,
+            self.model_,
             self.alpha,
             mode="nis",
             threshold=self.threshold,
             window_s=self.window_s,
             step_s=self.step_s,
         ).fit(healthy_flights)
-        self.models_ = {HEALTHY: self.model}
+        self.models_ = {HEALTHY: self.model_}
         for label in sorted(by_class):
             est = type(self.model)(**self.model.get_params(deep=False))
             try:

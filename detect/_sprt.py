@@ -148,7 +148,9 @@ class SPRTDetector(SequentialResidualDetector):
     Parameters
     ----------
     model : sysid.VARX
-        The fitted healthy model.
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted by :meth:`fit` on the healthy flights (the rule of every model-based
+        detector, :func:`detect._base.fitted_model`).
     alpha : float, default=0.05
         Probability of deciding fault under H0 (per test run), in (0, 1).
     beta : float, default=0.05
@@ -179,6 +181,8 @@ class SPRTDetector(SequentialResidualDetector):
 
     Attributes
     ----------
+    model_ : sysid.VARX
+        The fitted healthy model used at decision time (``model`` or its fitted clone).
     threshold_ : float
         ``ln A``, the upper (fault) threshold on the LLR.
     lower_threshold_ : float
@@ -266,7 +270,7 @@ class SPRTDetector(SequentialResidualDetector):
                 f"{owner}(alpha_scope='window') needs threshold='empirical': Wald's "
                 "theoretical threshold bounds the error of a test run, not of a window"
             )
-        self._setup_model()
+        self._setup_model(healthy_flights)
         self._setup_hypotheses(faulty_flights)
         self.classes_ = [HEALTHY, FAULT]
         self.threshold_kind_ = kind

@@ -24,7 +24,7 @@ import numpy as np
 
 from flightdata import DetectionError, Flight, Windows
 
-from ._base import Detector, check_flights
+from ._base import Detector, check_flights, fitted_model
 from ._validation import check_model, check_positive, check_windows_for_model
 
 __all__ = [
@@ -238,26 +238,30 @@ class ResidualDetector(Detector):
     """Shared plumbing of the detectors that test the residuals of a healthy VARX.
 
     Subclasses store ``model``, ``window_s`` and ``step_s`` in their constructor and call
-    :meth:`_setup_model` at the start of ``fit``. Cloning keeps the (already fitted)
-    healthy model by reference instead of re-creating it unfitted.
+    :meth:`_setup_model` with the healthy flights at the start of ``fit``; it sets
+    ``model_`` by the rule of :func:`~detect._base.fitted_model` (a fitted model as it
+    is, an unfitted one fitted on the healthy flights). Cloning keeps ``model`` by
+    reference instead of re-creating it.
     """
 
     # ------------------------------------------------------------------ set-up
-    def _setup_model(self) -> None:
+    def _setup_model(self, healthy_flights: Any = None) -> None:
         owner = type(self).__name__
-        check_model(self.model, owner)
         check_positive(self.window_s, "window_s", owner=owner)
         if self.step_s is not None:
             check_positive(self.step_s, "step_s", owner=owner)
-        sigma = np.asarray(self.model.sigma_, dtype=np.float64)
+        model = fitted_model(self.model, healthy_flights, owner)
+        check_model(model, owner)
+        self.model_ = model
+        sigma = np.asarray(model.sigma_, dtype=np.float64)
         sigma = 0.5 * (sigma + sigma.T)
         chol = np.linalg.cholesky(sigma)
         self.sigma0_ = sigma
         # z_t = L^{-1} e_t with Sigma0 = L L', so z_t' z_t = e_t' Sigma0^{-1} e_t
         self.whitener_ = np.linalg.inv(chol)
-        self.n_outputs_ = int(self.model.n_outputs_)
-        self.n_inputs_ = int(self.model.n_inputs_)
-        self.max_lag_ = int(self.model.max_lag_)
+        self.n_outputs_ = int(model.n_outputs_)
+        self.n_inputs_ = int(model.n_inputs_)
+        self.max_lag_ = int(model.max_lag_)
 
     def _residuals(self, windows: Windows, whiten: bool = False) -> np.ndarray:
         """Healthy-model residuals of a batch, shape (W, L - p, m); whitened
@@ -267,8 +271,8 @@ class ResidualDetector(Detector):
         :data:`RESIDUAL_CHUNK` windows, which keeps the lag products in cache (about 1.5x
         faster than one call on 2000 one-second windows at 200 Hz).
         """
-        check_windows_for_model(windows, self.model, type(self).__name__)
-        return residuals_in_chunks(self.model, windows, self.whitener_ if whiten else None)
+        check_windows_for_model(windows, self.model_, type(self).__name__)
+        return residuals_in_chunks(self.model_, windows, self.whitener_ if whiten else None)
 
     def _whitened(self, windows: Windows) -> np.ndarray:
         """Whitened residuals ``z = L^{-1} e``, shape (W, L - p, m)."""

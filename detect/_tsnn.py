@@ -30,7 +30,7 @@ from flightdata import (
     Windows,
 )
 
-from ._base import Decision, Detector, check_flights
+from ._base import Decision, Detector, check_flights, fitted_model, is_fitted_model
 
 __all__ = ["TSNNDetector"]
 
@@ -60,9 +60,11 @@ class TSNNDetector(Detector):
 
     Parameters
     ----------
-    healthy_model : sysid.VARX
-        The healthy model. Fitted: used as is. Not fitted: fitted (OLS) on the healthy
-        training flights by :meth:`fit`.
+    model : sysid.VARX
+        The healthy model. Fitted: used as it is. Unfitted (e.g. ``VARX(4, 4, 0)``):
+        fitted (OLS) on the healthy training flights by :meth:`fit` (the rule of every
+        model-based detector, :func:`detect._base.fitted_model`). Cross-fitting refits
+        clones of it per flight either way (see Notes).
     max_lag : int, default=20
         Largest correlation lag L in samples (20 for the quad at 200 Hz, 5 for the hexa).
     hidden : int, default=8
@@ -81,8 +83,8 @@ class TSNNDetector(Detector):
         Take the residuals of each training flight that also trained the healthy model
         from a VARX refitted without that flight (see Notes).
     model_flights : sequence of Flight, optional
-        The flights the (fitted) ``healthy_model`` was estimated on, for cross-fitting.
-        Not needed when ``healthy_model`` is unfitted (then it is the healthy flights).
+        The flights the (fitted) ``model`` was estimated on, for cross-fitting.
+        Not needed when ``model`` is unfitted (then it is the healthy flights).
     n_restarts : int, default=3
         Network restarts (best evidence kept).
     max_iter : int, default=100
@@ -101,8 +103,8 @@ class TSNNDetector(Detector):
         ``"healthy"`` then the fault labels, sorted.
     classifier_ : classify.TSNN
         The fitted network.
-    healthy_model_ : sysid.VARX
-        The healthy model used at decision time.
+    model_ : sysid.VARX
+        The fitted healthy model used at decision time (``model`` or its fitted clone).
     n_features_ : int
         Features per window.
     n_windows_ : int
@@ -125,7 +127,7 @@ class TSNNDetector(Detector):
     flights. With ``cross_fit=True`` each such flight's training residuals come from a
     VARX of the same orders refitted on the other model flights, so its windows look as
     new healthy data would. Faulty flights never trained the model and use it as is.
-    This needs at least two model flights; with a fitted ``healthy_model`` and no
+    This needs at least two model flights; with a fitted ``model`` and no
     ``model_flights``, no flight is cross-fitted (``cross_fitted_`` is empty). Measured in
     ``studies/tsnn_real_and_sim.py``: cross-fitting does not pay on the few-flight protocols
     there (ArduPilot hover leave-one-flight-out: 31.5 % false alarms with it, 7.4 %
@@ -139,7 +141,7 @@ class TSNNDetector(Detector):
 
     def __init__(
         self,
-        healthy_model: Any,
+        model: Any,
         max_lag: int = 20,
         hidden: int = 8,
         *,
@@ -154,7 +156,7 @@ class TSNNDetector(Detector):
         class_weight: str | None = "balanced",
         seed: int = 0,
     ) -> None:
-        self.healthy_model = healthy_model
+        self.model = model
         self.max_lag = max_lag
         self.hidden = hidden
         self.features = features
@@ -191,11 +193,6 @@ class TSNNDetector(Detector):
         if not isinstance(self.max_lag, int | np.integer) or self.max_lag < 0:
             raise DetectionError(
                 f"parameter 'max_lag' of {owner} must be an integer >= 0, got {self.max_lag!r}"
-            )
-        if not hasattr(self.healthy_model, "residuals_batch"):
-            raise DetectionError(
-                f"parameter 'healthy_model' of {owner} must be a sysid.VARX, got "
-                f"{type(self.healthy_model).__name__}"
             )
 
     def _check_channels(
@@ -245,7 +242,7 @@ class TSNNDetector(Detector):
         from ._base import as_windows, check_is_fitted
 
         check_is_fitted(self)
-        return self._features(as_windows(windows), self.healthy_model_)
+        return self._features(as_windows(windows), self.model_)
 
     # ------------------------------------------------------------------ fit
     def fit(
@@ -292,15 +289,11 @@ class TSNNDetector(Detector):
                     f"{owner}: flight {f.name!r} is sampled at {f.fs:.6g} Hz but "
                     f"{flights[0].name!r} at {fs0:.6g} Hz; resample all flights to one rate"
                 )
-        model = self.healthy_model
-        if hasattr(model, "A_"):
+        if is_fitted_model(self.model):
             model_flights = check_flights(self.model_flights, "model_flights", allow_empty=True)
         else:
             model_flights = healthy
-            try:
-                model = clone(model).fit(healthy)
-            except IdentificationError as exc:
-                raise DetectionError(f"{owner}: fitting the healthy model failed: {exc}") from None
+        model = fitted_model(self.model, healthy, owner)
         needs_cf = self.cross_fit and self.features == "residual"
         if (
             needs_cf
@@ -366,7 +359,7 @@ class TSNNDetector(Detector):
         except ClassificationError as exc:
             raise DetectionError(f"{owner}.fit: {exc}") from None
         self.classifier_ = clf
-        self.healthy_model_ = model
+        self.model_ = model
         self.classes_ = [HEALTHY] + [str(c) for c in present if c != HEALTHY]
         self.class_counts_ = {str(c): int(k) for c, k in zip(present, counts)}
         self.n_features_ = int(X.shape[1])
@@ -412,7 +405,7 @@ class TSNNDetector(Detector):
         except FlightDataError as exc:
             raise DetectionError(f"{type(self).__name__}: {exc}") from None
         self._check_windows(w)
-        P = self.classifier_.predict_proba(self._features(w, self.healthy_model_))
+        P = self.classifier_.predict_proba(self._features(w, self.model_))
         order = [list(self.classifier_.classes_).index(c) for c in self.classes_]
         return P[:, order]
 
@@ -463,11 +456,11 @@ class TSNNDetector(Detector):
         check_is_fitted(self)
         path = Path(path)
         varx_path = path.with_name(path.stem + ".varx.json")
-        self.healthy_model_.save(varx_path)
+        self.model_.save(varx_path)
         params = {
             k: v
             for k, v in self.get_params(deep=False).items()
-            if k not in ("healthy_model", "model_flights")
+            if k not in ("model", "model_flights")
         }
         extra = {
             "detector": type(self).__name__,
@@ -506,7 +499,7 @@ class TSNNDetector(Detector):
         model = VARX.load(path.parent / extra["healthy_model"])
         det = cls(model, **extra["params"])
         det.classifier_ = clf
-        det.healthy_model_ = model
+        det.model_ = model
         det.classes_ = list(extra["classes"])
         det.class_counts_ = dict(extra["class_counts"])
         det.n_features_ = int(extra["n_features"])
