@@ -20,6 +20,7 @@ import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 
 from ._errors import FlightDataError
+from ._events import as_events, empty_events, events_to_records
 from ._validation import check_2d, check_names, check_positive
 
 __all__ = ["FAULT", "Flight", "Windows", "HEALTHY"]
@@ -61,6 +62,8 @@ class Flight:
         ``airborne_threshold``, ``airborne_trim_s``, ...
     fs : float, optional
         Nominal sample rate in Hz. Default: ``1 / median(diff(t))``.
+    events : DataFrame or list of dict, optional
+        What the log says happened (see :attr:`events`); default none.
 
     Attributes
     ----------
@@ -100,6 +103,7 @@ class Flight:
         label: str | None = None,
         meta: Mapping[str, Any] | None = None,
         fs: float | None = None,
+        events: Any = None,
     ) -> None:
         meta = dict(meta or {})
         where = f" in {meta['source']!r}" if "source" in meta else ""
@@ -148,8 +152,45 @@ class Flight:
         self.fs = fs
         self.label = None if label is None else str(label)
         self.meta = meta
+        if events is None:
+            events = _NO_EVENTS
+        elif not isinstance(events, _Events):
+            events = _Events(as_events(events, where=where))
+        self._events = events
 
     # ------------------------------------------------------------------ basics
+    @property
+    def events(self) -> pd.DataFrame:
+        """What the log says happened: a table with columns ``time`` (s, the clock of
+        :attr:`t`), ``kind``, ``name``, ``text``, ``value``, ``previous`` (a copy).
+
+        The kinds and their columns are listed in :mod:`flightdata._events`. Readers fill
+        it (ArduPilot parameter changes after start, ``MSG``, ``EV``, ``ERR``, ``MODE``,
+        ``ARM``; PX4 ``logging`` messages, parameter, arming, navigation-state and
+        land-detector changes); Crazyflie logs and simulated flights have no rows.
+
+        Notes
+        -----
+        Choice: every flight cut from this one (:meth:`slice_time`, :meth:`between`,
+        :meth:`airborne`, :meth:`windows`, :meth:`resample`, :meth:`select`) keeps the
+        *whole* table of the log, with its times unchanged, so an onset rule or a person
+        can still see the events before or after the slice (e.g. the parameter change
+        that failed a motor just before a window). :meth:`events_between` gives the rows
+        inside a time range, by default the flight's own span. Events are truth for
+        labels and reports; detectors never read them.
+        """
+        return self._events.frame.copy()
+
+    def events_between(
+        self, start_s: float | None = None, end_s: float | None = None
+    ) -> pd.DataFrame:
+        """Rows of :attr:`events` with ``start_s <= time <= end_s``; default the flight's
+        span ``t[0]..t[-1]`` (seconds on the flight's clock)."""
+        lo = self.t[0] if start_s is None else float(start_s)
+        hi = self.t[-1] if end_s is None else float(end_s)
+        ev = self._events.frame
+        return ev[(ev["time"] >= lo) & (ev["time"] <= hi)].reset_index(drop=True)
+
     @property
     def y_units(self) -> list[str]:
         """Units of the outputs, one string per channel."""
@@ -216,6 +257,7 @@ class Flight:
             label=self.label,
             meta=copy.deepcopy(self.meta),
             fs=self.fs,
+            events=self._events,
         )
         kw.update(changes)
         return Flight(kw.pop("t"), kw.pop("y"), kw.pop("u"), **kw)
@@ -511,7 +553,7 @@ class Flight:
         return df
 
     def _attrs(self) -> dict[str, Any]:
-        return {
+        attrs = {
             "y_names": self.y_names,
             "u_names": self.u_names,
             "y_units": self.y_units,
@@ -520,6 +562,9 @@ class Flight:
             "fs": self.fs,
             "meta": json.loads(json.dumps(self.meta, default=_json_default)),
         }
+        if len(self._events.frame):
+            attrs["events"] = events_to_records(self._events.frame)
+        return attrs
 
     @classmethod
     def from_pandas(
@@ -545,6 +590,11 @@ class Flight:
             Name of the time column.
         label, meta : optional
             Override the label and meta stored in ``df.attrs``.
+
+        Notes
+        -----
+        ``df.attrs["events"]`` (rows as written by :meth:`to_pandas`) restores
+        :attr:`events`, so CSV and Parquet files written by this toolkit keep them.
         """
         attrs = df.attrs or {}
         y = list(y) if y is not None else attrs.get("y_names")
@@ -574,6 +624,7 @@ class Flight:
             u_names=u,
             label=label if label is not None else attrs.get("label"),
             meta=dict(meta) if meta is not None else dict(attrs.get("meta") or {}),
+            events=attrs.get("events") or None,
             **kw,
         )
 
@@ -634,6 +685,7 @@ class Windows:
             label=self.labels[i] if self.labels else None,
             meta={} if self.flight is None else copy.deepcopy(self.flight.meta),
             fs=self.fs,
+            events=None if self.flight is None else self.flight._events,
         )
 
     @classmethod
@@ -694,6 +746,18 @@ def _one_window(f: Flight) -> Windows:
         labels=f._window_truth(f.t[-1:]),
         flight=f,
     )
+
+
+class _Events:
+    """The event table, shared (not copied) by every flight cut from one log."""
+
+    __slots__ = ("frame",)
+
+    def __init__(self, frame: pd.DataFrame) -> None:
+        self.frame = frame
+
+
+_NO_EVENTS = _Events(empty_events())
 
 
 _INTERP = ("linear", "nearest", "previous")

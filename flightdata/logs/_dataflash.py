@@ -27,6 +27,7 @@ import numpy as np
 
 from .._errors import FDIWarning, FlightDataError
 from .._flight import Flight
+from ._ardupilot_events import dataflash_events
 
 __all__ = ["DATAFLASH_MAGIC", "DataFlashLog", "read_dataflash", "ARDUPILOT_Y", "ARDUPILOT_IMU_Y"]
 
@@ -454,6 +455,8 @@ def read_dataflash(
         ``dropped_unpaired``, ``pair_max_offset_s`` (largest RATE-to-RCOU time, nearest
         pairing) and ``truncated_at_byte`` (offset of a message cut by the end of the
         file; ArduPilot logs often end so when power is removed, so this is not an error).
+        ``events``: parameter changes after the start-up dump, ``MSG``, ``EV``, ``ERR``,
+        ``MODE`` and ``ARM`` records (:func:`~flightdata.logs._ardupilot_events.dataflash_events`).
 
     Raises
     ------
@@ -576,6 +579,7 @@ def read_dataflash(
         )
         meta["corrupt_bytes"] = n_bad
         meta["corrupt_at_byte"] = log.skipped[0][0]
+    vehicle = "copter" if meta.get("firmware", "ArduCopter").startswith("ArduCopter") else ""
     return Flight(
         t[keep],
         Y[keep],
@@ -586,4 +590,5 @@ def read_dataflash(
         u_units=[log.unit(m, c) for m, _, c in us],
         label=label,
         meta=meta,
+        events=dataflash_events(log, vehicle),
     )

@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 
 from .._errors import FlightDataError
+from .._events import as_events, empty_events
 from .._flight import Flight
 
-__all__ = ["ULOG_MAGIC", "read_ulog", "PX4_Y", "PX4_Y_FALLBACK"]
+__all__ = ["NAV_STATES", "ULOG_MAGIC", "read_ulog", "ulog_events", "PX4_Y", "PX4_Y_FALLBACK"]
 
 #: First 7 bytes of every ULog file (magic and the start of the version byte).
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -177,6 +178,67 @@ def _airborne_from_land_detector(topics: dict[tuple[str, int], Any]) -> list[lis
     return runs
 
 
+#: PX4 ``vehicle_status.nav_state`` numbers (``msg/VehicleStatus.msg``).
+NAV_STATES = {
+    0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: "AUTO_MISSION", 4: "AUTO_LOITER",
+    5: "AUTO_RTL", 10: "ACRO", 12: "DESCEND", 13: "TERMINATION", 14: "OFFBOARD",
+    15: "STAB", 17: "AUTO_TAKEOFF", 18: "AUTO_LAND", 19: "AUTO_FOLLOW_TARGET",
+    20: "AUTO_PRECLAND", 21: "ORBIT", 22: "AUTO_VTOL_TAKEOFF",
+}  # fmt: skip
+
+
+def _changes(d: Any, field: str) -> list[tuple[float, float, float]]:
+    """``(time_s, new, old)`` wherever a topic field changes value (not its first sample)."""
+    if d is None or field not in d.data or d.data[field].size < 2:
+        return []
+    t = d.data["timestamp"].astype(np.float64) * 1e-6
+    x = d.data[field].astype(np.float64)
+    at = np.flatnonzero(x[1:] != x[:-1]) + 1
+    return [(float(t[i]), float(x[i]), float(x[i - 1])) for i in at]
+
+
+def ulog_events(log: Any, topics: dict[tuple[str, int], Any]) -> Any:
+    """The event table of a ULog (see :mod:`flightdata._events` for the columns).
+
+    ``message`` rows for the ``logging`` messages (tagged ones too; ``name`` is the
+    severity, e.g. ``"info"``), ``param`` rows for parameters changed during the log with a
+    new value, ``arming`` / ``nav_state`` rows where ``vehicle_status`` changes
+    (``arming_state == 2`` is armed), and ``landed`` rows where
+    ``vehicle_land_detected.landed`` changes.
+    """
+    rows: list[dict[str, Any]] = []
+    msgs = list(log.logged_messages)
+    for tagged in getattr(log, "logged_messages_tagged", {}).values():
+        msgs += list(tagged)
+    for m in msgs:
+        level = m.log_level_str().lower() if hasattr(m, "log_level_str") else ""
+        rows.append({"time": m.timestamp * 1e-6, "kind": "message", "name": level,
+                     "text": str(m.message)})  # fmt: skip
+    last = {k: float(v) for k, v in log.initial_parameters.items()}
+    for ts, name, value in log.changed_parameters:
+        v = float(value)
+        if name in last and v != last[name]:
+            rows.append({"time": ts * 1e-6, "kind": "param", "name": name,
+                         "text": f"{name} {last[name]:g} -> {v:g}", "value": v,
+                         "previous": last[name]})  # fmt: skip
+        last[name] = v
+    status = topics.get(("vehicle_status", 0))
+    for ti, new, old in _changes(status, "arming_state"):
+        if (new == 2) != (old == 2):
+            name = "armed" if new == 2 else "disarmed"
+            rows.append({"time": ti, "kind": "arming", "name": name, "text": name,
+                         "value": float(new == 2), "previous": float(old == 2)})  # fmt: skip
+    for ti, new, old in _changes(status, "nav_state"):
+        name = NAV_STATES.get(int(new), f"NAV_STATE{int(new)}")
+        rows.append({"time": ti, "kind": "nav_state", "name": name, "text": name,
+                     "value": new, "previous": old})  # fmt: skip
+    for ti, new, old in _changes(topics.get(("vehicle_land_detected", 0)), "landed"):
+        name = "landed" if new else "in_air"
+        rows.append({"time": ti, "kind": "landed", "name": name, "text": name,
+                     "value": new, "previous": old})  # fmt: skip
+    return as_events(rows) if rows else empty_events()
+
+
 def read_ulog(
     path: str | Path,
     *,
@@ -214,7 +276,7 @@ def read_ulog(
         ``meta["ever_airborne"]`` is False when the log never leaves the ground: from
         ``vehicle_land_detected.landed`` when logged (``meta["airborne_intervals_s"]``),
         else from the motor threshold ``meta["airborne_threshold"]``; :meth:`Flight.airborne`
-        then raises :class:`FlightDataError`.
+        then raises :class:`FlightDataError`. ``events``: see :func:`ulog_events`.
 
     Raises
     ------
@@ -308,4 +370,5 @@ def read_ulog(
         u_units=[_unit(v) for v in u_specs],
         label=label,
         meta=meta,
+        events=ulog_events(log, topics),
     )
