@@ -11,6 +11,7 @@ from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
 from ._kalman import KalmanInnovationDetector
 from ._monitor import monitor
+from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
@@ -24,6 +25,7 @@ __all__ = [
     "CUSUMDetector",
     "KalmanInnovationDetector",
     "monitor",
+    "MotorBalanceDetector",
     "MultipleModelDetector",
     "SPRTDetector",
     "TSNNDetector",

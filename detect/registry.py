@@ -23,6 +23,7 @@ from ._base import Detector
 from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
 from ._kalman import KalmanInnovationDetector
+from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
@@ -122,6 +123,12 @@ DETECTORS: dict[str, DetectorType] = {
         "statistical",
         "multiple-model identification",
         needs_model=True,
+    ),
+    "motor_balance": DetectorType(
+        MotorBalanceDetector,
+        "statistical",
+        "Hotelling T2 on the motor-command trim pattern; rotor from the mixer",
+        needs_model=False,
     ),
     "tsnn": DetectorType(
         TSNNDetector,

@@ -1,0 +1,744 @@
+"""Motor balance: a Hotelling T² test on the motor-command trim pattern, with the rotor
+named from the airframe's mixer and the thrust deficit it implies."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
+
+from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
+from ._motor_inputs import (
+    frame_of,
+    helmert,
+    input_range,
+    mixer,
+    motor_commands,
+    weak_rotor_patterns,
+)
+from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_p_value, empirical_threshold
+from ._validation import check_alpha, check_option, check_positive
+
+__all__ = ["MotorBalanceDetector", "effective_sample_size", "motor_balance_features"]
+
+_FEATURES = ("level", "spread", "trim")
+_REFERENCES = ("aircraft", "pooled")
+_CALIBRATIONS = ("cross", "train")
+_LABELS = ("fault", "rotor")
+#: Relative eigenvalue below which a direction of the healthy covariance is dropped.
+_RANK_TOL = 1e-10
+#: Group key of flights whose metadata names no aircraft.
+_NO_AIRCRAFT = "?"
+
+
+def motor_balance_features(
+    c: np.ndarray, y: np.ndarray, features: Sequence[str] = ("trim",)
+) -> np.ndarray:
+    r"""Window features of the motor-balance test.
+
+    With :math:`c_{w,t,i}` the normalised command of motor ``i`` at sample ``t`` of window
+    ``w`` and :math:`H` the Helmert basis of the zero-sum subspace (:func:`helmert`):
+
+    * ``"trim"``: :math:`H \bar c_w`, the coordinates of each motor's window mean minus
+      the all-motor mean (n - 1 values);
+    * ``"spread"``: :math:`\ln s_{y_j}`, log standard deviation of each output (m values);
+    * ``"level"``: :math:`\frac{1}{n}\sum_i \bar c_{w,i}`, the collective command (1 value).
+
+    Parameters
+    ----------
+    c : ndarray of shape (W, L, n)
+        Normalised motor commands (:func:`detect._motor_inputs.motor_commands`).
+    y : ndarray of shape (W, L, m)
+        Outputs (body rates).
+    features : sequence of str, default=("trim",)
+        Which blocks, in this order.
+
+    Returns
+    -------
+    ndarray of shape (W, p)
+    """
+    blocks = []
+    cbar = c.mean(axis=1)
+    for name in features:
+        if name == "trim":
+            blocks.append(cbar @ helmert(c.shape[2]).T)
+        elif name == "spread":
+            # log of the standard deviation; the floor keeps a frozen gyro finite
+            blocks.append(np.log(np.asarray(y, dtype=np.float64).std(axis=1) + 1e-12))
+        elif name == "level":
+            blocks.append(cbar.mean(axis=1, keepdims=True))
+    return np.concatenate(blocks, axis=1)
+
+
+def effective_sample_size(Z: np.ndarray, overlap: int) -> float:
+    r"""Effective number of independent windows in one flight's run of window features.
+
+    Overlapping windows share samples, and trims drift within a flight, so consecutive
+    window features are correlated. With :math:`\bar\rho_k` the lag-``k`` autocorrelation
+    of the centred features (averaged over features),
+
+    .. math::
+
+        N_{\mathrm{eff}} = \frac{W}{1 + 2 \sum_{k=1}^{K + B} w_k \bar\rho_k}, \qquad
+        w_k = \begin{cases} 1 & k \le K \\ 1 - \frac{k - K}{B + 1} & k > K \end{cases}
+
+    with ``K = overlap`` (the windows that share samples with a given one,
+    ``ceil(window_s / step_s) - 1``) and the Newey & West (1987) bandwidth
+    :math:`B = \lfloor 4 (W/100)^{2/9} \rfloor` for the drift beyond them.
+
+    Parameters
+    ----------
+    Z : ndarray of shape (W, p)
+        Features of consecutive windows of one flight, centred on the healthy mean.
+    overlap : int
+        Number of following windows that overlap a window.
+
+    Returns
+    -------
+    float
+        In ``[1, W]``.
+
+    Notes
+    -----
+    Choice: the overlapping lags get weight 1 (a truncated kernel), because their
+    correlation is structural (shared samples: for white samples it is ``1 - k / (K+1)``,
+    which a Bartlett kernel over ``K`` lags would under-count by a third); the lags beyond
+    get the Bartlett taper.
+    """
+    W = Z.shape[0]
+    if W < 3:
+        return float(W)
+    K = int(overlap)
+    B = int(4 * (W / 100.0) ** (2.0 / 9.0))
+    lags = np.arange(1, min(W - 1, K + B) + 1)
+    sd = Z.std(axis=0)
+    ok = sd > 0
+    if not ok.any() or lags.size == 0:
+        return float(W)
+    X = Z[:, ok] / sd[ok]
+    # rho_k = mean over features of (1/W) sum_t x_t x_{t+k} (x centred on the healthy mean)
+    rho = np.array([np.mean(np.sum(X[:-k] * X[k:], axis=0) / W) for k in lags])
+    w = np.where(lags <= K, 1.0, 1.0 - (lags - K) / (B + 1.0))
+    tau = 1.0 + 2.0 * np.sum(w * rho)
+    return float(np.clip(W / max(tau, 1e-12), 1.0, W))
+
+
+def _trailing_run(c: np.ndarray, tol: float) -> np.ndarray:
+    """Samples at the end of each window over which each motor's command stayed constant."""
+    eq = np.abs(np.diff(c, axis=1)) <= tol
+    return np.cumprod(eq[:, ::-1, :], axis=1).sum(axis=1) + 1
+
+
+class _Whitener:
+    """Inverse square root of a covariance on its numerical range (no rank-deficient solve)."""
+
+    def __init__(self, S: np.ndarray) -> None:
+        S = 0.5 * (S + S.T)
+        lam, V = np.linalg.eigh(S)
+        keep = lam > _RANK_TOL * max(float(lam.max()), 1e-300)
+        self.rank = int(keep.sum())
+        self.W = (V[:, keep] / np.sqrt(lam[keep])).T
+
+    def quad(self, D: np.ndarray) -> np.ndarray:
+        Z = D @ self.W.T
+        return np.einsum("wp,wp->w", Z, Z)
+
+
+class MotorBalanceDetector(Detector):
+    r"""Hotelling T² test of the motor-command trim pattern, rotor identification from the
+    mixer, and the implied thrust deficit.
+
+    A controller that holds attitude with a weak rotor commands that rotor harder: the
+    per-window trim pattern (each motor's mean command minus the all-motor mean) moves
+    away from its healthy value along a direction fixed by the airframe's mixer. With
+    :math:`x_w` the window features (:func:`motor_balance_features`), :math:`\mu` the
+    healthy mean (of the window's aircraft with ``reference="aircraft"``) and :math:`S` the
+    pooled healthy covariance,
+
+    .. math::
+
+        T^2_w = (x_w - \mu)^\top S^{-1} (x_w - \mu), \qquad
+        \frac{T^2_w}{1 + 1/N} \sim \frac{\nu p}{\nu - p + 1} F(p, \nu - p + 1)
+        \quad \text{under } H_0
+
+    (Hotelling 1931; :math:`p` the rank of :math:`S`, :math:`N` the effective number of
+    healthy windows, :math:`\nu = N - G` for ``G`` reference groups). A window is faulty
+    when :math:`T^2_w` exceeds the threshold. The faulty rotor is then the one whose
+    weak-rotor pattern :math:`g_k = C P e_k` (:func:`detect._motor_inputs.weak_rotor_patterns`:
+    the command rise that restores rotor ``k``'s lost thrust, projected on the mixer's
+    columns and centred) the trim deviation :math:`d` (in motor space, all motors on one
+    command scale) follows most, with a positive sign (the weak rotor's command rises):
+
+    .. math::
+
+        z_k = \frac{g_k^\top d}{\lVert g_k \rVert}, \qquad
+        \hat k = \arg\max_k z_k, \qquad
+        \hat\delta = \frac{g_{\hat k}^\top d}{g_{\hat k}^\top g_{\hat k}}
+
+    unless a motor is stuck (below). The thrust deficit follows from thrust
+    :math:`\propto c^\gamma` and the other motors' command :math:`c_h = \bar c - \hat\delta/n`
+    (:math:`\bar c` the window's mean command): :math:`(1 - \eta)(c_h + \hat\delta)^\gamma =
+    c_h^\gamma`, exact for a quad (only the weak motor moves), first-order for a hexa.
+
+    Parameters
+    ----------
+    alpha : float, default=0.05
+        Target false-alarm probability per window, in (0, 1).
+    features : sequence of {"trim", "spread", "level"}, default=("trim",)
+        Feature blocks (:func:`motor_balance_features`). ``"trim"`` is required.
+    threshold : {"empirical", "theoretical"}, default="theoretical"
+        ``"theoretical"``: the F quantile above. ``"empirical"``: the ``1 - alpha``
+        order statistic of the healthy calibration statistics (see ``calibration``).
+    window_s : float, default=1.0
+        Window length in seconds (calibration and decisions).
+    step_s : float, optional
+        Step between calibration windows in seconds; default ``window_s``.
+    frame : str, default="auto"
+        Mixer geometry (:data:`detect._motor_inputs.FRAMES`); ``"auto"`` reads it from the
+        first healthy flight's metadata (ArduPilot ``FRAME_CLASS``/``FRAME_TYPE``, the
+        Crazyflie commands, the simulator's ``meta["frame"]``), and takes a quad-X for
+        four unnamed motors (any quad layout gives the same identification, P = I).
+    reference : {"pooled", "aircraft"}, default="pooled"
+        ``"aircraft"`` centres each window on the healthy mean of its aircraft
+        (``meta["aircraft"]``; see :meth:`add_reference`) instead of the pooled mean.
+    calibration : {"cross", "train"}, default="cross"
+        Healthy statistics for the empirical threshold and ``healthy_false_alarm_``:
+        ``"cross"`` scores each healthy flight against a mean and covariance estimated
+        without it (when there are at least two); ``"train"`` scores them in-sample.
+    stuck_s : float, default=0.3
+        A motor whose command stayed exactly constant for the last ``stuck_s`` seconds of
+        a window, at more than ``stuck_z`` healthy standard deviations from its trim,
+        while the others moved, is a stuck actuator; it is named before the GLR.
+    stuck_z : float, default=5.0
+        See ``stuck_s``.
+    thrust_exponent : float, default=2.0
+        :math:`\gamma` in the thrust deficit (rotor thrust grows with the square of speed).
+    label : {"fault", "rotor"}, default="fault"
+        Label of a faulty window: the generic ``"fault"`` or ``"rotor<k>"``; the rotor is
+        in ``extras["rotor"]`` either way.
+
+    Attributes
+    ----------
+    classes_ : list of str
+        ``["healthy", "fault"]`` or ``["healthy", "rotor1", ...]``.
+    frame_ : str
+        The mixer geometry used.
+    mixer_ : ndarray of shape (n, 4)
+    patterns_ : ndarray of shape (n, n)
+        Weak-rotor trim patterns, one column per rotor.
+    mean_ : ndarray of shape (p,)
+        Pooled healthy mean of the features.
+    references_ : dict of str to ndarray
+        Healthy mean per aircraft (``reference="aircraft"``).
+    covariance_ : ndarray of shape (p, p)
+        Pooled healthy covariance about the reference means.
+    n_windows_, n_eff_ : int, float
+        Healthy windows, and their effective number (:func:`effective_sample_size`).
+    df_ : (int, float)
+        The F distribution's degrees of freedom ``(p, nu - p + 1)``.
+    threshold_ : float
+        Threshold on T².
+    calibration_statistics_ : ndarray
+        Sorted healthy calibration statistics.
+    healthy_false_alarm_ : float
+        Share of them above ``threshold_``.
+    scale_ : (float, float) or None
+        Actuator range of the training flights (decisions use their own when known).
+    window_length_ : int
+        Samples per window.
+    sample_sd_ : ndarray of shape (n,)
+        Healthy per-sample standard deviation of each motor's centred command.
+
+    See Also
+    --------
+    ChiSquareDetector : chi-square test of healthy-model residuals.
+    WindowFeaturesDetector : the same physical features into a learned classifier.
+
+    Notes
+    -----
+    Choice: overlapping windows. The mean and covariance use every healthy window; the
+    degrees of freedom use the effective number of independent windows
+    (:func:`effective_sample_size`, Bartlett kernel over at least the overlapping lags).
+    Trims drift within a flight and differ between flights (battery, session), which this
+    counts as correlation; with few healthy flights the empirical threshold under
+    ``calibration="cross"`` is the honest one.
+
+    Choice: rank. The trim pattern sums to zero, so it is expressed in n - 1 Helmert
+    coordinates; the covariance is inverted on its numerical range (eigenvalues above
+    1e-10 of the largest), so a constant motor in the healthy data never makes a
+    rank-deficient solve, and ``p`` is that rank.
+
+    Choice: the rotor is named by ordinary (not covariance-weighted) projection. The healthy
+    covariance describes turbulence and session drift, not the fault; weighting by its
+    inverse lets nearly singular healthy directions decide the name (measured on the
+    simulated hexa: every rotor misnamed), while all motors share one command scale.
+
+    Choice: stuck actuators. A failed ESC or an output taken over by another function
+    holds a constant command that the mixer no longer moves (ArduPilot SITL logs, data
+    README 2c), in either direction, so the GLR's "rises most" rule does not apply; the
+    stuck motor with the longest constant run is named (``extras["mode"] = "stuck"``).
+
+    Choice: the log rate. ArduPilot logs RCOU and RATE at 10 Hz and CrazyPAD at 100 Hz;
+    the rotor's 1P line (about 100 Hz on a 10-inch quad, several hundred Hz on a
+    Crazyflie) is far above Nyquist, so no rotor-frequency band is observable and
+    ``"spread"`` is the broadband (aliased) rate variability. The trim pattern is a
+    window mean, which the rate does not limit.
+
+    Related work: ArduPilot's motor-loss check (``AP_MotorsMatrix::check_for_failed_motor``)
+    low-pass filters each motor's thrust command (0.5 s) and flags the highest one when
+    it exceeds 1.5 times the mean on frames of six or more motors; PX4's imbalanced-
+    propeller check (``FailureDetector``, ``FD_IMB_PROP_THR``) compares a low-pass filtered
+    IMU vibration metric with a fixed threshold. Neither states a false-alarm rate.
+
+    References
+    ----------
+    H. Hotelling, "The generalization of Student's ratio", *Ann. Math. Statist.* 2(3),
+    360-378, 1931. R. L. Mason, N. D. Tracy, J. C. Young, "Decomposition of T² for
+    multivariate control chart interpretation", *J. Quality Technology* 27(2), 99-108,
+    1995 (T² for process monitoring with estimated parameters). W. K. Newey, K. D. West,
+    "A simple, positive semi-definite, heteroskedasticity and autocorrelation consistent
+    covariance matrix", *Econometrica* 55(3), 703-708, 1987.
+
+    Examples
+    --------
+    >>> det = MotorBalanceDetector(alpha=0.01, window_s=1.0).fit(healthy_flights)  # doctest: +SKIP
+    >>> d = det.decide(window)  # doctest: +SKIP
+    >>> d.label, d.extras["rotor"], d.extras["thrust_deficit_pct"]  # doctest: +SKIP
+    ('fault', 3, 11.8)
+    """
+
+    def __init__(
+        self,
+        alpha: float = 0.05,
+        *,
+        features: Sequence[str] = ("trim",),
+        threshold: str = "theoretical",
+        window_s: float = 1.0,
+        step_s: float | None = None,
+        frame: str = "auto",
+        reference: str = "pooled",
+        calibration: str = "cross",
+        stuck_s: float = 0.3,
+        stuck_z: float = 5.0,
+        thrust_exponent: float = 2.0,
+        label: str = "fault",
+    ) -> None:
+        self.alpha = alpha
+        self.features = features
+        self.threshold = threshold
+        self.window_s = window_s
+        self.step_s = step_s
+        self.frame = frame
+        self.reference = reference
+        self.calibration = calibration
+        self.stuck_s = stuck_s
+        self.stuck_z = stuck_z
+        self.thrust_exponent = thrust_exponent
+        self.label = label
+
+    # ------------------------------------------------------------------ set-up
+    def _check_params(self) -> tuple[str, ...]:
+        owner = type(self).__name__
+        check_alpha(self.alpha, owner=owner)
+        check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
+        check_option(self.reference, "reference", _REFERENCES, owner=owner)
+        check_option(self.calibration, "calibration", _CALIBRATIONS, owner=owner)
+        check_option(self.label, "label", _LABELS, owner=owner)
+        check_positive(self.window_s, "window_s", owner=owner)
+        if self.step_s is not None:
+            check_positive(self.step_s, "step_s", owner=owner)
+        check_positive(self.stuck_s, "stuck_s", owner=owner)
+        check_positive(self.stuck_z, "stuck_z", owner=owner)
+        check_positive(self.thrust_exponent, "thrust_exponent", owner=owner)
+        feats = (self.features,) if isinstance(self.features, str) else tuple(self.features)
+        bad = [f for f in feats if f not in _FEATURES]
+        if bad or "trim" not in feats or len(set(feats)) != len(feats):
+            raise DetectionError(
+                f"parameter 'features' of {owner} must be distinct names among "
+                f"{sorted(_FEATURES)} including 'trim', got {list(feats)!r}"
+            )
+        return tuple(f for f in _ORDER if f in feats)
+
+    def _resolve_frame(self, f: Flight, n: int) -> str:
+        owner = type(self).__name__
+        frame = frame_of(f.meta, f.u_names) if self.frame == "auto" else str(self.frame)
+        if frame is None:
+            if n != 4:
+                raise DetectionError(
+                    f"{owner}: flight {f.name!r} has {n} motors and its metadata names no "
+                    "frame; pass frame='hexa-x' (or another of detect._motor_inputs.FRAMES)"
+                )
+            frame = "quad-x"
+        M = mixer(frame)
+        if M.shape[0] != n:
+            raise DetectionError(
+                f"{owner}: frame {frame!r} has {M.shape[0]} motors but flight {f.name!r} has "
+                f"{n} motor inputs {f.u_names}; pass the right frame or select the motor "
+                "channels"
+            )
+        return frame
+
+    def _group(self, meta: dict[str, Any] | None) -> str:
+        if self.reference == "pooled" or meta is None:
+            return _NO_AIRCRAFT
+        return str(meta.get("aircraft") or _NO_AIRCRAFT)
+
+    def _commands(self, windows: Windows, scale: Any) -> np.ndarray:
+        return motor_commands(windows.u, windows.u_names, scale)
+
+    def _flight_features(self, f: Flight) -> tuple[np.ndarray, np.ndarray]:
+        w = f.window_array(self.window_s, self.step_s)
+        keep = np.array([lab in (None, HEALTHY) for lab in w.labels], dtype=bool)
+        if not len(w) or not keep.any():
+            return np.zeros((0, 0)), np.zeros((0, 0, 0))
+        c = self._commands(w, input_range(f.meta, f.u_names))[keep]
+        return motor_balance_features(c, w.y[keep], self.features_), c
+
+    # ------------------------------------------------------------------ fit
+    @atomic_fit
+    def fit(
+        self,
+        healthy_flights: Sequence[Flight],
+        faulty_flights: Sequence[Flight] | None = None,
+    ) -> MotorBalanceDetector:
+        """Estimate the healthy trim distribution and set the threshold; returns ``self``.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight
+            Healthy flights (a flight with ``meta["fault_onset_s"]`` gives its windows
+            before the onset).
+        faulty_flights : sequence of Flight, optional
+            Unused (the test needs no fault data); accepted for the common interface.
+
+        Raises
+        ------
+        DetectionError
+            If a parameter is invalid, the flights differ in channels, no flight holds a
+            window, or there are too few effective windows for the feature count.
+        """
+        owner = type(self).__name__
+        self.features_ = self._check_params()
+        flights = check_flights(healthy_flights, "healthy_flights")
+        ref = flights[0]
+        for f in flights[1:]:
+            if f.u_names != ref.u_names or f.y_names != ref.y_names:
+                raise DetectionError(
+                    f"{owner}: flight {f.name!r} has channels y={f.y_names}, u={f.u_names} "
+                    f"but {ref.name!r} has y={ref.y_names}, u={ref.u_names}; select one set"
+                )
+        probe = motor_commands(ref.u[None, :1], ref.u_names, None)
+        n = probe.shape[2]
+        if n < 3:
+            raise DetectionError(
+                f"{owner} needs the commands of at least 3 motors, flight {ref.name!r} has "
+                f"inputs {ref.u_names}"
+            )
+        self.frame_ = self._resolve_frame(ref, n)
+        self.mixer_ = mixer(self.frame_)
+        self.patterns_ = weak_rotor_patterns(self.mixer_)
+        self.scale_ = input_range(ref.meta, ref.u_names)
+        self.classes_ = [HEALTHY, FAULT] if self.label == "fault" else [HEALTHY] + _rotor_labels(n)
+        Xs, groups, names, dev = [], [], [], []
+        for f in flights:
+            X, c = self._flight_features(f)
+            if X.size:
+                Xs.append(X)
+                groups.append(self._group(f.meta))
+                names.append(f.name)
+                dev.append((c - c.mean(axis=2, keepdims=True)).reshape(-1, n))
+        if not Xs:
+            raise DetectionError(
+                f"{owner}: none of the {len(flights)} healthy flight(s) holds a full window of "
+                f"{self.window_s} s; pass longer flights or a shorter window_s"
+            )
+        step = self.window_s if self.step_s is None else self.step_s
+        overlap = max(0, math.ceil(self.window_s / step - 1e-9) - 1)
+        fit = _fit_reference(Xs, groups, overlap)
+        self.mean_, self.references_, self.covariance_ = fit["mean"], fit["refs"], fit["S"]
+        self._white = _Whitener(self.covariance_)
+        self.n_windows_ = int(sum(len(X) for X in Xs))
+        self.n_eff_ = float(fit["n_eff"])
+        self._n_eff_group = fit["n_eff_group"]
+        p = self._white.rank
+        nu = self.n_eff_ - len(self.references_)
+        if p < 1 or nu - p + 1 <= 1:
+            raise DetectionError(
+                f"{owner}: {self.n_windows_} healthy windows count as {self.n_eff_:.1f} "
+                f"independent ones, too few for {p} features and "
+                f"{len(self.references_)} reference group(s); pass more or longer healthy "
+                "flights, or fewer features"
+            )
+        self.df_ = (p, float(nu - p + 1))
+        self._nu = float(nu)
+        allc = np.vstack(dev)
+        self.sample_sd_ = allc.std(axis=0)
+        self.window_length_ = int(round(self.window_s * ref.fs))
+        self.fs_ = float(ref.fs)
+        self.u_names_, self.y_names_ = list(ref.u_names), list(ref.y_names)
+        # calibration statistics
+        if self.calibration == "cross" and len(Xs) >= 2:
+            q = np.concatenate([_held_out_t2(Xs, groups, i, overlap) for i in range(len(Xs))])
+        else:
+            q = np.concatenate([self._t2(X, g) for X, g in zip(Xs, groups)])
+        self.calibration_statistics_ = np.sort(q)
+        self.threshold_kind_ = self.threshold
+        if self.threshold == "empirical":
+            self.threshold_ = empirical_threshold(q, float(self.alpha), owner=owner)
+        else:
+            self.threshold_ = self._f_threshold(_NO_AIRCRAFT)
+        self.healthy_false_alarm_ = float(np.mean(q > self.threshold_))
+        return self
+
+    def add_reference(
+        self, healthy_flights: Sequence[Flight], *, aircraft: str | None = None
+    ) -> MotorBalanceDetector:
+        """Reference one aircraft to its own healthy flights (its mean; the covariance stays).
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight
+            Healthy flights of one aircraft.
+        aircraft : str, optional
+            Its name; default the flights' ``meta["aircraft"]``.
+
+        Returns
+        -------
+        self
+
+        Raises
+        ------
+        DetectionError
+            With ``reference="pooled"``, or when the flights name several aircraft or
+            hold no window.
+        """
+        check_is_fitted(self)
+        owner = type(self).__name__
+        if self.reference != "aircraft":
+            raise DetectionError(
+                f"{owner}.add_reference needs reference='aircraft'; this detector uses "
+                f"reference={self.reference!r}"
+            )
+        flights = check_flights(healthy_flights, "healthy_flights")
+        keys = {aircraft or self._group(f.meta) for f in flights}
+        if len(keys) != 1:
+            raise DetectionError(
+                f"{owner}.add_reference got flights of several aircraft {sorted(keys)}; "
+                "pass one aircraft's flights (or aircraft='name')"
+            )
+        Xs = [X for X in (self._flight_features(f)[0] for f in flights) if X.size]
+        if not Xs:
+            raise DetectionError(f"{owner}.add_reference: no flight holds a full window")
+        key = keys.pop()
+        self.references_[key] = np.vstack(Xs).mean(axis=0)
+        self._n_eff_group[key] = float(sum(len(X) for X in Xs))
+        return self
+
+    # ------------------------------------------------------------------ statistics
+    def _f_threshold(self, group: str) -> float:
+        p, d2 = self.df_
+        n_g = self._n_eff_group.get(group, self.n_eff_)
+        # T2 / (1 + 1/N) ~ nu p / (nu - p + 1) F(p, nu - p + 1)
+        scale = (1.0 + 1.0 / n_g) * self._nu * p / d2
+        return float(scale * stats.f.isf(float(self.alpha), p, d2))
+
+    def _f_pvalue(self, q: np.ndarray, group: str) -> np.ndarray:
+        p, d2 = self.df_
+        n_g = self._n_eff_group.get(group, self.n_eff_)
+        scale = (1.0 + 1.0 / n_g) * self._nu * p / d2
+        return stats.f.sf(q / scale, p, d2)
+
+    def _mu(self, group: str) -> tuple[np.ndarray, str]:
+        if group in self.references_:
+            return self.references_[group], group
+        return self.mean_, "pooled"
+
+    def _t2(self, X: np.ndarray, group: str) -> np.ndarray:
+        return self._white.quad(X - self._mu(group)[0])
+
+    def _check(self, windows: Windows) -> None:
+        owner = type(self).__name__
+        if windows.u_names != self.u_names_ or windows.y.shape[2] != len(self.y_names_):
+            raise DetectionError(
+                f"{owner}: windows have u={windows.u_names} but the detector was fitted on "
+                f"u={self.u_names_}; select the training channels first"
+            )
+        if windows.length != self.window_length_:
+            raise DetectionError(
+                f"{owner} was calibrated on windows of {self.window_length_} samples, got "
+                f"{windows.length}; cut windows of window_s = {self.window_s} s or refit"
+            )
+
+    def _prepare(self, windows: Windows) -> tuple[np.ndarray, np.ndarray, str, Any]:
+        self._check(windows)
+        meta = None if windows.flight is None else windows.flight.meta
+        scale = self.scale_ if meta is None else input_range(meta, windows.u_names)
+        c = self._commands(windows, scale)
+        X = motor_balance_features(c, windows.y, self.features_)
+        return X, c, self._group(meta), scale
+
+    def statistic(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
+        """Hotelling T² of each window, without deciding.
+
+        Parameters
+        ----------
+        windows : Windows or sequence of Flight
+            Windows with the training channels and length.
+
+        Returns
+        -------
+        ndarray of shape (W,)
+        """
+        check_is_fitted(self)
+        X, _, group, _ = self._prepare(as_windows(windows))
+        return self._t2(X, group)
+
+    def identify(self, windows: Windows | Sequence[Flight]) -> dict[str, np.ndarray]:
+        """Rotor, its GLR scores, stuck motors and the thrust deficit, for every window.
+
+        Parameters
+        ----------
+        windows : Windows or sequence of Flight
+            Windows with the training channels and length.
+
+        Returns
+        -------
+        dict of str to ndarray
+            ``rotor`` (1-based, shape (W,)), ``scores`` (W, n), ``mode`` (``"weak"`` or
+            ``"stuck"``), ``stuck`` (W, n) booleans, ``delta`` (the trim coefficient, in
+            command units), ``thrust_deficit_pct`` and ``trim_offset_pct`` (NaN when the
+            actuator range is unknown).
+        """
+        check_is_fitted(self)
+        X, c, group, scale = self._prepare(as_windows(windows))
+        return self._identify(X, c, group, scale)
+
+    def _identify(
+        self, X: np.ndarray, c: np.ndarray, group: str, scale: Any
+    ) -> dict[str, np.ndarray]:
+        n = c.shape[2]
+        mu = self._mu(group)[0]
+        # centred trim deviation in motor space: d = H' (x_trim - mu_trim)
+        d = (X - mu)[:, : n - 1] @ helmert(n)
+        G = self.patterns_  # column k: g_k = C P e_k
+        num = d @ G  # g_k' d
+        den = np.einsum("ik,ik->k", G, G)  # g_k' g_k
+        scores = num / np.sqrt(np.maximum(den, 1e-300))
+        rotor = np.argmax(scores, axis=1)
+        delta = num[np.arange(len(X)), rotor] / np.maximum(den[rotor], 1e-300)
+        # stuck: a constant trailing run of stuck_s seconds, far from the healthy trim
+        need = max(2, int(round(self.stuck_s * self.fs_)))
+        run = _trailing_run(c, 1e-9)
+        last = c[:, -1, :]
+        trim_mu = helmert(n).T @ mu[: n - 1]
+        dev = (last - last.mean(axis=1, keepdims=True)) - trim_mu
+        far = np.abs(dev) > self.stuck_z * np.maximum(self.sample_sd_, 1e-12)
+        stuck = (run >= need) & far
+        moving = (run < need).any(axis=1)
+        mode = np.full(len(X), "weak", dtype=object)
+        for i in np.flatnonzero(stuck.any(axis=1) & moving):
+            cand = np.flatnonzero(stuck[i])
+            best = cand[np.lexsort((-np.abs(dev[i, cand]), -run[i, cand]))[0]]
+            rotor[i], mode[i] = best, "stuck"
+            delta[i] = dev[i, best]
+        # the other motors' command before the fault: c_h = cbar - delta / n (1' P e_k = 1)
+        level = c.mean(axis=(1, 2)) - delta / n
+        if scale is None:
+            deficit = offset = np.full(len(X), np.nan)
+        else:
+            with np.errstate(divide="ignore", invalid="ignore"):
+                # (1 - eta) (c_h + delta)^gamma = c_h^gamma
+                ratio = np.clip(level / (level + delta), 0.0, None)
+                deficit = 100.0 * (1.0 - ratio**self.thrust_exponent)
+                offset = 100.0 * delta / level
+        return {
+            "rotor": rotor + 1,
+            "scores": scores,
+            "mode": mode,
+            "stuck": stuck,
+            "delta": delta,
+            "thrust_deficit_pct": deficit,
+            "trim_offset_pct": offset,
+        }
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        X, c, group, scale = self._prepare(windows)
+        q = self._t2(X, group)
+        if self.threshold_kind_ == "empirical":
+            thr = self.threshold_
+            p = empirical_p_value(q, self.calibration_statistics_)
+        else:
+            thr = self._f_threshold(group)
+            p = self._f_pvalue(q, group)
+        ident = self._identify(X, c, group, scale)
+        ref = self._mu(group)[1]
+        out = []
+        for i, (s, pv) in enumerate(zip(q.tolist(), p.tolist())):
+            k = int(ident["rotor"][i])
+            fault = s > thr
+            label = HEALTHY if not fault else (FAULT if self.label == "fault" else f"rotor{k}")
+            out.append(
+                Decision(
+                    label,
+                    float(s),
+                    float(thr),
+                    float(pv),
+                    extras={
+                        "rotor": k,
+                        "mode": str(ident["mode"][i]),
+                        "rotor_scores": ident["scores"][i].tolist(),
+                        "stuck": [int(j) + 1 for j in np.flatnonzero(ident["stuck"][i])],
+                        "thrust_deficit_pct": float(ident["thrust_deficit_pct"][i]),
+                        "trim_offset_pct": float(ident["trim_offset_pct"][i]),
+                        "reference": ref,
+                        "df": self.df_,
+                    },
+                )
+            )
+        return out
+
+
+_ORDER = ("trim", "spread", "level")
+
+
+def _rotor_labels(n: int) -> list[str]:
+    return [f"rotor{k}" for k in range(1, n + 1)]
+
+
+def _fit_reference(Xs: list[np.ndarray], groups: list[str], overlap: int) -> dict[str, Any]:
+    """Group means, pooled covariance about them and effective sample sizes."""
+    refs: dict[str, np.ndarray] = {}
+    for g in sorted(set(groups)):
+        refs[g] = np.vstack([X for X, gg in zip(Xs, groups) if gg == g]).mean(axis=0)
+    Z = [X - refs[g] for X, g in zip(Xs, groups)]
+    allz = np.vstack(Z)
+    N, G = allz.shape[0], len(refs)
+    S = allz.T @ allz / max(N - G, 1)
+    n_eff_f = [effective_sample_size(z, overlap) for z in Z]
+    n_eff_group: dict[str, float] = {}
+    for g, ne in zip(groups, n_eff_f):
+        n_eff_group[g] = n_eff_group.get(g, 0.0) + ne
+    return {
+        "mean": np.vstack(Xs).mean(axis=0),
+        "refs": refs,
+        "S": S,
+        "n_eff": float(sum(n_eff_f)),
+        "n_eff_group": n_eff_group,
+    }
+
+
+def _held_out_t2(Xs: list[np.ndarray], groups: list[str], i: int, overlap: int) -> np.ndarray:
+    """T² of flight ``i``'s windows against a reference fitted without it."""
+    rest = [X for j, X in enumerate(Xs) if j != i]
+    rest_g = [g for j, g in enumerate(groups) if j != i]
+    fit = _fit_reference(rest, rest_g, overlap)
+    if groups[i] in fit["refs"]:
+        mu = fit["refs"][groups[i]]
+    else:  # the flight is its aircraft's only reference: its own mean, as at decision time
+        mu = Xs[i].mean(axis=0)
+    return _Whitener(fit["S"]).quad(Xs[i] - mu)
