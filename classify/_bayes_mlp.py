@@ -19,20 +19,16 @@ import scipy.linalg
 import scipy.sparse
 from sklearn.base import BaseEstimator, ClassifierMixin
 from sklearn.exceptions import DataConversionWarning
-from sklearn.exceptions import NotFittedError as _SkNotFittedError
 from sklearn.utils.multiclass import type_of_target
 
-from flightdata import ClassificationError, NotFittedError
+from flightdata import ClassificationError
+from flightdata._validation import check_is_fitted
 
-from ._validation import check_int, check_option, check_positive_float
+from ._validation import check_int, check_option, check_positive
 
 __all__ = ["TSNN", "TrainBRResult", "trainbr"]
 
 _SPACES = ("auto", "sample", "weight")
-
-
-class _NotFitted(NotFittedError, _SkNotFittedError):
-    """The project's NotFittedError that scikit-learn's checks also recognise."""
 
 
 class LeastSquaresProblem(Protocol):
@@ -604,8 +600,8 @@ class TSNN(ClassifierMixin, BaseEstimator):
         check_int(self.hidden, "hidden", owner=owner, minimum=1)
         check_int(self.max_iter, "max_iter", owner=owner, minimum=1)
         check_int(self.n_restarts, "n_restarts", owner=owner, minimum=1)
-        check_positive_float(self.mu, "mu", owner=owner)
-        check_positive_float(self.tol, "tol", owner=owner)
+        check_positive(self.mu, "mu", owner=owner)
+        check_positive(self.tol, "tol", owner=owner)
         check_option(self.space, "space", _SPACES, owner=owner)
         if self.class_weight is not None and not isinstance(self.class_weight, dict):
             check_option(self.class_weight, "class_weight", ("balanced",), owner=owner)
@@ -737,10 +733,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ predict
     def _outputs(self, X: Any) -> np.ndarray:
-        if not hasattr(self, "coefs_"):
-            raise _NotFitted(
-                "this TSNN is not fitted yet; call fit(X, y) before predict/predict_proba"
-            )
+        check_is_fitted(self, "coefs_")
         X = _check_X(X, "X", "TSNN")
         if X.shape[1] != self.n_features_in_:
             raise ClassificationError(
@@ -802,8 +795,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
         dict
             ``{"meta": {...}, "arrays": {name: ndarray}}``.
         """
-        if not hasattr(self, "coefs_"):
-            raise _NotFitted("this TSNN is not fitted yet; call fit(X, y) before saving")
+        check_is_fitted(self, "coefs_")
         meta = dict(
             params=self.get_params(),
             classes=[c.item() if isinstance(c, np.generic) else c for c in self.classes_],

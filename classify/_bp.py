@@ -13,7 +13,6 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.exceptions import NotFittedError as SklearnNotFittedError
 from sklearn.utils import check_array, column_or_1d
 from sklearn.utils.multiclass import check_classification_targets
 
@@ -21,11 +20,11 @@ from flightdata import (
     ClassificationError,
     ConvergenceWarning,
     ModelFileError,
-    NotFittedError,
 )
 from flightdata._atomic import atomic_write
+from flightdata._validation import check_is_fitted
 
-from ._validation import check_int, check_option, check_positive_float
+from ._validation import check_int, check_option, check_positive
 
 __all__ = ["BPNet"]
 
@@ -43,19 +42,8 @@ def _softmax(z: np.ndarray) -> np.ndarray:
     return e / e.sum(axis=1, keepdims=True)
 
 
-class _NotFittedError(NotFittedError, SklearnNotFittedError):
-    """The project's NotFittedError that scikit-learn's checks also recognise."""
-
-
 class _ClassificationTypeError(ClassificationError, TypeError):
     """A ClassificationError for inputs of the wrong type (also a TypeError)."""
-
-
-def _check_is_fitted(est: Any, attr: str = "classes_") -> None:
-    if not hasattr(est, attr):
-        raise _NotFittedError(
-            f"this {type(est).__name__} is not fitted yet; call fit(X, y) before using it"
-        )
 
 
 def _check_X(X: Any, owner: str, *, n_features: int | None = None, allow_nd: bool = False):
@@ -249,7 +237,7 @@ class BPNet(ClassifierMixin, BaseEstimator):
         owner = type(self).__name__
         check_int(self.hidden, "hidden", owner=owner, minimum=1)
         check_option(self.activation, "activation", _ACTIVATIONS, owner=owner)
-        check_positive_float(self.lr, "lr", owner=owner)
+        check_positive(self.lr, "lr", owner=owner)
         if not (0.0 <= float(self.momentum) < 1.0):
             raise ClassificationError(
                 f"parameter 'momentum' of {owner} must lie in [0, 1), got {self.momentum!r}"
@@ -370,7 +358,7 @@ class BPNet(ClassifierMixin, BaseEstimator):
         ndarray of shape (n_samples, n_classes)
             Rows sum to 1.
         """
-        _check_is_fitted(self)
+        check_is_fitted(self, "classes_")
         X = _check_X(X, "BPNet", n_features=self.n_features_in_)
         return self._forward(self._scale(X))[1]
 
@@ -404,7 +392,7 @@ class BPNet(ClassifierMixin, BaseEstimator):
         Path
             The file written.
         """
-        _check_is_fitted(self)
+        check_is_fitted(self, "classes_")
         path = Path(path)
         doc = {
             "model": "BPNet",

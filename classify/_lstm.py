@@ -21,16 +21,16 @@ from sklearn.base import BaseEstimator, ClassifierMixin
 
 from flightdata import ClassificationError, ModelFileError
 from flightdata._atomic import atomic_write
+from flightdata._validation import check_is_fitted
 
 from ._bp import (
-    _check_is_fitted,
     _check_X,
     _check_y,
     _labels_to_json,
     _read_model_json,
     _sha256,
 )
-from ._validation import check_int, check_positive_float
+from ._validation import check_int, check_positive
 
 __all__ = ["WaveletLSTM", "make_sequences"]
 
@@ -344,7 +344,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             ("seed", 0),
         ):
             check_int(getattr(self, name), name, owner=owner, minimum=minimum)
-        check_positive_float(self.lr, "lr", owner=owner)
+        check_positive(self.lr, "lr", owner=owner)
         for name, hi in (("dropout", 1.0), ("validation_fraction", 0.9)):
             v = getattr(self, name)
             if not isinstance(v, int | float) or not (0.0 <= float(v) < hi):
@@ -529,7 +529,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         ndarray of shape (N, n_classes)
             Rows sum to 1.
         """
-        _check_is_fitted(self, "net_")
+        check_is_fitted(self, "net_")
         S, lengths = self._sequences(X, groups, self.n_features_in_, lengths)
         Z = self._scaled(S, lengths)
         with _torch_context(int(self.seed), int(self.n_threads)) as torch:
@@ -573,7 +573,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         Path
             The JSON file written.
         """
-        _check_is_fitted(self, "net_")
+        check_is_fitted(self, "net_")
         torch = _torch()
         path = Path(path)
         weights = path.with_name(path.name + ".pt")

@@ -1,18 +1,20 @@
-"""Argument checks shared by the classify package.
+"""Argument checks of the classify package.
 
-Each ``check_*`` helper takes the argument's name so that its message names the
-culprit, what was expected, what arrived and what to do. They raise
-:class:`~flightdata._errors.ClassificationError`.
+The shared rules (:mod:`flightdata._validation`) bound to
+:class:`~flightdata.ClassificationError`, plus the checks only classify needs (window
+batches, feature matrices, class labels). Each takes the argument's name so that its
+message names the culprit, what was expected, what arrived and what to do.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from flightdata import ClassificationError
+from flightdata import _validation as _v
+from flightdata._validation import bind_error
 
 __all__ = [
     "check_windows_3d",
@@ -20,7 +22,7 @@ __all__ = [
     "check_labels",
     "check_int",
     "check_option",
-    "check_positive_float",
+    "check_positive",
 ]
 
 
@@ -137,38 +139,6 @@ def check_labels(
     return a
 
 
-def check_int(value: Any, name: str, *, owner: str, minimum: int = 0) -> int:
-    """Return ``int(value)`` if it is an integer >= ``minimum``."""
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise ClassificationError(
-            f"parameter {name!r} of {owner} must be an integer >= {minimum}, got {value!r}"
-        )
-    if value < minimum:
-        raise ClassificationError(
-            f"parameter {name!r} of {owner} must be an integer >= {minimum}, got {value!r}"
-        )
-    return int(value)
-
-
-def check_positive_float(value: Any, name: str, *, owner: str) -> float:
-    """Return ``float(value)`` if it is finite and > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ClassificationError(
-            f"parameter {name!r} of {owner} must be a positive number, got {value!r}"
-        ) from None
-    if not np.isfinite(v) or v <= 0:
-        raise ClassificationError(
-            f"parameter {name!r} of {owner} must be a positive number, got {value!r}"
-        )
-    return v
-
-
-def check_option(value: Any, name: str, options: Sequence[str], *, owner: str) -> str:
-    """Return ``value`` if it is one of ``options`` (listed sorted in the message)."""
-    if value not in options:
-        raise ClassificationError(
-            f"parameter {name!r} of {owner} must be one of {sorted(options)}, got {value!r}"
-        )
-    return str(value)
+check_int = bind_error(_v.check_int, ClassificationError)
+check_option = bind_error(_v.check_option, ClassificationError)
+check_positive = bind_error(_v.check_positive, ClassificationError)

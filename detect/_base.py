@@ -43,6 +43,7 @@ from flightdata import (
     NotFittedError,
     Windows,
 )
+from flightdata._validation import check_is_fitted
 
 __all__ = [
     "Decision",
@@ -181,18 +182,6 @@ def check_flights(flights: Any, name: str, *, allow_empty: bool = False) -> list
     if not flights and not allow_empty:
         raise DetectionError(f"{name} is empty; pass at least one flight")
     return flights
-
-
-def check_is_fitted(est: Any, attributes: Sequence[str] | None = None) -> None:
-    """Raise :class:`NotFittedError` unless ``est`` has its fitted (``*_``) attributes."""
-    if attributes is None:
-        fitted = [k for k in vars(est) if k.endswith("_") and not k.startswith("__")]
-    else:
-        fitted = [a for a in attributes if hasattr(est, a)]
-    if not fitted:
-        raise NotFittedError(
-            f"this {type(est).__name__} is not fitted yet; call fit() before using it"
-        )
 
 
 def is_fitted_model(model: Any) -> bool:

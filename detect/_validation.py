@@ -1,18 +1,21 @@
-"""Argument checks shared by the detect package.
+"""Argument checks of the detect package.
 
-Each ``check_*`` helper takes the argument's name (and its owner) so that the
-:class:`~flightdata.DetectionError` it raises names the culprit, what was allowed,
-what arrived and what to do.
+The shared rules (:mod:`flightdata._validation`) bound to
+:class:`~flightdata.DetectionError`, plus the checks only detect needs (a fitted healthy
+model, windows that fit it, a per-channel vector). Each takes the argument's name (and
+its owner) so that the message names the culprit, what was allowed, what arrived and
+what to do.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 
 from flightdata import DetectionError, NotFittedError, Windows
+from flightdata import _validation as _v
+from flightdata._validation import bind_error
 
 __all__ = [
     "check_alpha",
@@ -27,72 +30,9 @@ __all__ = [
 MODEL_ATTRIBUTES = ("sigma_", "max_lag_", "n_outputs_", "n_inputs_")
 
 
-def check_alpha(value: Any, name: str = "alpha", *, owner: str = "") -> float:
-    """Return ``float(value)`` if it lies strictly inside (0, 1), else raise.
-
-    Parameters
-    ----------
-    value : float
-        A probability such as a significance level or a missed-detection rate.
-    name : str, default="alpha"
-        The parameter's name, for the message.
-    owner : str, default=""
-        The class or function the parameter belongs to.
-
-    Raises
-    ------
-    DetectionError
-        If ``value`` is not a number in (0, 1).
-    """
-    where = f" of {owner}" if owner else ""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise DetectionError(
-            f"parameter {name!r}{where} must be a probability in (0, 1), got {value!r}"
-        ) from None
-    if not (0.0 < v < 1.0):
-        raise DetectionError(
-            f"parameter {name!r}{where} must lie strictly between 0 and 1, got {value!r}; "
-            "pass e.g. 0.05"
-        )
-    return v
-
-
-def check_positive(value: Any, name: str, *, owner: str = "", minimum: float = 0.0) -> float:
-    """Return ``float(value)`` if it is finite and greater than ``minimum``, else raise.
-
-    Raises
-    ------
-    DetectionError
-        If ``value`` is not a finite number above ``minimum``.
-    """
-    where = f" of {owner}" if owner else ""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = float("nan")
-    if not np.isfinite(v) or v <= minimum:
-        raise DetectionError(
-            f"parameter {name!r}{where} must be a finite number greater than {minimum}, "
-            f"got {value!r}"
-        )
-    return v
-
-
-def check_option(value: Any, name: str, options: Sequence[str], *, owner: str = "") -> str:
-    """Return ``value`` if it is one of ``options`` (listed sorted in the message).
-
-    Raises
-    ------
-    DetectionError
-        If ``value`` is not among ``options``.
-    """
-    if not isinstance(value, str) or value not in options:
-        where = f" of {owner}" if owner else ""
-        listed = ", ".join(repr(o) for o in sorted(options))
-        raise DetectionError(f"parameter {name!r}{where} must be one of [{listed}], got {value!r}")
-    return value
+check_alpha = bind_error(_v.check_alpha, DetectionError)
+check_option = bind_error(_v.check_option, DetectionError)
+check_positive = bind_error(_v.check_positive, DetectionError)
 
 
 def check_vector(value: Any, name: str, size: int, *, owner: str = "") -> np.ndarray:

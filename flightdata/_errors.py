@@ -11,6 +11,8 @@ may import it; each package re-exports the classes it raises.
 
 from __future__ import annotations
 
+from sklearn.exceptions import NotFittedError as _SklearnNotFittedError
+
 __all__ = [
     "FDIError",
     "FlightDataError",
@@ -60,8 +62,13 @@ class ModelFileError(FDIError, ValueError):
     """A saved model file is missing, tampered with or of another schema version."""
 
 
-class NotFittedError(FDIError, ValueError, AttributeError):
-    """An estimator was used before ``fit`` was called."""
+class NotFittedError(FDIError, _SklearnNotFittedError):
+    """An estimator was used before ``fit`` was called.
+
+    Also scikit-learn's ``NotFittedError`` (itself a ``ValueError`` and an
+    ``AttributeError``), so scikit-learn's estimator checks recognise it; the one class
+    every package raises (through :func:`flightdata._validation.check_is_fitted`).
+    """
 
 
 class FDIWarning(UserWarning):

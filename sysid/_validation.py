@@ -1,8 +1,8 @@
-"""Argument checks shared by the sysid package.
+"""Argument checks of the sysid package.
 
-Each ``check_*`` helper takes the argument's name (and its owner) so that the message
-names the culprit, says what is allowed and what arrived. They raise
-:class:`~flightdata.IdentificationError` unless told otherwise.
+The shared rules (:mod:`flightdata._validation`) bound to
+:class:`~flightdata.IdentificationError`, plus the checks only sysid needs (model orders,
+order grids, non-finite samples).
 """
 
 from __future__ import annotations
@@ -12,7 +12,9 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import FDIError, IdentificationError
+from flightdata import IdentificationError
+from flightdata import _validation as _v
+from flightdata._validation import bind_error
 
 __all__ = [
     "check_order",
@@ -24,18 +26,13 @@ __all__ = [
 ]
 
 
+check_option = bind_error(_v.check_option, IdentificationError)
+check_alpha = bind_error(_v.check_alpha, IdentificationError)
+check_order = bind_error(_v.check_int, IdentificationError)
+
+
 def _where(owner: str) -> str:
     return f" of {owner}" if owner else ""
-
-
-def check_order(value: Any, name: str, *, owner: str = "", minimum: int = 0) -> int:
-    """Return ``value`` as an int ``>= minimum`` (a model order such as ``na``)."""
-    ok = isinstance(value, int | np.integer) and not isinstance(value, bool)
-    if not ok or int(value) < minimum:
-        raise IdentificationError(
-            f"parameter {name!r}{_where(owner)} must be an integer >= {minimum}, got {value!r}"
-        )
-    return int(value)
 
 
 def check_orders(value: Any, name: str, *, owner: str = "", minimum: int = 0) -> list[int]:
@@ -56,35 +53,6 @@ def check_orders(value: Any, name: str, *, owner: str = "", minimum: int = 0) ->
             "e.g. range(1, 21)"
         )
     return out
-
-
-def check_option(
-    value: Any,
-    name: str,
-    options: Sequence[str],
-    *,
-    owner: str = "",
-    error: type[FDIError] = IdentificationError,
-) -> str:
-    """Return ``value`` if it is one of ``options``; the message lists them sorted."""
-    if not isinstance(value, str) or value not in options:
-        listed = ", ".join(repr(o) for o in sorted(options))
-        raise error(f"parameter {name!r}{_where(owner)} must be one of [{listed}], got {value!r}")
-    return value
-
-
-def check_alpha(value: Any, name: str = "alpha", *, owner: str = "") -> float:
-    """Return ``value`` as a float significance level in (0, 1)."""
-    try:
-        a = float(value)
-    except (TypeError, ValueError):
-        a = float("nan")
-    if not 0.0 < a < 1.0:
-        raise IdentificationError(
-            f"parameter {name!r}{_where(owner)} must be a significance level in (0, 1), "
-            f"got {value!r}"
-        )
-    return a
 
 
 def check_lag(value: Any, name: str = "max_lag", *, owner: str = "", minimum: int = 1) -> int:

@@ -19,7 +19,8 @@ from scipy import stats
 from scipy.linalg import solve_triangular
 from sklearn.base import BaseEstimator
 
-from flightdata import Flight, IdentificationError, NotFittedError
+from flightdata import Flight, IdentificationError
+from flightdata._validation import check_is_fitted
 
 from ._regressors import (
     Segments,
@@ -280,10 +281,7 @@ class VARX(BaseEstimator):
         return list(range(1, na + 1)), list(range(nk, nk + nb)), max_lag(na, nb, nk)
 
     def _check_fitted(self) -> None:
-        if not hasattr(self, "A_"):
-            raise NotFittedError(
-                f"this {type(self).__name__} is not fitted yet; call fit() or VARX.load()"
-            )
+        check_is_fitted(self, "A_")
 
     def _theta(self) -> np.ndarray:
         """Stacked coefficients ``Theta`` (k, m), ``Y = Phi Theta``, in regressor order."""
