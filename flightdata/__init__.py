@@ -20,11 +20,19 @@ from ._errors import (
     NotFittedError,
     SimulationError,
 )
+from ._events import EVENT_COLUMNS, EVENT_KINDS
 from ._flight import FAULT, HEALTHY, Flight, Windows
-from .logs import read_log, write_csv, write_parquet
+from ._onset import Onset, find_onset, label_from_filename, rotors_from_filename
+from .logs import read_log, unique_names, write_csv, write_parquet
 from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
 
 __all__ = [
+    "EVENT_COLUMNS",
+    "EVENT_KINDS",
+    "Onset",
+    "find_onset",
+    "label_from_filename",
+    "rotors_from_filename",
     "FAULT",
     "HEALTHY",
     "RotorFault",
@@ -48,6 +56,7 @@ __all__ = [
     "SimulationError",
     "Windows",
     "read_log",
+    "unique_names",
     "write_csv",
     "write_parquet",
 ]

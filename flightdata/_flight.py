@@ -21,6 +21,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from ._errors import FlightDataError
 from ._events import as_events, empty_events, events_to_records
+from ._onset import find_onset, label_from_filename, rotors_from_filename
 from ._validation import check_2d, check_names, check_positive
 
 __all__ = ["FAULT", "Flight", "Windows", "HEALTHY"]
@@ -275,6 +276,91 @@ class Flight:
                 f"(it spans {self.t[0]:.6g}..{self.t[-1]:.6g} s)"
             )
         return self._take(slice(i0, i1))
+
+    def between(
+        self, start_s: float | None = None, end_s: float | None = None, *, relative: bool = False
+    ) -> Flight:
+        """The samples with ``start_s <= t <= end_s`` (the CLI's ``--start/--end``).
+
+        Parameters
+        ----------
+        start_s, end_s : float, optional
+            Seconds on the flight's clock (the clock of :attr:`t` and :attr:`events`); None
+            leaves that side open.
+        relative : bool, default=False
+            When True, both are seconds after the flight's first sample ``t[0]``.
+
+        Returns
+        -------
+        Flight
+            ``meta["time_range_s"] = [start, end]`` on the flight's clock (open sides
+            are the first/last sample times). The event table is kept whole.
+
+        Raises
+        ------
+        FlightDataError
+            ``start_s > end_s``, or no sample in the range (the message gives the span).
+        """
+        t0 = float(self.t[0]) if relative else 0.0
+        lo = None if start_s is None else float(start_s) + t0
+        hi = None if end_s is None else float(end_s) + t0
+        if lo is not None and hi is not None and lo > hi:
+            raise FlightDataError(
+                f"flight {self.name!r}: the start {start_s} s is after the end {end_s} s"
+            )
+        out = self.slice_time(lo, hi)
+        out.meta["time_range_s"] = [float(out.t[0]), float(out.t[-1])]
+        return out
+
+    def with_onset(self, rule: Any, *, label: str | None = "auto") -> Flight:
+        """A copy with the fault onset and label set from a rule (truth, never a feature).
+
+        Parameters
+        ----------
+        rule : float or str
+            Seconds on the flight's clock, or ``"KIND:PATTERN"`` matched against
+            :attr:`events`, e.g. ``"parm:SERVO*_FUNCTION"`` (the first parameter change
+            that failed a motor); see :func:`flightdata.find_onset`.
+        label : str or None, default="auto"
+            ``"auto"``: ``rotor<k>`` for the first motor the rule names, else the motor the
+            file name names (:func:`flightdata.label_from_filename`), else the flight's
+            own label. A string sets that label; None keeps the flight's label.
+
+        Returns
+        -------
+        Flight
+            ``meta["fault_onset_s"]`` (read by :meth:`windows` for per-window truth),
+            ``meta["fault_onset_rule"]``, ``meta["fault_onset_event"]`` (the event text),
+            and when motors are known ``meta["fault_rotors"]`` (in failure order) and,
+            from events, ``meta["fault_rotor_onsets_s"]``.
+
+        Raises
+        ------
+        FlightDataError
+            See :func:`flightdata.find_onset`.
+        """
+        onset = find_onset(self, rule)
+        meta = copy.deepcopy(self.meta)
+        meta["fault_onset_s"] = onset.time_s
+        meta["fault_onset_rule"] = str(rule)
+        meta["fault_onset_event"] = onset.text
+        rotors = list(onset.rotors)
+        if rotors:
+            meta["fault_rotors"] = rotors
+            meta["fault_rotor_onsets_s"] = list(onset.rotor_times_s)
+        elif self.meta.get("source"):
+            rotors = rotors_from_filename(self.meta["source"])
+            if rotors:
+                meta["fault_rotors"] = rotors
+        new_label = self.label
+        if label == "auto":
+            if onset.rotors:
+                new_label = f"rotor{onset.rotors[0]}"
+            elif self.meta.get("source") and label_from_filename(self.meta["source"]):
+                new_label = label_from_filename(self.meta["source"])
+        elif label is not None:
+            new_label = str(label)
+        return self.replace(meta=meta, label=new_label)
 
     def _take(self, idx: slice) -> Flight:
         return self.replace(t=self.t[idx], y=self.y[idx], u=self.u[idx])

@@ -6,7 +6,7 @@ toolkit's own CSV/Parquet (:mod:`._tabular`). :func:`read_log` picks the format 
 file's content (:mod:`._readers`).
 """
 
-from ._readers import FORMATS, PRESETS, read_log, sniff_format
+from ._readers import FORMATS, PRESETS, read_log, sniff_format, unique_names
 from ._tabular import read_csv, read_parquet, write_csv, write_parquet
 
 __all__ = [
@@ -16,6 +16,7 @@ __all__ = [
     "read_log",
     "read_parquet",
     "sniff_format",
+    "unique_names",
     "write_csv",
     "write_parquet",
 ]

@@ -16,6 +16,7 @@ The file suffix is never used: a ``.bin`` may be an ArduPilot or a Crazyflie log
 from __future__ import annotations
 
 import codecs
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -27,7 +28,7 @@ from ._dataflash import DATAFLASH_MAGIC, read_dataflash
 from ._tabular import read_csv, read_parquet
 from ._ulog import ULOG_MAGIC, read_ulog
 
-__all__ = ["read_log", "sniff_format", "PRESETS", "FORMATS"]
+__all__ = ["read_log", "sniff_format", "unique_names", "PRESETS", "FORMATS"]
 
 #: Formats :func:`read_log` recognises.
 FORMATS = ("crazyflie", "csv", "dataflash", "parquet", "ulog")
@@ -110,12 +111,42 @@ def sniff_format(path: str | Path, head: bytes | None = None) -> str:
     )
 
 
+def unique_names(paths: Sequence[str | Path]) -> list[str]:
+    """Flight names for several logs that stay unique across folders.
+
+    Parameters
+    ----------
+    paths : sequence of str or Path
+        The logs, e.g. every ``*.bin`` under a folder.
+
+    Returns
+    -------
+    list of str
+        One name per path, in order: the file stems when they are unique (``"good_1"``),
+        else, for every path alike, the shortest trailing part of the paths, with the
+        suffix, that makes them unique (``"hexa-plus/m1.bin"``, ``"quad-plus/m1.bin"``,
+        ``"quad-plus/m1m2.bin"``). Pass them to :func:`read_log` as ``name=``.
+    """
+    stems = [Path(p).stem for p in paths]
+    if len(set(stems)) == len(stems):
+        return stems
+    parts = [Path(os.path.abspath(p)).parts for p in paths]
+    for k in range(2, max(len(pp) for pp in parts) + 1):
+        names = ["/".join(pp[-k:]) for pp in parts]
+        if len(set(names)) == len(names):
+            return names
+    return ["/".join(pp) for pp in parts]  # the same file given twice
+
+
 def read_log(
     path: str | Path,
     label: str | None = None,
     preset: str | None = None,
     y: Sequence[str] | Mapping[str, str] | str | None = None,
     u: Sequence[str] | Mapping[str, str] | None = None,
+    *,
+    name: str | None = None,
+    name_root: str | Path | None = None,
     **options: Any,
 ) -> Flight:
     """Read a flight log of any supported format into a :class:`Flight`.
@@ -134,6 +165,13 @@ def read_log(
         ``"controller.r_roll"``, ``"vehicle_angular_velocity.xyz[0]"``, CSV column
         names; for CSV/Parquet a dict renames columns). Default: the format's default
         mapping (module table).
+    name : str, optional
+        The flight's name (``meta["name"]``, :attr:`Flight.name`); e.g. one of
+        :func:`unique_names`.
+    name_root : str or Path, optional
+        Name the flight by its path relative to this folder, with the suffix
+        (``"hexa-plus/m1.bin"`` under ``ardupilot-sitl-motor``), so names stay unique
+        across folders. Default (neither given): the file stem, ``"m1"``.
     **options
         Passed to the format's reader: ``pairing`` (DataFlash), ``strict`` (Crazyflie),
         ``time``, ``time_unit``, ``y_units``, ``u_units``, ``sep`` (CSV/Parquet).
@@ -142,8 +180,9 @@ def read_log(
     -------
     Flight
         ``y`` and ``u`` on one time base ``t`` (s on the log's clock); ``meta`` holds
-        ``source``, ``name`` (file stem), ``format``, ``rates_hz``, ``y_default``,
-        ``u_default`` and the reader's airborne settings.
+        ``source``, ``name`` (file stem unless ``name``/``name_root``), ``format``,
+        ``rates_hz``, ``y_default``, ``u_default`` and the reader's airborne settings;
+        :attr:`Flight.events` the log's own events.
 
     Raises
     ------
@@ -166,6 +205,30 @@ def read_log(
     ['roll_rate']
     """
     path = Path(path)
+    if name is not None and name_root is not None:
+        raise FlightDataError("read_log takes name or name_root, not both")
+    if name_root is not None:
+        try:
+            name = Path(os.path.abspath(path)).relative_to(os.path.abspath(name_root)).as_posix()
+        except ValueError:
+            raise FlightDataError(
+                f"parameter 'name_root' of read_log: {str(path)!r} is not inside "
+                f"{str(name_root)!r}; pass the folder that holds the logs"
+            ) from None
+    flight = _read(path, label, preset, y, u, options)
+    if name is not None:
+        flight.meta["name"] = str(name)
+    return flight
+
+
+def _read(
+    path: Path,
+    label: str | None,
+    preset: str | None,
+    y: Any,
+    u: Any,
+    options: dict[str, Any],
+) -> Flight:
     fmt = sniff_format(path)
     if preset is not None:
         if preset not in PRESETS:

@@ -8,7 +8,16 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from flightdata import Flight, FlightDataError, read_log, write_csv, write_parquet
+from flightdata import (
+    Flight,
+    FlightDataError,
+    label_from_filename,
+    read_log,
+    rotors_from_filename,
+    unique_names,
+    write_csv,
+    write_parquet,
+)
 from flightdata._events import EVENT_COLUMNS, as_events
 
 # ------------------------------------------------------------- a tiny DataFlash encoder
@@ -175,3 +184,128 @@ def test_ulog_events_from_the_vtol_fixture(shared_data):
 def test_crazyflie_logs_have_no_events(shared_data):
     f = read_log(shared_data / "crazypad/normal/E8_log00.bin")
     assert f.events.empty and list(f.events.columns) == list(EVENT_COLUMNS)
+
+
+# ------------------------------------------------------------- onset and labels
+def test_onset_from_the_parameter_change_labels_the_motor(sitl_file):
+    f = read_log(sitl_file).resample(10.0)
+    g = f.with_onset("parm:SERVO*_FUNCTION")
+    assert g.meta["fault_onset_s"] == pytest.approx(3.0, abs=1e-9)
+    assert g.label == "rotor3" and g.meta["fault_rotors"] == [3]
+    assert g.meta["fault_onset_event"] == "SERVO3_FUNCTION 35 -> 1"
+    assert f.label is None and "fault_onset_s" not in f.meta  # a copy
+    w = g.window_array(1.0, 0.5)
+    # truth by hand: a window is faulty once it ends at or after the onset
+    want = ["rotor3" if te >= 3.0 else "healthy" for te in w.t_end]
+    assert w.labels == want and "healthy" in want and "rotor3" in want
+    # the rule still finds the onset on a slice that starts after it (events kept whole)
+    assert g.slice_time(3.5, 5.0).with_onset("parm:SERVO*").meta["fault_onset_s"] == 3.0
+
+
+def test_onset_from_seconds_and_messages_takes_the_label_from_the_file_name(sitl_file):
+    f = read_log(sitl_file)
+    g = f.with_onset(2.5)
+    assert g.meta["fault_onset_s"] == 2.5 and g.label == "rotor3"  # from m3.bin
+    assert g.meta["fault_rotors"] == [3] and g.meta["fault_onset_rule"] == "2.5"
+    h = f.with_onset("msg:*hit GROUND*", label="crash")
+    assert h.meta["fault_onset_s"] == pytest.approx(4.0) and h.label == "crash"
+    assert f.with_onset("3.25", label=None).label is None
+    assert f.with_onset("err:THRUST_LOSS*").meta["fault_onset_s"] == pytest.approx(3.5)
+
+
+def test_onset_rule_errors_say_what_exists(sitl_file):
+    f = read_log(sitl_file)
+    with pytest.raises(FlightDataError, match=r"no param event.*'SERVO3_FUNCTION'"):
+        f.with_onset("parm:MOT_*")
+    with pytest.raises(FlightDataError, match=r"unknown event kind 'foo'; kinds are \['arming'"):
+        f.with_onset("foo:bar")
+    with pytest.raises(FlightDataError, match="seconds on the flight's clock or 'KIND:PATTERN'"):
+        f.with_onset("soon")
+    with pytest.raises(FlightDataError, match="not finite"):
+        f.with_onset(float("inf"))
+
+
+@pytest.mark.parametrize(
+    ("name", "rotors", "label"),
+    [
+        ("m3.bin", [3], "rotor3"),
+        ("sitl/quad-plus/m1m2.bin", [1, 2], "rotor1"),
+        ("M12.BIN", [12], "rotor12"),
+        ("good_1.bin", [], None),
+        ("m3_extra.bin", [], None),
+    ],
+)
+def test_labels_from_file_names(name, rotors, label):
+    assert rotors_from_filename(name) == rotors and label_from_filename(name) == label
+
+
+def test_between_absolute_and_relative(sitl_file):
+    f = read_log(sitl_file)
+    g = f.between(2.0, 3.0)
+    assert g.t[0] == pytest.approx(2.0) and g.t[-1] == pytest.approx(3.0)
+    assert g.meta["time_range_s"] == [g.t[0], g.t[-1]]
+    h = f.between(1.0, 2.0, relative=True)  # seconds after t[0] = 0.0003 s (the RCOU pairing)
+    np.testing.assert_array_equal(h.t, f.t[(f.t >= f.t[0] + 1.0) & (f.t <= f.t[0] + 2.0)])
+    assert f.between(end_s=0.45).n_samples == 5 and f.between(5.5).n_samples == 5
+    with pytest.raises(FlightDataError, match="start 3 s is after the end 2 s"):
+        f.between(3, 2)
+    with pytest.raises(FlightDataError, match="no samples between 100"):
+        f.between(100, 200)
+
+
+def test_names_stay_unique_across_folders(sitl_file, tmp_path):
+    other = tmp_path / "hexa" / "m3.bin"
+    other.parent.mkdir()
+    other.write_bytes(sitl_file.read_bytes())
+    paths = [sitl_file, other, tmp_path / "hexa" / "good_1.bin"]
+    assert unique_names(paths) == ["quad/m3.bin", "hexa/m3.bin", "hexa/good_1.bin"]
+    assert unique_names(paths[1:]) == ["m3", "good_1"]
+    assert read_log(other).name == "m3"  # default: the file stem, as before
+    assert read_log(other, name_root=tmp_path).name == "hexa/m3.bin"
+    assert read_log(other, name="flight A").meta["name"] == "flight A"
+    with pytest.raises(FlightDataError, match="is not inside"):
+        read_log(other, name_root=sitl_file.parent)
+
+
+def _servo_changes_from_bytes(raw: bytes) -> list[tuple[float, int, float, float]]:
+    """(time, n, old, new) of every SERVOn_FUNCTION change, decoded with struct from the
+    FMT and PARM bytes (independent of the reader's NumPy decoding and of pymavlink)."""
+    fmts = {}
+    for i in range(len(raw) - 89):
+        if raw[i : i + 3] == b"\xa3\x95\x80":
+            tid, size, name, fmt, _ = struct.unpack_from("<BB4s16s64s", raw, i + 3)
+            fmts[name.rstrip(b"\x00")] = (tid, size, fmt.rstrip(b"\x00"))
+            if b"PARM" in fmts:
+                break
+    tid, size, fmt = fmts[b"PARM"]
+    assert fmt == b"QNf"
+    head = b"\xa3\x95" + bytes([tid])
+    last, out, i = {}, [], raw.find(head)
+    while i >= 0:
+        us, name, value = struct.unpack_from("<Q16sf", raw, i + 3)
+        name = name.split(b"\x00", 1)[0].decode("ascii", "replace")
+        if name.startswith("SERVO") and name.endswith("_FUNCTION"):
+            if name in last and last[name] != value:
+                out.append((us * 1e-6, int(name[5:-9]), last[name], value))
+            last[name] = value
+        i = raw.find(head, i + 1)
+    return out
+
+
+@pytest.mark.realdata
+def test_every_sitl_log_gives_its_onset_and_motor(shared_data):
+    root = shared_data / "ardupilot-sitl-motor"
+    paths = sorted(root.glob("*/*.bin"))
+    assert len(paths) == 16
+    names = [read_log(p, name_root=root).name for p in paths]
+    assert len(set(names)) == 16 and "hexa-plus/m3.bin" in names
+    for p in paths:
+        g = read_log(p).with_onset("parm:SERVO*_FUNCTION")
+        changes = _servo_changes_from_bytes(p.read_bytes())
+        # the onset is the first SERVOn_FUNCTION change in the file's bytes, and the
+        # motors the rule names (from the parameter's old motor function 32 + k) are the
+        # ones the file name states, in the order they failed
+        assert g.meta["fault_onset_s"] == pytest.approx(changes[0][0], abs=1e-6), p.name
+        assert g.meta["fault_rotors"] == [n for _, n, _, _ in changes] == rotors_from_filename(p)
+        assert all(old == 32 + n and new == 1 for _, n, old, new in changes), p.name
+        assert g.label == label_from_filename(p) == f"rotor{rotors_from_filename(p)[0]}"
