@@ -26,8 +26,8 @@ def main() -> int:
         torch.set_num_threads(1)
     except ImportError:
         pass
-    from reports._assess import assess
-    from reports._commands.demo import demo_config
+    from reports import assess
+    from reports.cli.demo import demo_config
 
     t0 = time.perf_counter()
     result = assess(demo_config(quick=not args.full, seed=args.seed))

@@ -31,7 +31,7 @@ import dataclasses
 import json
 import math
 from collections import OrderedDict
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -45,6 +45,7 @@ from ._wind import Wind
 
 __all__ = [
     "SCENARIOS",
+    "Scenario",
     "MAMBO_HEALTHY_SEGMENT_S",
     "MAMBO_FAULT_SEGMENT_S",
     "ARDRONE_WINDOWS",
@@ -590,16 +591,57 @@ def ardrone(
 
 
 #: The scenarios by name.
-SCENARIOS = {"ardrone": ardrone, "hexacopter": hexacopter, "mambo": mambo}
+@dataclasses.dataclass(frozen=True)
+class Scenario:
+    """One entry of the scenario registry: the function and what a report needs to know.
+
+    Calling the entry calls the function, so ``get("mambo")(seed=0)`` simulates.
+
+    Attributes
+    ----------
+    name : str
+        Registry name, e.g. ``"mambo"``.
+    function : callable
+        ``function(seed=0, *, quick=False, progress=False, ...) -> list[Flight]``.
+    window_s, step_s : float
+        Default window length and step, s (the paper's window geometry).
+    paper : str
+        The protocol it reproduces, e.g. ``"TSNN quad"``.
+
+    Examples
+    --------
+    >>> from flightdata.sim import scenarios
+    >>> entry = scenarios.get("hexacopter")
+    >>> entry.window_s, entry.step_s, entry.paper
+    (10.0, 1.0, 'TSNN hexa')
+    """
+
+    name: str
+    function: Callable[..., list[Flight]]
+    window_s: float
+    step_s: float
+    paper: str
+
+    def __call__(self, *args: Any, **kwargs: Any) -> list[Flight]:
+        """Simulate the scenario: ``self.function(*args, **kwargs)``."""
+        return self.function(*args, **kwargs)
 
 
-def get(name: str):
-    """The scenario function called ``name``.
+#: The built-in scenarios by name, with their default windows and the paper they follow.
+SCENARIOS: dict[str, Scenario] = {
+    "ardrone": Scenario("ardrone", ardrone, 1.0, 1.0, "wavelet LSTM"),
+    "hexacopter": Scenario("hexacopter", hexacopter, 10.0, 1.0, "TSNN hexa"),
+    "mambo": Scenario("mambo", mambo, 1.0, 1.0, "TSNN quad"),
+}
+
+
+def get(name: str) -> Scenario:
+    """The registry entry called ``name`` (callable like its scenario function).
 
     Raises
     ------
     SimulationError
-        If there is no such scenario; the message lists the known ones.
+        If there is no such scenario; the message lists the known ones, sorted.
     """
     try:
         return SCENARIOS[name]

@@ -90,7 +90,7 @@ def cli_files(tmp_path_factory):
 def test_cli_monitor_writes_the_timeline(cli_files, detector, capsys):
     import pandas as pd
 
-    from reports._cli import main
+    from reports.cli.main import main
 
     out = cli_files / f"{detector}.csv"
     code = main(
@@ -117,7 +117,7 @@ def test_cli_monitor_writes_the_timeline(cli_files, detector, capsys):
 
 
 def test_cli_monitor_empirical_and_errors(cli_files, capsys):
-    from reports._cli import main
+    from reports.cli.main import main
 
     args = ["monitor", str(cli_files / "healthy.json"), str(cli_files / "faulty.csv"), "--whole"]
     assert main([*args, "--calibrate", str(cli_files / "calib.csv"), "--step", "0.5"]) == 0
@@ -134,7 +134,7 @@ def test_cli_monitor_on_a_real_cut_propeller_log(shared_data, tmp_path, capsys):
     import pandas as pd
 
     from flightdata import read_log
-    from reports._cli import main
+    from reports.cli.main import main
     from sysid import VARX
 
     hover = shared_data / "ardupilot-quad-props" / "hover"

@@ -1,5 +1,5 @@
-"""reports._config: TOML/dict loading and validation; every bad config gives one ConfigError
-naming the key, before any heavy work (no log read, no scenario simulated)."""
+"""reports.assessment.config: TOML/dict loading and validation; every bad config gives one
+ConfigError naming the key, before any heavy work (no log read, no scenario simulated)."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import pytest
 from _assess_helpers import synth_flight
 
 import flightdata
+from detect.registry import BASELINE, DETECTORS
 from flightdata import ConfigError
 from reports import assess, load_config
-from reports._config import BASELINE, DETECTOR_TYPES
 
 
 @pytest.fixture
@@ -119,7 +119,7 @@ def test_unknown_detector_lists_the_known_ones(logs, no_heavy_work):
         assess(logs_config(logs, detectors={"magic": {}}))
     msg = str(exc.value)
     assert "'datasets.hover.detectors.magic'" in msg
-    assert str(sorted(DETECTOR_TYPES)).replace('"', "'") in msg
+    assert str(sorted(DETECTORS)).replace('"', "'") in msg
     assert not no_heavy_work
 
 

@@ -9,8 +9,8 @@ import pytest
 from _assess_helpers import synth_flight, tiny_config
 
 from reports import load_config
-from reports._cli import main
-from reports._commands import demo
+from reports.cli import demo
+from reports.cli.main import main
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -1,4 +1,4 @@
-"""reports._html: one self-contained HTML file with every section, no external references,
+"""reports.render.html: one self-contained HTML file with every section, no external references,
 and every text from user files and logs escaped."""
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ import pytest
 from _assess_helpers import synth_flight, tiny_assessment
 
 from reports import assess
-from reports._document import Document, Section
-from reports._html import render_html
+from reports.render.document import Document, Section
+from reports.render.html import render_html
 
 SECTIONS = ("summary", "data", "model", "detectors", "ablation", "wavelet", "config")
 EVIL_CHANNEL = '<script>alert("x")</script>'

@@ -9,8 +9,8 @@ import pytest
 from threadpoolctl import threadpool_limits
 
 from flightdata import Flight, write_csv
-from reports._cli import main
-from reports._commands.identify import parse_orders
+from reports.cli.identify import parse_orders
+from reports.cli.main import main
 from sysid import VARX
 
 

@@ -1,4 +1,4 @@
-"""reports._pdf: a multi-page PDF with a table of contents, page numbers and the same content
+"""reports.render.pdf: a multi-page PDF with a table of contents, page numbers and the same content
 as the HTML report (checked with pypdf)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ import io
 import pytest
 from _assess_helpers import tiny_assessment
 
-from reports._pdf import render_pdf
+from reports.render.pdf import render_pdf
 
 pypdf = pytest.importorskip("pypdf")
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from flightdata import read_log, scenarios
-from reports._cli import main
+from reports.cli.main import main
 
 
 @pytest.fixture(scope="module")

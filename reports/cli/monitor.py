@@ -6,10 +6,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from flightdata import ConfigError
-from flightdata._atomic import atomic_write
-
-__all__ = ["HELP", "EXAMPLE", "DETECTORS", "add_arguments", "run", "build_detector"]
+__all__ = ["HELP", "EXAMPLE", "ALIASES", "add_arguments", "run", "build_detector", "choices"]
 
 HELP = (
     "Monitor a flight log with a residual test of a saved healthy VARX, one decision per window."
@@ -19,14 +16,17 @@ fdi monitor healthy.json ../shared/data/ardupilot-quad-props/hover/cut20mm_1.bin
 fdi monitor healthy.json flight.bin --detector sprt --alpha 0.01 --beta 0.05 --out timeline.csv
 fdi monitor healthy.json flight.bin --calibrate good_1.bin good_2.bin   # empirical threshold"""
 
-#: Detector names accepted by ``--detector``, and what they build.
-DETECTORS = {
-    "chi2": "ChiSquareDetector(mode='nis')",
-    "chi2-mean": "ChiSquareDetector(mode='mean')",
-    "cusum": "CUSUMDetector(mode='variance')",
-    "kalman": "KalmanInnovationDetector",
-    "sprt": "SPRTDetector(mode='variance')",
-}
+#: Older spellings ``--detector`` still accepts, and the registry name each stands for.
+ALIASES = {"chi2-mean": "chi2_mean"}
+
+
+def choices() -> list[str]:
+    """``--detector`` names: the statistical detectors of :mod:`detect.registry`, sorted,
+    and the :data:`ALIASES`."""
+    from detect import registry
+
+    names = [n for n, e in registry.DETECTORS.items() if e.kind == "statistical"]
+    return sorted([*names, *ALIASES])
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,8 +42,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--detector",
         default="chi2",
-        choices=sorted(DETECTORS),
-        help="residual test (default chi2: normalised innovations squared per window)",
+        choices=choices(),
+        help="statistical detector of detect.registry (default chi2: normalised "
+        "innovations squared per window)",
     )
     parser.add_argument("--alpha", type=float, default=0.05, help="false-alarm level (0.05)")
     parser.add_argument("--beta", type=float, default=0.05, help="SPRT missed-fault level")
@@ -70,42 +71,45 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def build_detector(name: str, model: Any, args: argparse.Namespace, empirical: bool) -> Any:
     """The detector ``--detector NAME`` stands for, unfitted.
 
+    The options the detector's constructor has (``--alpha``, ``--beta``, ``--k``,
+    ``--arl0``, ``--window``, ``--step``) are passed to it; the others do not apply.
+
     Parameters
     ----------
     name : str
-        A key of :data:`DETECTORS`.
+        A statistical name of :data:`detect.registry.DETECTORS` or an :data:`ALIASES` key.
     model : sysid.VARX
         The healthy model.
     args : argparse.Namespace
         Parsed options (``alpha``, ``beta``, ``k``, ``arl0``, ``window``, ``step``).
     empirical : bool
         Use ``threshold="empirical"``.
-    """
-    from detect import (
-        ChiSquareDetector,
-        CUSUMDetector,
-        KalmanInnovationDetector,
-        SPRTDetector,
-    )
 
-    kw = dict(
-        threshold="empirical" if empirical else "theoretical",
-        window_s=args.window,
-        step_s=args.step,
-    )
-    if name == "chi2":
-        return ChiSquareDetector(model, args.alpha, mode="nis", **kw)
-    if name == "chi2-mean":
-        return ChiSquareDetector(model, args.alpha, mode="mean", **kw)
-    if name == "kalman":
-        return KalmanInnovationDetector(model, args.alpha, **kw)
-    if name == "sprt":
-        return SPRTDetector(model, args.alpha, args.beta, k=args.k, **kw)
-    if name == "cusum":
-        return CUSUMDetector(model, args.arl0, alpha=args.alpha, k=args.k, **kw)
-    raise ConfigError(
-        f"--detector must be one of {sorted(DETECTORS)}, got {name!r}"
-    )  # pragma: no cover - argparse checks choices
+    Raises
+    ------
+    ConfigError
+        If ``name`` is not a statistical detector of the registry.
+    """
+    import inspect
+
+    from detect import registry
+    from flightdata import ConfigError
+
+    entry = registry.get(ALIASES.get(name, name))
+    if entry.kind != "statistical":
+        raise ConfigError(f"--detector must be one of {choices()}, got {name!r}")
+    options = {
+        "alpha": args.alpha,
+        "beta": args.beta,
+        "k": args.k,
+        "arl0": args.arl0,
+        "threshold": "empirical" if empirical else "theoretical",
+        "window_s": args.window,
+        "step_s": args.step,
+    }
+    accepted = inspect.signature(entry.cls.__init__).parameters
+    params = {k: v for k, v in options.items() if k in accepted and k not in entry.fixed}
+    return entry.build(model, **params)
 
 
 def _match_channels(flight: Any, model: Any) -> Any:
@@ -157,6 +161,8 @@ def run(args: argparse.Namespace) -> int:
     if args.rows:
         print(tl.to_string(index=False))
     if args.out:
+        from flightdata._atomic import atomic_write
+
         out = atomic_write(Path(args.out), tl.to_csv(index=False))
         print(f"saved {out}")
     return 0

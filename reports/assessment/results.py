@@ -1,6 +1,6 @@
 """Results of an assessment: one :class:`DetectorRun` per detector and dataset, one
 :class:`DatasetResult` per dataset, and the :class:`Assessment` that renders them to
-HTML, PDF and JSON (through the one content model in :mod:`reports._content`).
+HTML, PDF and JSON (through the one content model of :mod:`reports.render`).
 """
 
 from __future__ import annotations
@@ -18,8 +18,12 @@ import pandas as pd
 from flightdata import HEALTHY, Flight
 from flightdata._atomic import atomic_write
 
-from ._config import AssessConfig, DatasetSpec
-from ._document import Document
+from ..render.document import Document
+from ..render.html import render_html
+from ..render.pdf import render_pdf
+from ..render.summary import summary_lines
+from .config import AssessConfig, DatasetSpec
+from .healthy import HealthyModel
 
 __all__ = ["Assessment", "DatasetResult", "DetectorRun"]
 
@@ -34,8 +38,9 @@ class DetectorRun:
     dataset, name, type : str
         Dataset name, config name and registry type of the detector.
     status : {"ok", "unavailable", "failed"}
-        ``"unavailable"``: not importable in this build or missing a prerequisite;
-        ``"failed"``: raised while fitting or deciding (``reason`` says what).
+        ``"unavailable"``: a prerequisite is missing (the healthy model it needs could
+        not be identified); ``"failed"``: raised while fitting or deciding (``reason``
+        says what).
     reason : str
         Why it is not ``"ok"`` (empty when it is).
     timeline : DataFrame
@@ -81,19 +86,12 @@ class DatasetResult:
     ----------
     spec : DatasetSpec
         The dataset's configuration.
-    status : {"ok", "unavailable"}
-        ``"unavailable"`` when its data could not be produced in this build.
-    reason : str
-        Why it is unavailable.
     flights : tuple of Flight
         All flights, in load order.
     folds : tuple of (tuple of int, tuple of int)
         Train and test flight indices of each fold.
-    model : dict
-        The healthy model: ``status``, ``orders``, ``summary`` (text), ``rss_sss``,
-        ``spp``, ``bic``, ``n_params``, ``order_table`` (DataFrame or None),
-        ``validation`` (the sysid result or None), ``model`` (the fitted VARX of the
-        first fold or None).
+    model : HealthyModel
+        The healthy-model stage (orders, fitted models, validation).
     runs : tuple of DetectorRun
         One per configured detector (plus the axis-fusion variants).
     notes : tuple of str
@@ -101,11 +99,9 @@ class DatasetResult:
     """
 
     spec: DatasetSpec
-    status: str
-    reason: str = ""
     flights: tuple[Flight, ...] = ()
     folds: tuple[tuple[tuple[int, ...], tuple[int, ...]], ...] = ()
-    model: Mapping[str, Any] = field(default_factory=dict)
+    model: HealthyModel = field(default_factory=lambda: HealthyModel("skipped"))
     runs: tuple[DetectorRun, ...] = ()
     notes: tuple[str, ...] = ()
 
@@ -142,6 +138,8 @@ class Assessment:
         Python and library versions.
     timing : dict of str to float
         Wall seconds per stage (not reproducible; shown only in the timing table).
+    unavailable : tuple of (str, str)
+        ``("dataset/detector", reason)`` of every run that did not finish.
     """
 
     config: AssessConfig
@@ -159,20 +157,14 @@ class Assessment:
 
     def summary(self) -> str:
         """A plain-text verdict: identical for identical configuration and seed."""
-        from ._content import summary_lines
-
         return "\n".join(summary_lines(self))
 
     def render_html(self) -> str:
         """The HTML report as a string."""
-        from ._html import render_html
-
         return render_html(self.document)
 
     def render_pdf(self) -> bytes:
         """The PDF report as bytes."""
-        from ._pdf import render_pdf
-
         return render_pdf(self.document)[0]
 
     def to_dict(self) -> dict[str, Any]:
@@ -186,19 +178,7 @@ class Assessment:
                     "metrics": _jsonable(dict(r.metrics)),
                     "confusion": _jsonable(r.confusion.to_dict(orient="index")),
                 }
-        models = {
-            ds.name: _jsonable(
-                {k: v for k, v in ds.model.items() if _plain(v) and k != "fold_models"}
-            )
-            for ds in self.datasets
-        }
-        for ds in self.datasets:
-            table = ds.model.get("order_table")
-            if isinstance(table, pd.DataFrame):
-                models[ds.name]["order_table"] = _jsonable(table.to_dict(orient="records"))
-            val = ds.model.get("validation")
-            if val is not None and hasattr(val, "summary"):
-                models[ds.name]["validation"] = val.summary()
+        models = {ds.name: _jsonable(ds.model.to_dict()) for ds in self.datasets}
         return {
             "schema": "multirotor-fdi.assessment/1",
             "title": self.config.title,
@@ -244,10 +224,6 @@ class Assessment:
         for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
             paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
         return paths
-
-
-def _plain(v: Any) -> bool:
-    return isinstance(v, str | int | float | bool | list | tuple | dict | type(None))
 
 
 def _jsonable(obj: Any) -> Any:

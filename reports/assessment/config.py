@@ -44,7 +44,11 @@ try:  # Python >= 3.11
 except ModuleNotFoundError:  # Python 3.10: the tomli backport (a declared dependency)
     import tomli as tomllib
 
-from flightdata import HEALTHY, ConfigError, Flight
+from detect import registry
+from flightdata import ConfigError, Flight
+from flightdata.sim import scenarios
+
+from .splits import MARKS, SPLITS, check_training, resolve_split
 
 __all__ = [
     "AssessConfig",
@@ -53,76 +57,10 @@ __all__ = [
     "LogSpec",
     "ModelSpec",
     "WindowSpec",
-    "DETECTOR_TYPES",
-    "SCENARIOS",
     "load_config",
 ]
 
 
-@dataclass(frozen=True)
-class DetectorType:
-    """One entry of the detector registry.
-
-    Attributes
-    ----------
-    class_name : str
-        Name of the class in :mod:`detect`.
-    kind : {"baseline", "statistical", "learned"}
-        Statistical detectors take the healthy model first; learned ones are trained on
-        labelled windows; the baseline needs neither.
-    description : str
-        One line for the report.
-    fixed : dict
-        Parameters this registry entry always passes (e.g. the ablation's feature set).
-    """
-
-    class_name: str
-    kind: str
-    description: str
-    fixed: Mapping[str, Any] = field(default_factory=dict)
-
-
-#: Config names of the detectors, mapped to the class in :mod:`detect` that implements them.
-DETECTOR_TYPES: dict[str, DetectorType] = {
-    "window_stats": DetectorType(
-        "WindowStatsDetector", "baseline", "plain window statistics (mean, std) baseline"
-    ),
-    "chi2": DetectorType("ChiSquareDetector", "statistical", "chi-square test on residuals"),
-    "sprt": DetectorType("SPRTDetector", "statistical", "sequential probability ratio test"),
-    "cusum": DetectorType("CUSUMDetector", "statistical", "CUSUM on residual statistic"),
-    "kalman": DetectorType(
-        "KalmanInnovationDetector", "statistical", "Kalman-filter innovation test"
-    ),
-    "multiple_model": DetectorType(
-        "MultipleModelDetector", "statistical", "multiple-model identification"
-    ),
-    "tsnn": DetectorType(
-        "TSNNDetector", "learned", "time-series assisted neural network (residual CCF)"
-    ),
-    "tsnn_signal": DetectorType(
-        "TSNNDetector",
-        "learned",
-        "ablation: the same network on cross-correlations of the measured signals",
-        {"features": "signal"},
-    ),
-    "wavelet_lstm": DetectorType(
-        "WaveletLSTMDetector", "learned", "wavelet-packet std features + LSTM"
-    ),
-    "bp": DetectorType("BPDetector", "learned", "wavelet-packet std features + BP network"),
-}
-
-#: The baseline that every dataset runs, whether listed or not.
-BASELINE = "window_stats"
-
-#: Built-in scenarios (functions of :mod:`flightdata.sim.scenarios`) with default windows.
-SCENARIOS: dict[str, dict[str, Any]] = {
-    "mambo": {"windows": {"length_s": 1.0, "step_s": 1.0}, "paper": "TSNN quad"},
-    "hexacopter": {"windows": {"length_s": 10.0, "step_s": 1.0}, "paper": "TSNN hexa"},
-    "ardrone": {"windows": {"length_s": 1.0, "step_s": 1.0}, "paper": "wavelet LSTM"},
-}
-
-_SPLITS = ("assigned", "auto", "loo", "meta")
-_LOG_SPLITS = ("test", "train")
 _CRITERIA = ("aic", "bic", "bic_det")
 _SOURCES = ("flights", "logs", "scenario")
 _TOP_KEYS = ("datasets", "detectors", "model", "report", "seed", "title", "windows")
@@ -231,9 +169,9 @@ class DetectorSpec:
     key: str
 
     @property
-    def entry(self) -> DetectorType:
-        """The registry entry."""
-        return DETECTOR_TYPES[self.type]
+    def entry(self) -> registry.DetectorType:
+        """The :mod:`detect.registry` entry."""
+        return registry.DETECTORS[self.type]
 
 
 @dataclass(frozen=True)
@@ -442,15 +380,16 @@ def _detectors(raw: Mapping[str, Any], key: str) -> tuple[DetectorSpec, ...]:
         dkey = f"{key}.{name}"
         params = dict(_table(params, dkey))
         dtype = params.pop("type", name)
-        if dtype not in DETECTOR_TYPES:
+        if dtype not in registry.DETECTORS:
             raise ConfigError(
                 f"configuration key {dkey!r} names an unknown detector {dtype!r}; the "
-                f"detectors are {_fmt(DETECTOR_TYPES)} (set type = ... to run one under "
+                f"detectors are {_fmt(registry.DETECTORS)} (set type = ... to run one under "
                 "another name)"
             )
         specs.append(DetectorSpec(str(name), str(dtype), params, dkey))
-    if not any(s.type == BASELINE for s in specs):
-        specs.insert(0, DetectorSpec(BASELINE, BASELINE, {}, f"{key}.{BASELINE}"))
+    base = registry.BASELINE
+    if not any(s.type == base for s in specs):
+        specs.insert(0, DetectorSpec(base, base, {}, f"{key}.{base}"))
     return tuple(specs)
 
 
@@ -493,9 +432,9 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             paths = [str(full)]
         lsplit = item.get("split")
         if split == "assigned":
-            lsplit = _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
+            lsplit = _choice(lsplit, MARKS, f"{ikey}.split")
         elif lsplit is not None:
-            _choice(lsplit, _LOG_SPLITS, f"{ikey}.split")
+            _choice(lsplit, MARKS, f"{ikey}.split")
         specs.append(LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), ()))
     everything = [p for s in specs for p in s.paths]
     return tuple(
@@ -528,34 +467,6 @@ def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
         return p.name
 
 
-def _check_training(ds_key: str, split: str, by_label: dict[str, dict[str, int]]) -> None:
-    """Every class needs training flights; healthy must be one of the classes."""
-    if HEALTHY not in by_label:
-        raise ConfigError(
-            f"configuration key '{ds_key}' has no {HEALTHY!r} flights (labels found: "
-            f"{_fmt(by_label)}); the healthy model needs at least one healthy flight"
-        )
-    for label in sorted(by_label):
-        counts = by_label[label]
-        if split == "loo" and counts["all"] < 2:
-            raise ConfigError(
-                f"configuration key '{ds_key}' class {label!r} has one flight, so "
-                "leave-one-flight-out leaves it no training flight when that flight is "
-                "held out; add a flight of this class or use split = 'assigned'"
-            )
-        if split == "assigned" and counts["train"] < 1:
-            raise ConfigError(
-                f"configuration key '{ds_key}' class {label!r} has no training flights "
-                f"({counts['test']} test flight(s)); mark at least one of its logs "
-                "split = 'train'"
-            )
-        if split == "assigned" and label == HEALTHY and counts["test"] < 1:
-            raise ConfigError(
-                f"configuration key '{ds_key}' class {label!r} has no test flights, so "
-                "false alarms cannot be measured; mark one of its logs split = 'test'"
-            )
-
-
 def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Path) -> DatasetSpec:
     key = f"datasets.{name}"
     raw = _table(raw, key)
@@ -565,15 +476,16 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
         source = "scenario" if "scenario" in raw else "logs" if "logs" in raw else None
         source = source or ("flights" if "flights" in raw else None)
     source = _choice(source, _SOURCES, f"{key}.source")
-    split = _choice(raw.get("split", "auto"), _SPLITS, f"{key}.split")
+    split = _choice(raw.get("split", "auto"), SPLITS, f"{key}.split")
     scenario = None
     options = dict(_table(raw.get("options"), f"{key}.options"))
     default_windows: Mapping[str, Any] = {"length_s": 10.0, "step_s": 1.0}
     logs: tuple[LogSpec, ...] = ()
     flights: tuple[Flight, ...] = ()
     if source == "scenario":
-        scenario = _choice(raw.get("scenario"), SCENARIOS, f"{key}.scenario")
-        default_windows = SCENARIOS[scenario]["windows"]
+        scenario = _choice(raw.get("scenario"), scenarios.SCENARIOS, f"{key}.scenario")
+        entry = scenarios.get(scenario)
+        default_windows = {"length_s": entry.window_s, "step_s": entry.step_s}
         if split == "assigned":
             raise ConfigError(
                 f"configuration key '{key}.split' = 'assigned' needs user logs; for a "
@@ -586,13 +498,9 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
                 f"'assigned' (split = 'train'/'test' per log) for user logs, got {split!r}"
             )
         logs = _logs(raw.get("logs"), f"{key}.logs", base, split)
-        by_label: dict[str, dict[str, int]] = {}
-        for spec in logs:
-            c = by_label.setdefault(spec.label, {"all": 0, "train": 0, "test": 0})
-            c["all"] += len(spec.paths)
-            if spec.split:
-                c[spec.split] += len(spec.paths)
-        _check_training(f"{key}.logs", split, by_label)
+        labels = [spec.label for spec in logs for _ in spec.paths]
+        marks = [spec.split for spec in logs for _ in spec.paths]
+        check_training(f"{key}.logs", split, labels, marks)
     else:
         items = raw.get("flights")
         if not isinstance(items, list | tuple) or not items:
@@ -614,23 +522,9 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
                 f"configuration key '{key}.split' = 'assigned' is for logs; for Flight "
                 "objects set meta['split'] and use 'meta'"
             )
-        if split in ("auto", "meta") and all("split" in f.meta for f in flights):
-            split = "meta"
-        elif split == "meta":
-            raise ConfigError(
-                f"configuration key '{key}.split' = 'meta' needs meta['split'] on every "
-                "flight; set it or use 'loo'"
-            )
-        else:
-            split = "loo"
-        by_label = {}
-        for f in flights:
-            c = by_label.setdefault(f.label, {"all": 0, "train": 0, "test": 0})
-            c["all"] += 1
-            s = f.meta.get("split")
-            if s in ("train", "test"):
-                c[s] += 1
-        _check_training(f"{key}.flights", "assigned" if split == "meta" else split, by_label)
+        marks = [f.meta.get("split") for f in flights]
+        split = resolve_split(split, marks, key)
+        check_training(f"{key}.flights", split, [f.label for f in flights], marks)
     resample = raw.get("resample_hz")
     resample_hz = None if resample is None else _positive(resample, f"{key}.resample_hz")
     airborne = raw.get("airborne", True)
@@ -681,7 +575,7 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
 
     Examples
     --------
-    >>> from reports._config import load_config
+    >>> from reports import load_config
     >>> cfg = load_config({"datasets": {"q": {"scenario": "mambo"}}})
     >>> [d.name for d in cfg.datasets[0].detectors]
     ['window_stats']

@@ -1,4 +1,4 @@
-"""Render a :class:`~reports._document.Document` to one self-contained HTML file.
+"""Render a :class:`~reports.render.document.Document` to one self-contained HTML file.
 
 The template (``templates/report.html.j2``) is rendered by Jinja2 with autoescaping on,
 because file names, labels and channel names come from user files and logs. Figures are
@@ -15,7 +15,7 @@ from typing import Any
 
 import jinja2
 
-from ._document import Document, Figure, Paragraph, Section, Table
+from .document import Document, Figure, Paragraph, Section, Table
 
 __all__ = ["render_html"]
 

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from flightdata import HEALTHY, ConfigError, Flight, FlightDataError
-from flightdata._atomic import atomic_path
+if TYPE_CHECKING:
+    from flightdata import Flight
 
 __all__ = [
     "HELP",
@@ -43,6 +43,8 @@ def parse_orders(text: str, name: str) -> list[int]:
     ConfigError
         If the text is not of one of those forms.
     """
+    from flightdata import ConfigError
+
     try:
         if ":" in text:
             lo, hi = (int(v) for v in text.split(":"))
@@ -110,10 +112,8 @@ def scenario_flights(name: str, seed: int, quick: bool, which: str) -> list[Flig
     which : {"train", "test"}
         ``"train"``: healthy training flights; ``"test"``: every test flight.
     """
-    try:
-        from flightdata import scenarios
-    except ImportError as exc:  # pragma: no cover - depends on the simulator
-        raise FlightDataError(f"flightdata.sim.scenarios is not available: {exc}") from None
+    from flightdata import HEALTHY, FlightDataError, scenarios
+
     fn = scenarios.get(name)
     kwargs: dict[str, Any] = {"seed": seed}
     if quick:
@@ -134,6 +134,8 @@ def scenario_flights(name: str, seed: int, quick: bool, which: str) -> list[Flig
 
 def save_figure(fig: Any, path: Path) -> Path:
     """Save a matplotlib figure atomically (temporary file, then rename)."""
+    from flightdata._atomic import atomic_path
+
     with atomic_path(path) as tmp:
         fig.savefig(tmp, dpi=120)
     return path
@@ -174,8 +176,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run ``fdi identify``; returns the exit code."""
-    from reports.figures import plot_order_selection
+    from flightdata import ConfigError
     from sysid import VARX, select_order
+
+    from ..figures import plot_order_selection
 
     if bool(args.logs) == bool(args.scenario):
         raise ConfigError("fdi identify needs either LOG files or --scenario NAME (not both)")

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from flightdata import Flight, FlightDataError, read_log
-from flightdata.logs._readers import sniff_format
+if TYPE_CHECKING:
+    from flightdata import Flight
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "describe"]
 
@@ -62,6 +62,8 @@ def describe(flight: Flight, file_format: str | None = None) -> dict[str, Any]:
         trimming, or ``None`` when there are none, with ``airborne_note`` saying why),
         ``default_y``, ``default_u``, and the reader's ``meta`` extras.
     """
+    from flightdata import FlightDataError
+
     rates = flight.meta.get("rates_hz", {})
     chans = [
         {"name": n, "role": role, "unit": unit, "rate_hz": _num(round(rates.get(n, flight.fs), 3))}
@@ -138,6 +140,9 @@ def run(args: argparse.Namespace) -> int:
     int
         0.
     """
+    from flightdata import read_log
+    from flightdata.logs._readers import sniff_format
+
     out = [describe(read_log(p, preset=args.preset), sniff_format(p)) for p in args.logs]
     if args.json:
         print(json.dumps(out, indent=2, default=str))

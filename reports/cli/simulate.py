@@ -7,10 +7,10 @@ import csv
 import io
 import sys
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from flightdata import Flight, SimulationError, scenarios, write_parquet
-from flightdata._atomic import atomic_write
+if TYPE_CHECKING:
+    from flightdata import Flight
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "manifest_rows", "MANIFEST_COLUMNS"]
 
@@ -47,8 +47,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The sub-command's parser.
     """
+    from flightdata.sim import scenarios
+
     parser.add_argument(
-        "scenario", metavar="SCENARIO", help=f"one of {', '.join(sorted(scenarios.SCENARIOS))}"
+        "scenario",
+        metavar="SCENARIO",
+        help="one of "
+        + ", ".join(f"{e.name} ({e.paper})" for _, e in sorted(scenarios.SCENARIOS.items())),
     )
     parser.add_argument("--out", required=True, metavar="DIR", help="output folder (created)")
     parser.add_argument("--seed", type=int, default=0, metavar="N", help="scenario seed (0)")
@@ -108,6 +113,8 @@ def manifest_rows(flights: list[Flight], files: list[str]) -> list[dict[str, Any
 
 
 def _write_manifest(path: Path, rows: list[dict[str, Any]]) -> None:
+    from flightdata._atomic import atomic_write
+
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=list(MANIFEST_COLUMNS), lineterminator="\n")
     writer.writeheader()
@@ -135,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
         On an unknown scenario (the message lists the known ones), a negative seed, or
         ``--propellers`` for a scenario other than ardrone.
     """
+    from flightdata import SimulationError, scenarios, write_parquet
+
     make = scenarios.get(args.scenario)
     if args.seed < 0:
         raise SimulationError(f"--seed must be an integer >= 0, got {args.seed}")

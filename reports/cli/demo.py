@@ -2,14 +2,13 @@
 
 It simulates the three protocols of the papers (the Parrot Mambo quad and the ArduPilot
 hexacopter of the TSNN paper, the AR.Drone of the wavelet-LSTM paper), identifies each
-healthy model, runs every detector available in this build on the same flights, and
+healthy model, runs every detector on the same flights, and
 writes one HTML + PDF + JSON report comparing them, the papers' numbers beside ours.
 """
 
 from __future__ import annotations
 
 import argparse
-import inspect
 from pathlib import Path
 from typing import Any
 
@@ -20,17 +19,6 @@ fdi demo --out demo-report --seed 1"""
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "demo_config"]
 
 _STATISTICAL = ("chi2", "sprt", "cusum", "kalman", "multiple_model")
-
-
-def _scenario_options(name: str, wanted: dict[str, Any]) -> dict[str, Any]:
-    """Keep the options the scenario function of this build accepts."""
-    try:
-        from flightdata import scenarios
-
-        sig = inspect.signature(getattr(scenarios, name))
-    except (ImportError, AttributeError, TypeError, ValueError):
-        return {}
-    return {k: v for k, v in wanted.items() if k in sig.parameters}
 
 
 def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
@@ -55,9 +43,9 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
     # the SPRT's alpha then bounds each window's decision, like the other tests
     stat["sprt"]["alpha_scope"] = "window"
     if quick:
-        mambo_opts = {"quick": True}
-        hexa_opts = {"quick": True}
-        ardrone_opts = {"quick": True}
+        mambo_opts: dict[str, Any] = {"quick": True}
+        hexa_opts: dict[str, Any] = {"quick": True}
+        ardrone_opts: dict[str, Any] = {"quick": True}
         mambo_model = {"na": 4, "nb": 4, "nk": 0}
         hexa_model = {"na": 3, "nb": 3, "nk": 0}
         lstm: dict[str, Any] = {"axes_study": True}
@@ -80,7 +68,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
             "mambo": {
                 "source": "scenario",
                 "scenario": "mambo",
-                "options": _scenario_options("mambo", mambo_opts),
+                "options": mambo_opts,
                 "windows": {"length_s": 1.0, "step_s": 1.0},
                 "model": mambo_model,
                 "detectors": {
@@ -92,7 +80,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
             "hexacopter": {
                 "source": "scenario",
                 "scenario": "hexacopter",
-                "options": _scenario_options("hexacopter", hexa_opts),
+                "options": hexa_opts,
                 "windows": {"length_s": 10.0, "step_s": 1.0},
                 "model": hexa_model,
                 "detectors": {
@@ -104,7 +92,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
             "ardrone": {
                 "source": "scenario",
                 "scenario": "ardrone",
-                "options": _scenario_options("ardrone", ardrone_opts),
+                "options": ardrone_opts,
                 "windows": {"length_s": 1.0, "step_s": 1.0},
                 "model": {"na": 2, "nb": 0, "nk": 0},
                 "detectors": {"wavelet_lstm": lstm, "bp": {}},

@@ -1,4 +1,4 @@
-"""Render a :class:`~reports._document.Document` to a multi-page PDF with reportlab platypus.
+"""Render a :class:`~reports.render.document.Document` to a multi-page PDF with reportlab platypus.
 
 The same content model as the HTML report: a title page with the table of contents, then
 every top-level section on a new page, headings numbered into the PDF outline, tables and
@@ -39,8 +39,8 @@ from reportlab.platypus import (
 from reportlab.platypus import Table as RLTable
 from reportlab.platypus.tableofcontents import TableOfContents
 
-from ._document import Document, Figure, Section, Table
-from ._document import Paragraph as TextBlock
+from .document import Document, Figure, Section, Table
+from .document import Paragraph as TextBlock
 
 __all__ = ["render_pdf"]
 

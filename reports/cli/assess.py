@@ -24,7 +24,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Validate the configuration, run the assessment, write the report; returns 0."""
-    from reports._config import load_config
+    from ..assessment import load_config
 
     return assess_and_write(load_config(Path(args.config)), Path(args.out), quiet=args.quiet)
 
@@ -38,7 +38,7 @@ def assess_and_write(config: Any, out: Path, *, quiet: bool = False) -> int:
     int
         0 (errors are raised as :class:`~flightdata.FDIError`).
     """
-    from reports._assess import TqdmProgress, assess, one_torch_thread
+    from ..assessment import TqdmProgress, assess, one_torch_thread
 
     one_torch_thread()
     progress = TqdmProgress(disable=quiet)

@@ -1,5 +1,5 @@
-"""reports.assess: the runner, decision metrics against independent references, determinism,
-unavailable detectors listed, atomic writes (no partial report)."""
+"""reports.assessment.runner: the runner, decision metrics against independent references,
+determinism, detectors without their prerequisite listed, atomic writes (no partial report)."""
 
 from __future__ import annotations
 
@@ -13,11 +13,10 @@ from _assess_helpers import _A, _B, synth_flight, tiny_assessment, tiny_config, 
 from sklearn.metrics import confusion_matrix
 from statsmodels.stats.proportion import proportion_confint
 
+from detect import registry
 from detect.metrics import timeline_metrics
 from flightdata import Flight
-from reports import _assess as A
-from reports import assess
-from reports._config import DETECTOR_TYPES, DetectorType
+from reports import Assessment, assess
 
 # A known VARX(1, 1, 0): y[t] = A y[t-1] + B u[t] + e[t]; a rotor fault halves B's column 0.
 
@@ -85,16 +84,16 @@ def test_detection_only_decisions_count_as_the_single_fault_class():
 def test_tiny_assessment_runs_every_stage_and_folds_cover_each_flight_once():
     a = tiny_assessment()
     ds = a.datasets[0]
-    assert ds.status == "ok"
+    assert all(r.ok for r in ds.runs), [(r.name, r.reason) for r in ds.runs if not r.ok]
     assert len(ds.folds) == len(ds.flights) == 5
     tested = sorted(i for _tr, te in ds.folds for i in te)
     assert tested == list(range(5))
     for train, test in ds.folds:
         assert not set(train) & set(test)
-    assert ds.model["status"] == "ok"
-    assert ds.model["orders"] == {"na": 1, "nb": 1, "nk": 0}
+    assert ds.model.status == "ok"
+    assert ds.model.order == (1, 1, 0)
     # the healthy model recovers the known A and B (OLS, 1800 rows)
-    model = ds.model["model"]
+    model = ds.model.model
     np.testing.assert_allclose(model.A_[0], _A, atol=0.08)
     np.testing.assert_allclose(model.B_[0], _B, atol=0.05)
     chi2 = next(r for r in ds.runs if r.name == "chi2")
@@ -127,18 +126,24 @@ def test_same_seed_gives_identical_metrics_and_summary():
     assert "/" not in a1.summary().replace("RSS/SSS", "")  # no paths
 
 
-def test_unavailable_detector_is_listed_not_dropped(monkeypatch):
-    monkeypatch.setitem(
-        DETECTOR_TYPES, "cusum", DetectorType("NoSuchDetector", "statistical", "missing")
-    )
-    a = assess(tiny_config(chi2={}, cusum={}))
-    run = next(r for r in a.datasets[0].runs if r.name == "cusum")
+def test_detector_without_its_healthy_model_is_listed_not_dropped():
+    """VARX(300, 1, 0) has 3 * 300 + 4 = 904 regressors per equation, more than the
+    2 x (600 - 300) rows two healthy 12 s flights at 50 Hz give, so identification fails
+    and the detectors that need the model are listed as unavailable; the baseline runs."""
+    cfg = tiny_config(chi2={}, cusum={})
+    cfg["datasets"]["tiny"]["model"] = {"na": 300, "nb": 1, "nk": 0, "max_lag": 5}
+    a = assess(cfg)
+    ds = a.datasets[0]
+    assert ds.model.status == "failed"
+    assert ds.model.reason.startswith("identification failed: ")
+    run = next(r for r in ds.runs if r.name == "cusum")
     assert run.status == "unavailable"
-    assert "NoSuchDetector" in run.reason
+    assert "needs the healthy model" in run.reason
     assert "cusum" in a.summary()
     assert ("tiny/cusum", run.reason) in a.unavailable
     row = a.metrics.set_index("detector").loc["cusum"]
     assert row["status"] == "unavailable"
+    assert next(r for r in ds.runs if r.name == "window_stats").ok
 
 
 def test_to_json_is_valid_and_carries_the_metrics(tmp_path):
@@ -159,7 +164,7 @@ def test_failed_render_leaves_no_partial_report(tmp_path, monkeypatch):
     def boom(self):
         raise RuntimeError("renderer failed")
 
-    monkeypatch.setattr(A.Assessment, "render_pdf", boom)
+    monkeypatch.setattr(Assessment, "render_pdf", boom)
     out = tmp_path / "out"
     with pytest.raises(RuntimeError):
         a.write(out)
@@ -204,9 +209,10 @@ def test_a_detector_that_raises_is_reported_as_failed(monkeypatch):
         def fit(self, healthy_flights=None, faulty_flights=None):
             raise DetectionError("broken on purpose")
 
-    monkeypatch.setattr(detect, "BrokenDetector", Broken, raising=False)
     monkeypatch.setitem(
-        DETECTOR_TYPES, "cusum", DetectorType("BrokenDetector", "statistical", "x")
+        registry.DETECTORS,
+        "cusum",
+        registry.DetectorType(Broken, "statistical", "x", needs_model=True),
     )
     a = assess(tiny_config(cusum={}))
     run = next(r for r in a.datasets[0].runs if r.name == "cusum")

@@ -5,8 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flightdata import ConfigError
-
 from .identify import load_flights, save_figure, scenario_flights
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run"]
@@ -60,8 +58,10 @@ def run(args: argparse.Namespace) -> int:
     """Run ``fdi validate``; returns 0 when every verdict passes, 1 otherwise."""
     import math
 
-    from reports.figures import plot_correlation_matrix
+    from flightdata import ConfigError
     from sysid import VARX, validate
+
+    from ..figures import plot_correlation_matrix
 
     if bool(args.logs) == bool(args.scenario):
         raise ConfigError("fdi validate needs either LOG files or --scenario NAME (not both)")
