@@ -303,6 +303,7 @@ class DataFlashLog:
             ``TimeUS / 1e6`` in seconds since boot, and the values as float64 with the
             format letter's multiplier applied (c/C/e/E: 0.01, L: 1e-7).
         """
+        self.need(name, "TimeUS", col)
         rec = self.select_instance(name, instance)
         f = self.formats[name]
         c = f.format[f.columns.index(col)]
@@ -349,10 +350,24 @@ class DataFlashLog:
             )
         return sel
 
+    def need(self, name: str, *cols: str) -> None:
+        """Raise :class:`FlightDataError` unless message ``name``'s FMT has fields ``cols``.
+
+        A damaged FMT message can rename or drop fields (``TimeUS``, PARM's ``Name``).
+        """
+        missing = [c for c in cols if c not in self.formats[name].columns]
+        if missing:
+            raise FlightDataError(
+                f"DataFlash log {self.source!r}: the FMT message of {name} has no field(s) "
+                f"{missing} (its fields are {list(self.formats[name].columns)}); the FMT is "
+                f"corrupt, so {name} cannot be read"
+            )
+
     def params(self) -> dict[str, float]:
         """Parameter values from PARM, first value of each name (the values at log start)."""
         if "PARM" not in self.offsets:
             return {}
+        self.need("PARM", "Name", "Value")
         rec = self.records("PARM")
         names = [bytes(n).split(b"\x00", 1)[0].decode("ascii", "replace") for n in rec["Name"]]
         out: dict[str, float] = {}
@@ -364,6 +379,7 @@ class DataFlashLog:
         """The MSG texts (firmware, frame, ...), in log order."""
         if "MSG" not in self.offsets:
             return []
+        self.need("MSG", "Message")
         rec = self.records("MSG")
         return [bytes(m).split(b"\x00", 1)[0].decode("ascii", "replace") for m in rec["Message"]]
 

@@ -25,6 +25,7 @@ from .._errors import FlightDataError
 from .._flight import Flight
 from ._crazyflie import USD_MAGIC, read_crazyflie
 from ._dataflash import DATAFLASH_MAGIC, read_dataflash
+from ._files import read_bytes, unreadable
 from ._tabular import read_csv, read_parquet
 from ._ulog import ULOG_MAGIC, read_ulog
 
@@ -74,17 +75,16 @@ def sniff_format(path: str | Path, head: bytes | None = None) -> str:
     Raises
     ------
     FlightDataError
-        Missing or empty file, or content of no known format (the message shows the first
+        Missing, unreadable (permission, a folder) or empty file, or content of no known format (the message shows the first
         bytes seen).
     """
     path = Path(path)
     if head is None:
-        if not path.is_file():
-            raise FlightDataError(
-                f"flight log {str(path)!r} does not exist or is not a file; check the path"
-            )
-        with open(path, "rb") as fh:
-            head = fh.read(_SNIFF_BYTES)
+        try:
+            with open(path, "rb") as fh:
+                head = fh.read(_SNIFF_BYTES)
+        except OSError as exc:
+            raise unreadable(path, exc) from None
     if not head:
         raise FlightDataError(f"flight log {str(path)!r} is empty (0 bytes); nothing to read")
     if head.startswith(DATAFLASH_MAGIC):
@@ -187,8 +187,10 @@ def read_log(
     Raises
     ------
     FlightDataError
-        Unknown format, empty, truncated or corrupt file, unknown channel (the message
-        lists the available ones), unknown preset or option.
+        Missing or unreadable file (permission denied, a folder), unknown format, empty,
+        truncated or corrupt file, a value that is not a number or not finite (the message
+        names the channel and sample), unknown channel (the message lists the available
+        ones), unknown preset or option. Every failure while reading is one of these.
 
     Examples
     --------
@@ -257,13 +259,17 @@ def _read(
             f"read_log got option(s) {unknown} that {fmt} logs do not take; the {fmt} reader "
             f"takes {sorted(allowed)}"
         )
-    data = path.read_bytes() if fmt in ("dataflash", "crazyflie", "ulog") else None
-    if fmt == "dataflash":
-        return read_dataflash(path, y=y, u=u, label=label, data=data, **options)
-    if fmt == "crazyflie":
-        return read_crazyflie(path, y=y, u=u, label=label, data=data, **options)
-    if fmt == "ulog":
-        return read_ulog(path, y=y, u=u, label=label, data=data, **options)
-    if fmt == "parquet":
-        return read_parquet(path, y=y, u=u, label=label, **options)
-    return read_csv(path, y=y, u=u, label=label, **options)
+    data = read_bytes(path) if fmt in ("dataflash", "crazyflie", "ulog") else None
+    reader = {
+        "dataflash": read_dataflash,
+        "crazyflie": read_crazyflie,
+        "ulog": read_ulog,
+        "parquet": read_parquet,
+        "csv": read_csv,
+    }[fmt]
+    if data is not None:
+        options["data"] = data
+    try:
+        return reader(path, y=y, u=u, label=label, **options)
+    except OSError as exc:  # the readers that reopen the file by name
+        raise unreadable(path, exc) from None

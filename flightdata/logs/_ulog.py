@@ -54,13 +54,46 @@ def _ulog_truncation(buf: bytes) -> int | None:
     return None if pos == n else pos
 
 
-def _open(path: Path, topics: list[str] | None) -> Any:
+class _ReadLoop(Exception):
+    """pyulog read far more than the file holds: it is going round in circles."""
+
+
+class _BoundedFile(io.BytesIO):
+    """The file's bytes for pyulog, refusing to hand out many times their size.
+
+    pyulog (``_read_file_definitions``) steps back over a corrupt message header and can
+    loop for ever near the end of a damaged file. A sound read touches each byte about
+    once, in calls of at least 3 bytes each, so a budget of ``8 x size + 1 MiB`` bytes and
+    ``size / 2 + 10 000`` calls only stops such loops.
+    """
+
+    def __init__(self, data: bytes) -> None:
+        super().__init__(data)
+        self._bytes_left = 8 * len(data) + 2**20
+        self._calls_left = len(data) // 2 + 10_000
+
+    def read(self, size: int | None = -1) -> bytes:
+        self._calls_left -= 1
+        out = super().read(size)
+        self._bytes_left -= len(out)
+        if self._bytes_left < 0 or self._calls_left < 0:
+            raise _ReadLoop(f"pyulog kept re-reading the file (last at byte {self.tell()})")
+        return out
+
+
+def _open(path: Path, topics: list[str] | None, data: bytes | None = None) -> Any:
     from pyulog import ULog
 
     out = io.StringIO()
     try:
         with contextlib.redirect_stdout(out), contextlib.redirect_stderr(out):
-            log = ULog(str(path), message_name_filter_list=topics)
+            src = str(path) if data is None else _BoundedFile(data)
+            log = ULog(src, message_name_filter_list=topics)
+    except _ReadLoop as exc:
+        raise FlightDataError(
+            f"ULog file {str(path)!r} is corrupt: {exc}, a damaged message header makes it "
+            "loop; the file cannot be read"
+        ) from None
     except Exception as exc:  # pyulog raises OSError/struct.error/... on corrupt input
         raise FlightDataError(
             f"ULog file {str(path)!r} cannot be parsed by pyulog ({type(exc).__name__}: "
@@ -287,7 +320,7 @@ def read_ulog(
     path = Path(path)
     source = str(path)
     buf = path.read_bytes() if data is None else data
-    log = _open(path, None)
+    log = _open(path, None, buf)
     topics = _topics(log)
     params = dict(log.initial_parameters)
     if ("vehicle_angular_velocity", 0) in topics:
