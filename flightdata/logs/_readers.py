@@ -75,8 +75,8 @@ def sniff_format(path: str | Path, head: bytes | None = None) -> str:
     Raises
     ------
     FlightDataError
-        Missing, unreadable (permission, a folder) or empty file, or content of no known format (the message shows the first
-        bytes seen).
+        Missing, unreadable (permission, a folder) or empty file, or content of no known
+        format (the message shows the first bytes seen).
     """
     path = Path(path)
     if head is None:
@@ -95,6 +95,8 @@ def sniff_format(path: str | Path, head: bytes | None = None) -> str:
         return "crazyflie"
     if head.startswith(b"PAR1"):
         return "parquet"
+    if head.removeprefix(b"\xef\xbb\xbf").startswith(b"# fdi.flight "):
+        return "csv"  # written by write_csv; its description may be damaged (read_csv says)
     try:
         # incremental decoder: a multi-byte character cut by the sniff window is fine
         text = codecs.getincrementaldecoder("utf-8")().decode(head, final=False)

@@ -143,8 +143,7 @@ def _parse_description(raw: bytes, fmt: str, source: Path) -> dict[str, Any]:
         ) from None
     if not isinstance(desc, dict):
         raise FlightDataError(
-            f"{where} must be a JSON object, got {type(desc).__name__} {_short(desc)}; "
-            f"{_REMEDY}"
+            f"{where} must be a JSON object, got {type(desc).__name__} {_short(desc)}; {_REMEDY}"
         )
     _check_description(desc, where)
     return desc
@@ -186,17 +185,14 @@ def _check_description(desc: dict[str, Any], where: str) -> None:
     for key, count in (("y_units", len(y_names)), ("u_units", len(u_names))):
         v = desc.get(key)
         if v is not None and (
-            not isinstance(v, list)
-            or len(v) != count
-            or not all(isinstance(x, str) for x in v)
+            not isinstance(v, list) or len(v) != count or not all(isinstance(x, str) for x in v)
         ):
             raise bad(key, f"a list of {count} unit strings (one per channel)")
     if desc.get("label") is not None and not isinstance(desc["label"], str):
         raise bad("label", "a string or null")
     fs = desc.get("fs")
-    if fs is not None and (
-        isinstance(fs, bool) or not isinstance(fs, (int, float)) or not math.isfinite(fs) or fs <= 0
-    ):
+    number = isinstance(fs, (int, float)) and not isinstance(fs, bool)
+    if fs is not None and (not number or not math.isfinite(fs) or fs <= 0):
         raise bad("fs", "a positive sample rate in Hz, or null")
     if desc.get("meta") is not None and not isinstance(desc["meta"], dict):
         raise bad("meta", "a JSON object")
@@ -433,8 +429,8 @@ def read_parquet(
     raw = (table.schema.metadata or {}).get(METADATA_KEY.encode())
     desc, problem = _description_or_problem(raw, "Parquet", path)
     try:
-        # the pandas metadata pyarrow stores is not needed (no index is written)
-        df = table.to_pandas(ignore_metadata=True)
+        # the "pandas" metadata pyarrow stores is not needed (no index is written)
+        df = table.replace_schema_metadata(None).to_pandas()
     except Exception as exc:  # pyarrow raises ArrowInvalid/NotImplementedError on odd types
         raise FlightDataError(
             f"Parquet file {str(path)!r}: its columns cannot be converted "

@@ -230,6 +230,15 @@ def _changes(d: Any, field: str) -> list[tuple[float, float, float]]:
     return [(float(t[i]), float(x[i]), float(x[i - 1])) for i in at]
 
 
+def _is_number(v: Any) -> bool:
+    return isinstance(v, (int, float, np.number)) and not isinstance(v, bool)
+
+
+def _numeric_params(params: Any) -> dict[str, float]:
+    """Parameters whose value is a number (a damaged log can give bytes or strings)."""
+    return {k: float(v) for k, v in params.items() if _is_number(v)}
+
+
 def ulog_events(log: Any, topics: dict[tuple[str, int], Any]) -> Any:
     """The event table of a ULog (see :mod:`flightdata._events` for the columns).
 
@@ -247,8 +256,10 @@ def ulog_events(log: Any, topics: dict[tuple[str, int], Any]) -> Any:
         level = m.log_level_str().lower() if hasattr(m, "log_level_str") else ""
         rows.append({"time": m.timestamp * 1e-6, "kind": "message", "name": level,
                      "text": str(m.message)})  # fmt: skip
-    last = {k: float(v) for k, v in log.initial_parameters.items()}
+    last = _numeric_params(log.initial_parameters)
     for ts, name, value in log.changed_parameters:
+        if not _is_number(value):  # a damaged parameter message
+            continue
         v = float(value)
         if name in last and v != last[name]:
             rows.append({"time": ts * 1e-6, "kind": "param", "name": name,
@@ -322,7 +333,7 @@ def read_ulog(
     buf = path.read_bytes() if data is None else data
     log = _open(path, None, buf)
     topics = _topics(log)
-    params = dict(log.initial_parameters)
+    params = _numeric_params(log.initial_parameters)
     if ("vehicle_angular_velocity", 0) in topics:
         default_y = list(PX4_Y)
     elif ("sensor_combined", 0) in topics:

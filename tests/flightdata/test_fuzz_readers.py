@@ -136,7 +136,8 @@ _JSON = st.recursive(
     lambda c: st.lists(c, max_size=3) | st.dictionaries(st.text(max_size=4), c, max_size=3),
     max_leaves=6,
 )
-_DESC_KEYS = ["schema", "y_names", "u_names", "y_units", "u_units", "label", "fs", "meta"]
+_DESC_KEYS = ["schema", "y_names", "u_names", "y_units", "u_units", "label", "fs", "meta",
+              "events"]  # fmt: skip
 #: Whole replacements of the fdi.flight description (the issue's cases and relatives).
 _BAD_DESCRIPTIONS = [
     b'{"schema":1,"y_names":7}',
@@ -150,6 +151,7 @@ _BAD_DESCRIPTIONS = [
     b'{"schema":1,"y_names":["nope"],"u_names":[]}',
     b'{"schema":1,"fs":-1}',
     b'{"schema":1,"meta":[1]}',
+    b'{"schema":1,"y_names":["p"],"events":[{"time":"x"}]}',
 ]
 META_OPS = st.one_of(
     st.tuples(st.just("meta"), st.sampled_from(_BAD_DESCRIPTIONS)),
@@ -231,6 +233,28 @@ PARQUET_OPS = st.one_of(
 )
 
 
+def _column_of_kind(x: np.ndarray, kind: str) -> Any:
+    """A float column ``x`` turned into a column of another type (or one bad cell)."""
+    import pyarrow as pa
+
+    n = len(x)
+    if kind == "str":
+        return pa.array([str(float(v)) for v in x])
+    if kind == "textcell":
+        return pa.array(["abc" if k == n // 2 else str(float(v)) for k, v in enumerate(x)])
+    if kind == "list":
+        return pa.array([[float(v), 1.0] for v in x])
+    if kind == "int":
+        return pa.array(np.round(x).astype(np.int64))
+    if kind == "bool":
+        return pa.array(x > np.median(x))
+    if kind == "null":
+        return pa.array([None if k == n // 2 else float(v) for k, v in enumerate(x)])
+    if kind == "timestamp":
+        return pa.array((x * 1e6).astype("datetime64[us]"))
+    return pa.array([{"a": float(v)} for v in x])
+
+
 def apply_parquet_ops(data: bytes, ops: list[tuple]) -> bytes:
     """Column and metadata edits on a Parquet file written by :func:`write_parquet`."""
     import pyarrow as pa
@@ -260,20 +284,7 @@ def apply_parquet_ops(data: bytes, ops: list[tuple]) -> bytes:
             continue
         if name not in original:  # renamed: no float column to edit
             continue
-        x = original[name]
-        n = len(x)
-        col = {
-            "str": lambda: pa.array([str(float(v)) for v in x]),
-            "textcell": lambda: pa.array(["abc" if k == n // 2 else str(float(v))
-                                          for k, v in enumerate(x)]),
-            "list": lambda: pa.array([[float(v), 1.0] for v in x]),
-            "int": lambda: pa.array(np.round(x).astype(np.int64)),
-            "bool": lambda: pa.array(x > np.median(x)),
-            "null": lambda: pa.array([None if k == n // 2 else float(v) for k, v in enumerate(x)]),
-            "timestamp": lambda: pa.array((x * 1e6).astype("datetime64[us]")),
-            "dict": lambda: pa.array([{"a": float(v)} for v in x]),
-        }[op[2]]()  # fmt: skip
-        table = table.set_column(i, name, col)
+        table = table.set_column(i, name, _column_of_kind(original[name], op[2]))
     sink = pa.BufferOutputStream()
     pq.write_table(table, sink)
     return sink.getvalue().to_pybytes()
@@ -330,8 +341,8 @@ def _shorten_crazyflie(buf: bytes, n_records: int) -> bytes:
 
     log = decode_usd(buf, source="base")
     size = log.events[0].record_dtype(log.version).itemsize
-    assert all(e.record_dtype(log.version).itemsize == size or not len(log.data[e.name]["timestamp"])
-               for e in log.events)  # fmt: skip
+    used = [e for e in log.events if len(log.data[e.name]["timestamp"])]
+    assert all(e.record_dtype(log.version).itemsize == size for e in used)
     body = buf[: log.header_bytes + n_records * size]
     return body + struct.pack("<I", zlib.crc32(body))
 
