@@ -405,31 +405,27 @@ class CUSUMDetector(SequentialResidualDetector):
                 )
             peaks = []
             for w in self._calibration(healthy_flights):
+                # each flight from a fresh state, no alarm: the largest g of each window
                 self.reset()
-                for s in self._stream(w):
-                    _, self._stat, peak = cusum_scan(s, self._stat, math.inf)
-                    if s.shape[0]:
-                        peaks.append(peak)
-            self.threshold_ = empirical_threshold(peaks, alpha, owner=owner)
+                scan = self._scan(w, math.inf, clamp=True)
+                peaks.append(scan.window_stat()[scan.n_new > 0])
+            self.threshold_ = empirical_threshold(np.concatenate(peaks), alpha, owner=owner)
         self.reset()
         return self
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         h = self.threshold_
+        scan = self._scan(windows, h, clamp=True)
+        stat, g = scan.window_stat().tolist(), scan.final.tolist()
+        alarms, times = scan.idx.tolist(), scan.samples.tolist()
         out = []
-        for s in self._stream(windows):
-            alarms, self._stat, peak = cusum_scan(s, self._stat, h)
-            run_start, times = -self._count, []
-            for idx in alarms:
-                times.append(idx - run_start + 1)
-                run_start = idx + 1
-            self._count = s.shape[0] - run_start
+        for i, (lo, hi) in enumerate(zip(scan.bounds[:-1], scan.bounds[1:])):
             out.append(
                 Decision(
-                    FAULT if alarms else HEALTHY,
-                    float(peak if s.shape[0] else self._stat),
+                    FAULT if hi > lo else HEALTHY,
+                    stat[i],
                     h,
-                    extras={"alarms": alarms, "decision_samples": times, "g": self._stat},
+                    extras={"alarms": alarms[lo:hi], "decision_samples": times[lo:hi], "g": g[i]},
                 )
             )
         return out

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
@@ -24,7 +25,11 @@ TIMELINE_COLUMNS = (
     "p_value",
     "truth",
     "seconds",
+    "latency_s",
 )
+
+#: Windows :func:`monitor` decides alone, by default, to measure the live latency.
+LATENCY_WINDOWS = 10
 
 
 def _window(w: Windows, i: int) -> Windows:
@@ -43,7 +48,12 @@ def _window(w: Windows, i: int) -> Windows:
 
 
 def monitor(
-    detector: Detector, flight: Flight, window_s: float = 1.0, step_s: float = 1.0
+    detector: Detector,
+    flight: Flight,
+    window_s: float = 1.0,
+    step_s: float = 1.0,
+    *,
+    latency_windows: int | None = LATENCY_WINDOWS,
 ) -> pd.DataFrame:
     """Run a fitted detector over a flight, one decision per window, as it would fly.
 
@@ -57,6 +67,9 @@ def monitor(
         Window length in seconds.
     step_s : float, default=1.0
         Step between window starts in seconds (``< window_s`` overlaps windows).
+    latency_windows : int or None, default=10
+        How many windows, spread evenly over the flight, are also decided alone to
+        measure ``latency_s``; ``None`` measures every window, 0 none.
 
     Returns
     -------
@@ -64,9 +77,13 @@ def monitor(
         One row per window, columns :data:`TIMELINE_COLUMNS`: ``t_start``, ``t_end``
         (seconds, the flight's clock), ``decision`` (``"healthy"`` or a fault label),
         ``statistic``, ``threshold``, ``p_value``, ``truth`` (per-window ground truth
-        from the flight's label and ``meta["fault_onset_s"]``, None when unknown) and
-        ``seconds`` (wall time per decision). ``attrs`` holds ``detector``, ``flight``,
-        ``window_s``, ``step_s`` and ``fault_onset_s`` (or None).
+        from the flight's label and ``meta["fault_onset_s"]``, None when unknown),
+        ``seconds`` (the window's share of the batch: wall time of deciding the whole
+        flight in one call, divided by the number of windows) and ``latency_s`` (wall
+        time of deciding this window alone, as a live monitor waits for it; NaN for the
+        windows not measured). ``attrs`` holds ``detector``, ``flight``, ``window_s``,
+        ``step_s``, ``fault_onset_s`` (or None), ``batch_s`` (the whole batch) and
+        ``latency_s`` (median of the measured latencies, NaN when none).
 
     Raises
     ------
@@ -78,11 +95,17 @@ def monitor(
 
     Notes
     -----
-    Sequential detectors (``detector.sequential``, e.g. SPRT and CUSUM) are reset at
-    the flight's start and fed one window at a time, in order; ``seconds`` is each
-    window's own decision time. Memoryless detectors decide all windows in one
-    ``decide_batch`` call (vectorised) and ``seconds`` is the batch time divided by the
-    number of windows.
+    Every detector decides all windows in one ``decide_batch`` call (vectorised across
+    windows); sequential detectors (``detector.sequential``, e.g. SPRT and CUSUM) are
+    reset at the flight's start and carry their state from window to window inside
+    that call, exactly as when fed one window at a time.
+
+    Choice: two times per window. ``seconds`` is the throughput of an offline run (a
+    whole log at once); it understates what a live user waits for each window, which
+    pays the per-call overheads alone (5 to 40 times more for the detectors here).
+    ``latency_s`` measures that: ``latency_windows`` windows are decided one per call
+    (``decide_batch`` of a batch of one, sequential detectors in flight order from a
+    reset state) before the batch run, each timed on its own.
     """
     if not isinstance(detector, Detector):
         raise DetectionError(
@@ -93,6 +116,15 @@ def monitor(
         raise DetectionError(f"monitor needs a Flight to monitor, got {type(flight).__name__}")
     check_positive(window_s, "window_s", owner="monitor")
     check_positive(step_s, "step_s", owner="monitor")
+    if latency_windows is not None and (
+        isinstance(latency_windows, bool)
+        or not isinstance(latency_windows, int | np.integer)
+        or latency_windows < 0
+    ):
+        raise DetectionError(
+            "parameter 'latency_windows' of monitor must be a whole number >= 0 or None, "
+            f"got {latency_windows!r}; pass e.g. 10"
+        )
     check_is_fitted(detector)
     windows = flight.window_array(window_s, step_s)
     W = len(windows)
@@ -101,17 +133,11 @@ def monitor(
             f"flight {flight.name!r} lasts {flight.duration_s:.3g} s, shorter than one window "
             f"of {window_s} s; pass a shorter window_s"
         )
-    if detector.sequential:
-        detector.reset()
-        decisions, seconds = [], np.empty(W)
-        for i in range(W):
-            t0 = time.perf_counter()
-            decisions.extend(detector.decide_batch(_window(windows, i)))
-            seconds[i] = time.perf_counter() - t0
-    else:
-        t0 = time.perf_counter()
-        decisions = detector.decide_batch(windows)
-        seconds = np.full(W, (time.perf_counter() - t0) / W)
+    latency = _live_latency(detector, windows, latency_windows)
+    detector.reset()
+    t0 = time.perf_counter()
+    decisions = detector.decide_batch(windows)
+    batch_s = time.perf_counter() - t0
     df = pd.DataFrame(
         {
             "t_start": np.asarray(windows.t_start, dtype=np.float64),
@@ -121,7 +147,8 @@ def monitor(
             "threshold": [d.threshold for d in decisions],
             "p_value": [d.p_value for d in decisions],
             "truth": list(windows.labels),
-            "seconds": seconds,
+            "seconds": np.full(W, batch_s / W),
+            "latency_s": latency,
         },
         columns=list(TIMELINE_COLUMNS),
     )
@@ -132,5 +159,22 @@ def monitor(
         window_s=float(window_s),
         step_s=float(step_s),
         fault_onset_s=None if onset is None else float(onset),
+        batch_s=batch_s,
+        latency_s=float(np.nanmedian(latency)) if np.isfinite(latency).any() else math.nan,
     )
     return df
+
+
+def _live_latency(detector: Detector, windows: Windows, n: int | None) -> np.ndarray:
+    """Wall time of deciding windows one per call (``n`` of them, evenly spread; all
+    when None), NaN for the others; sequential detectors start from a reset state."""
+    W = len(windows)
+    out = np.full(W, math.nan)
+    pick = np.arange(W) if n is None else np.unique(np.linspace(0, W - 1, min(n, W)).round())
+    detector.reset()
+    for i in pick.astype(int).tolist():
+        one = _window(windows, i)
+        t0 = time.perf_counter()
+        detector.decide_batch(one)
+        out[i] = time.perf_counter() - t0
+    return out

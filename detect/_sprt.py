@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -16,6 +17,7 @@ import numpy as np
 from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, check_flights
+from ._scan import scan_windows
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive, check_vector
 
@@ -65,7 +67,9 @@ class SequentialResidualDetector(ResidualDetector):
     The sequential state lives in private attributes cleared by :meth:`reset`. A window
     whose residual samples were already seen (overlapping windows, ``step_s <
     window_s``) contributes only its new samples; a window that starts before the
-    previous one starts a new flight and resets the state.
+    previous one starts a new flight and resets the state. A batch is scanned at once
+    (:func:`~detect._scan.scan_windows`, vectorised across its windows) and decides as
+    the same windows fed one per call.
     """
 
     sequential = True
@@ -111,23 +115,124 @@ class SequentialResidualDetector(ResidualDetector):
     def _increments(self, windows: Windows) -> np.ndarray:
         return llr_increments(self._whitened(windows), self.mode, float(self.k), self.delta_)
 
-    def _new_samples(self, windows: Windows, i: int, s: np.ndarray) -> np.ndarray:
-        """The increments of window ``i`` not processed before; updates the bookkeeping."""
+    def _new_sample_mask(self, windows: Windows, N: int) -> tuple[np.ndarray, np.ndarray]:
+        """Which of each window's ``N`` residual samples were not processed before, and
+        which windows start a new flight (they begin before the previous window);
+        updates the bookkeeping to the batch's last window."""
         if not hasattr(self, "_last_t"):
             self.reset()
-        ts = float(windows.t_start[i])
-        if self._last_start is not None and ts < self._last_start:
-            self.reset()
-        times = ts + (self.max_lag_ + np.arange(s.shape[0])) / windows.fs
-        if self._last_t is not None:
-            s = s[times > self._last_t + 0.5 / windows.fs]
-        self._last_t = float(times[-1])
-        self._last_start = ts
-        return s
+        ts = np.asarray(windows.t_start, dtype=np.float64)
+        half = 0.5 / windows.fs
+        times = ts[:, None] + (self.max_lag_ + np.arange(N)) / windows.fs
+        prev_start = np.empty_like(ts)
+        prev_start[1:] = ts[:-1]
+        prev_start[0] = math.nan if self._last_start is None else self._last_start
+        fresh = ts < prev_start
+        # last residual time of the window before (None after a reset: keep everything)
+        prev_last = np.empty_like(ts)
+        prev_last[1:] = times[:-1, -1]
+        prev_last[0] = -math.inf if self._last_t is None else self._last_t + half
+        prev_last[1:] += half
+        prev_last[fresh] = -math.inf
+        self._last_t = float(times[-1, -1])
+        self._last_start = float(ts[-1])
+        return times > prev_last[:, None], fresh
 
-    def _stream(self, windows: Windows) -> list[np.ndarray]:
-        S = self._increments(windows)
-        return [self._new_samples(windows, i, S[i]) for i in range(S.shape[0])]
+    def _scan(
+        self, windows: Windows, upper: float, lower: float = -math.inf, *, clamp: bool = False
+    ) -> _Scan:
+        """The recursion over every new residual sample of a batch (:func:`scan_windows`),
+        from the state the previous batch left; updates that state."""
+        X = self._increments(windows)
+        keep, fresh = self._new_sample_mask(windows, X.shape[1])
+        if fresh[0]:
+            self._stat, self._count = 0.0, 0
+        V, H, final = scan_windows(
+            np.where(keep, X, 0.0), self._stat, fresh, upper=upper, lower=lower, clamp=clamp
+        )
+        V[~keep] = -math.inf
+        res = _collect(V, H, final, keep, fresh, self._stat, self._count)
+        self._stat, self._count = float(final[-1]), res.pending
+        return res
+
+
+@dataclass
+class _Scan:
+    """What the scan of a batch gives each window (see :func:`_collect`)."""
+
+    keep: np.ndarray  # (W, N) bool, the new samples of each window
+    V: np.ndarray  # (W, N) state after each sample, -inf where not new
+    final: np.ndarray  # (W,) state after each window
+    entry: np.ndarray  # (W,) state before each window
+    n_new: np.ndarray  # (W,) new samples per window
+    rows: np.ndarray  # (E,) window of each event (a stop of the sum), in order
+    idx: np.ndarray  # (E,) index of each event among its window's new samples
+    gpos: np.ndarray  # (E,) index of each event among the batch's new samples
+    values: np.ndarray  # (E,) state that stopped the sum
+    samples: np.ndarray  # (E,) samples from the run's restart to the event
+    bounds: list[int]  # events of window i are [bounds[i], bounds[i + 1])
+    pending: int  # samples after the last restart, at the end of the batch
+
+    def window_stat(self) -> np.ndarray:
+        """Each window's largest state; the entry state for a window with no new sample."""
+        peak = self.V.max(axis=1) if self.V.shape[1] else np.full(self.V.shape[0], -math.inf)
+        return np.where(self.n_new > 0, peak, self.entry)
+
+    def run_peaks(self) -> np.ndarray:
+        """The largest state of each run that ended at an event (one flight, no reset)."""
+        if not self.gpos.size:
+            return np.empty(0)
+        stream = self.V[self.keep][: int(self.gpos[-1]) + 1]
+        return np.maximum.reduceat(stream, self.gpos - self.samples + 1)
+
+
+def _collect(
+    V: np.ndarray,
+    H: np.ndarray,
+    final: np.ndarray,
+    keep: np.ndarray,
+    fresh: np.ndarray,
+    entry: float,
+    count: int,
+) -> _Scan:
+    """Events per window and the samples each run took, from :func:`scan_windows`.
+
+    ``samples`` of an event counts from the sample after the previous event, or after
+    the state's last restart before the batch (``count`` samples before it), or from
+    the first new sample of a window that starts a flight.
+    """
+    W, N = V.shape
+    n_new = keep.sum(axis=1)
+    state_in = np.empty(W)
+    state_in[0], state_in[1:] = entry, final[:-1]
+    state_in[fresh] = 0.0
+    rows, cols = np.nonzero(H)
+    # keep is a suffix of each row: the new samples start at N - n_new
+    idx = cols - (N - n_new[rows])
+    offset = np.zeros(W + 1, dtype=np.int64)
+    np.cumsum(n_new, out=offset[1:])
+    gpos = offset[rows] + idx
+    # the virtual event before each flight segment's first run
+    seg = np.cumsum(fresh)
+    virtual = np.concatenate([[-int(count) - 1], offset[np.flatnonzero(fresh)] - 1])
+    prev = virtual[seg[rows]]
+    if rows.size > 1:
+        prev[1:] = np.where(seg[rows[1:]] == seg[rows[:-1]], gpos[:-1], prev[1:])
+    last = gpos[-1] if rows.size and seg[rows[-1]] == seg[-1] else virtual[seg[-1]]
+    return _Scan(
+        keep=keep,
+        V=V,
+        final=final,
+        entry=state_in,
+        n_new=n_new,
+        rows=rows,
+        idx=idx,
+        gpos=gpos,
+        values=V[rows, cols],
+        samples=gpos - prev,
+        bounds=np.searchsorted(rows, np.arange(W + 1)).tolist(),
+        pending=int(offset[-1] - 1 - last),
+    )
 
 
 class SPRTDetector(SequentialResidualDetector):
@@ -283,14 +388,14 @@ class SPRTDetector(SequentialResidualDetector):
                     f"{owner}(threshold='empirical') needs healthy calibration flights; "
                     "pass fit(healthy_flights) or use threshold='theoretical'"
                 )
-            maxima: list[float] = []
+            maxima = []
             for w in self._calibration(healthy_flights):
+                # each flight from a fresh state, no upper stop
                 self.reset()
-                if scope == "window":
-                    maxima.extend(_window_peaks(self._stream(w), self.lower_threshold_))
-                else:
-                    s_all = np.concatenate(self._stream(w))
-                    maxima.extend(_run_maxima(s_all, self.lower_threshold_))
+                scan = self._scan(w, math.inf, self.lower_threshold_)
+                peaks = scan.window_stat() if scope == "window" else scan.run_peaks()
+                maxima.append(np.maximum(peaks, 0.0))
+            maxima = np.concatenate(maxima)
             unit = "windows" if scope == "window" else "test runs"
             self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit=unit)
         self.reset()
@@ -298,28 +403,24 @@ class SPRTDetector(SequentialResidualDetector):
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         a, b = self.threshold_, self.lower_threshold_
+        scan = self._scan(windows, a, b)
+        stat, llr = scan.window_stat().tolist(), scan.final.tolist()
+        labels = [FAULT if up else HEALTHY for up in (scan.values >= a).tolist()]
+        # samples from each run's restart to its decision (the first run of a window may
+        # have started in an earlier window)
+        times = scan.samples.tolist()
         out = []
-        for s in self._stream(windows):
-            events, self._stat, peak = scan_crossings(s, self._stat, a, b)
-            labels = [FAULT if v >= a else HEALTHY for _, v, _ in events]
-            # samples from each run's restart to its decision (the first run may have
-            # started in an earlier window, self._count samples before this one)
-            run_start, times = -self._count, []
-            for idx, _, _ in events:
-                times.append(idx - run_start + 1)
-                run_start = idx + 1
-            self._count = s.shape[0] - run_start
-            label = FAULT if FAULT in labels else HEALTHY
-            stat = peak if s.shape[0] else self._stat
+        for i, (lo, hi) in enumerate(zip(scan.bounds[:-1], scan.bounds[1:])):
+            decisions = labels[lo:hi]
             out.append(
                 Decision(
-                    label,
-                    float(stat),
+                    FAULT if FAULT in decisions else HEALTHY,
+                    stat[i],
                     a,
                     extras={
-                        "decisions": labels,
-                        "decision_samples": times,
-                        "llr": float(self._stat),
+                        "decisions": decisions,
+                        "decision_samples": times[lo:hi],
+                        "llr": llr[i],
                         "lower_threshold": b,
                     },
                 )
@@ -370,19 +471,3 @@ def scan_crossings(
         events.append((pos + j, float(c[j]), run_peak))
         S, run_peak, pos = 0.0, -math.inf, pos + j + 1
     return events, S, peak
-
-
-def _window_peaks(streams: list[np.ndarray], b: float) -> list[float]:
-    """Largest LLR inside each window of one flight, runs carried across windows as in
-    :meth:`SPRTDetector.decide_batch`, with no upper stop."""
-    peaks, stat = [], 0.0
-    for s in streams:
-        _, stat, peak = scan_crossings(s, stat, math.inf, b)
-        peaks.append(max(0.0, peak if s.shape[0] else stat))
-    return peaks
-
-
-def _run_maxima(s: np.ndarray, b: float) -> list[float]:
-    """Largest LLR of each SPRT run that starts at 0 and stops at ``b`` (no upper stop)."""
-    events, _, _ = scan_crossings(s, 0.0, math.inf, b)
-    return [max(0.0, rp) for _, _, rp in events]

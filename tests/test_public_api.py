@@ -106,6 +106,7 @@ def test_detect_and_classify_names(mambo):
         "p_value",
         "truth",
         "seconds",
+        "latency_s",
     ]
     assert set(timeline["decision"]) <= {"healthy", "fault"}
     assert set(timeline["truth"]) <= {"healthy", faulty[0].label}

@@ -155,7 +155,10 @@ def run(args: argparse.Namespace) -> int:
     if k:
         first = tl[tl.decision != "healthy"].iloc[0]
         print(f"  first alarm window {first.t_start:.3f}..{first.t_end:.3f} s")
-    print(f"  decision    {1e3 * tl.seconds.mean():.4f} ms per window")
+    print(
+        f"  decision    {1e3 * tl.seconds.mean():.4f} ms per window in one batch, "
+        f"{1e3 * tl.attrs['latency_s']:.4f} ms for a window alone (live)"
+    )
     if flight.label is not None:
         print(evaluate(tl).summary())
     if args.rows:

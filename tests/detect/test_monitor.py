@@ -1,5 +1,5 @@
 """monitor(): timeline columns, truth from the fault onset, sequential reset, batched
-decisions equal to one-at-a-time ones, bad input."""
+decisions equal to one-at-a-time ones, batch share and live latency, bad input."""
 
 from __future__ import annotations
 
@@ -51,10 +51,28 @@ def test_sequential_detector_is_reset_at_flight_start(model, faulty):
     det = CUSUMDetector(model, 500.0).fit()
     first = monitor(det, faulty)
     second = monitor(det, faulty)  # state left over from the first run must not leak
-    assert first.drop(columns="seconds").equals(second.drop(columns="seconds"))
+    times = ["seconds", "latency_s"]
+    assert first.drop(columns=times).equals(second.drop(columns=times))
     det.reset()
     ref = [det.decide(w) for w in faulty.windows(1.0, 1.0)]
     assert list(first.decision) == [d.label for d in ref]
+
+
+def test_seconds_is_the_batch_share_and_latency_single_windows(model, faulty):
+    det = CUSUMDetector(model, 500.0).fit()
+    tl = monitor(det, faulty, latency_windows=5)
+    measured = tl.latency_s.notna().to_numpy()
+    # five windows spread over the flight, the first and the last among them
+    assert np.flatnonzero(measured).tolist() == [0, 5, 10, 14, 19]
+    assert (tl.latency_s[measured] > 0).all()
+    assert tl.attrs["latency_s"] == np.median(tl.latency_s[measured])
+    assert np.allclose(tl.seconds, tl.attrs["batch_s"] / len(tl), rtol=0, atol=0)
+    # measuring every window decided alone leaves the decisions as they were
+    every = monitor(det, faulty, latency_windows=None)
+    assert every.latency_s.notna().all()
+    assert every.decision.equals(tl.decision) and every.statistic.equals(tl.statistic)
+    none = monitor(det, faulty, latency_windows=0)
+    assert none.latency_s.isna().all() and np.isnan(none.attrs["latency_s"])
 
 
 def test_bad_input(model, faulty):
@@ -67,6 +85,9 @@ def test_bad_input(model, faulty):
         monitor(det, faulty.slice_time(0, 0.5), window_s=1.0)
     with pytest.raises(DetectionError, match="step_s"):
         monitor(det, faulty, step_s=-1)
+    for bad in (-1, 2.5, True):
+        with pytest.raises(DetectionError, match="latency_windows"):
+            monitor(det, faulty, latency_windows=bad)
 
 
 # ---------------------------------------------------------------------------- fdi monitor
