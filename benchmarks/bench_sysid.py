@@ -1,7 +1,7 @@
-"""Benchmark: the full VARX order sweep against per-order refits, in one run.
+"""Benchmark: the full VARX order sweep against per-order refits, and scaling in N, in one run.
 
-Grid: na, nb in 1..20, nk in {0, 1} (800 orders) on N = 3000 samples, m = 3 outputs,
-n = 4 inputs. Timed, best of ``--repeat`` runs each:
+Part 1. Grid: na, nb in 1..20, nk in {0, 1} (800 orders) on N = 3000 samples, m = 3
+outputs, n = 4 inputs. Timed, best of ``--repeat`` runs each:
 
 * ours: ``sysid.select_order`` (one regressor, one QR, order-recursive scoring);
 * (a) a loop calling ``numpy.linalg.lstsq`` per order on a regressor built per order
@@ -10,9 +10,21 @@ n = 4 inputs. Timed, best of ``--repeat`` runs each:
 * the single largest fit, ``VARX(20, 20, 1).fit``.
 
 Printed as ratios measured in this run. Targets: (a) / ours >= 30, ours / largest fit
-<= 3. BLAS is limited to one thread (the machine is shared).
+<= 3.
 
-Usage: ``.venv/bin/python benchmarks/bench_sysid.py [--repeat 3] [--sm-every 1]``
+Part 2 (issue 18), scaling in N from 1e4 to 1e6 (``--sizes``): the 800-order sweep and
+one ``VARX(12, 12, 0).fit``, best of ``--repeat`` runs interleaved over the sizes (so a
+change of machine load hits every size alike). Printed: the time exponent (slope of the
+least-squares line through log time against log N), the peak traced memory
+(``tracemalloc``) at the largest N as a multiple of the input (y and u, float64), and,
+as a named baseline up to ``--baseline-max`` rows, the previous method: one
+``numpy.linalg.qr(mode="r")`` of the whole regressor ``[Phi | Y]`` of the sweep.
+Targets: exponents <= 1.05, memory <= 5x the input.
+
+BLAS is limited to one thread (the machine is shared).
+
+Usage: ``.venv/bin/python benchmarks/bench_sysid.py [--repeat 3] [--sm-every 1]
+[--sizes 1e4,3e4,1e5,3e5,1e6] [--baseline-max 1e5] [--no-scaling]``
 (``--sm-every k`` times statsmodels on every k-th order and scales up, printed as such).
 """
 
@@ -25,6 +37,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 import argparse
 import time
+import tracemalloc
 import warnings
 
 import numpy as np
@@ -103,10 +116,81 @@ def best_of(fn, repeat: int) -> tuple[float, object]:
     return best, value
 
 
+def scaling_data(N: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """m = 3 first-order autoregressive outputs and n = 4 white inputs (cost does not
+    depend on the dynamics; a loop simulation of 1e6 samples would dominate the run)."""
+    from scipy.signal import lfilter
+
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((N, 4))
+    y = lfilter([1.0], [1.0, -0.5], rng.standard_normal((N, 3)), axis=0) + 0.3 * u[:, :3]
+    return y, u
+
+
+def whole_qr(y: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Baseline (c): the previous sweep factorisation, one QR of the whole [Phi | Y]."""
+    N = y.shape[0]
+    cols = [y[P_MAX - i : N - i] for i in range(1, 21)]
+    cols += [u[P_MAX - i : N - i] for i in range(0, 21)]
+    return np.linalg.qr(np.concatenate(cols + [y[P_MAX:]], axis=1), mode="r")
+
+
+def peak_memory(fn) -> int:
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def scaling(sizes: list[int], repeat: int, baseline_max: int) -> None:
+    data = {N: scaling_data(N) for N in sizes}
+    jobs = {
+        "sweep": lambda y, u: select_order(y, u, na=NA, nb=NB, nk=NK, progress=False),
+        "fit": lambda y, u: VARX(12, 12, 0).fit(y, u),
+        "whole QR (c)": whole_qr,
+    }
+    best = {(name, N): np.inf for name in jobs for N in sizes}
+    for _ in range(repeat):
+        for N in sizes:
+            for name, fn in jobs.items():
+                if name == "whole QR (c)" and N > baseline_max:
+                    continue
+                t0 = time.perf_counter()
+                fn(*data[N])
+                best[name, N] = min(best[name, N], time.perf_counter() - t0)
+    print(f"\nscaling in N (best of {repeat}, interleaved), m = 3, n = 4, BLAS threads = 1")
+    print("N            " + "".join(f"{N:>11.0e}" for N in sizes))
+    for name in jobs:
+        row = [best[name, N] for N in sizes]
+        cells = [f"{t:10.3f}s" if np.isfinite(t) else f"{'-':>11}" for t in row]
+        print(f"{name:<13}" + "".join(cells))
+    logN = np.log(sizes)
+    for name in ("sweep", "fit"):
+        slope = np.polyfit(logN, np.log([best[name, N] for N in sizes]), 1)[0]
+        span = f"N {sizes[0]:.0e}..{sizes[-1]:.0e}"
+        print(f"time exponent {name:<5} = {slope:.3f}   (target <= 1.05; {span})")
+    Nb = max((N for N in sizes if N <= baseline_max), default=None)
+    if Nb is not None:
+        r = best["whole QR (c)", Nb] / best["sweep", Nb]
+        print(f"ratio (c) whole QR / ours sweep at N = {Nb:.0e}: {r:.2f} (its QR alone)")
+    N = sizes[-1]
+    y, u = data[N]
+    inp = y.nbytes + u.nbytes
+    for name in ("sweep", "fit"):
+        peak = peak_memory(lambda fn=jobs[name]: fn(y, u))
+        print(f"peak memory {name:<5} at N = {N:.0e}: {peak / 2**20:7.1f} MiB = "
+              f"{peak / inp:.2f} x the input ({inp / 2**20:.1f} MiB)   (target <= 5)")  # fmt: skip
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--sm-every", type=int, default=1)
+    ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6")
+    ap.add_argument("--baseline-max", type=float, default=1e5)
+    ap.add_argument("--no-scaling", action="store_true")
     args = ap.parse_args()
     y, u = make_data()
     t_ours, sel = best_of(
@@ -135,6 +219,9 @@ def main() -> None:
     print(f"ratio ours / largest = {t_ours / t_big:7.2f}   (target <= 3)")
     print(f"max relative BIC difference vs (a): {rel:.2e}; max |ln tr Sigma| difference vs "
           f"(b): {rel_sm:.2e}; chosen VARX{sel.order}")  # fmt: skip
+    if not args.no_scaling:
+        sizes = [int(float(x)) for x in args.sizes.split(",")]
+        scaling(sizes, args.repeat, int(args.baseline_max))
 
 
 if __name__ == "__main__":

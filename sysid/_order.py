@@ -2,8 +2,9 @@
 
 Every candidate ``(na, nb, nk)`` is scored on the same regression rows (each flight drops
 the largest start-up ``p_max`` of the grid, as statsmodels' ``VAR.select_order`` does), so
-the criteria are comparable. The largest regressor is built once and factorised once
-(thin QR of ``[Phi | Y]``); each input block ``(nb, nk)`` then needs only a QR of a
+the criteria are comparable. The largest regressor is factorised once, block by block
+(the R factor of ``[Phi | Y]`` by TSQR, :mod:`sysid._lsq`: time linear in N, memory of
+one block, Q never formed); each input block ``(nb, nk)`` then needs only a QR of a
 permuted copy of the small triangular factor, and all output orders ``na`` of that block
 follow from one reverse cumulative sum (order-recursive least squares).
 """
@@ -20,9 +21,10 @@ import pandas as pd
 
 from flightdata import Flight, IdentificationError
 
-from ._regressors import as_segments, check_inputs_vary, column_labels, lag_regressor, max_lag
+from ._fit import information_criteria
+from ._lsq import first_dependent_column, qr_factor, regressor_factor
+from ._regressors import as_segments, check_inputs_vary, column_labels, max_lag
 from ._validation import check_option, check_orders
-from ._varx import information_criteria
 
 __all__ = ["OrderSelection", "select_order", "CRITERIA"]
 
@@ -270,24 +272,20 @@ def select_order(
             f"{p_max} samples per flight, so the data need at least {p_max + k_max + 1} "
             f"samples in one flight; got {got}; lower the largest na/nb or pass longer flights"
         )
-    Phi, Y, _ = lag_regressor(segs, y_lags, u_lags, p_max, trend == "c", owner=owner)
-    N_eff = Phi.shape[0]
-    labels = column_labels(segs.y_names, segs.u_names, y_lags, u_lags, trend == "c")
-
-    # one thin QR of [Phi | Y]: R11 (K x K), R12 = Q'Y (K x m), R22 (m x m)
-    R = np.linalg.qr(np.concatenate([Phi, Y], axis=1), mode="r")
+    N_eff = n_rows
+    # R of [Phi | Y] by blocked TSQR: R11 (K x K), R12 = Q'Y (K x m), R22 (m x m)
+    R = regressor_factor(segs, y_lags, u_lags, p_max, trend == "c", owner=owner)
     R11, R12, R22 = R[:K, :K], R[:K, K:], R[K:, K:]
-    norms = np.linalg.norm(Phi, axis=0)
-    ratio = np.abs(np.diag(R11)) / np.where(norms > 0, norms, 1.0)
-    bad = np.flatnonzero(ratio <= 1e-10)
-    if bad.size:
+    bad = first_dependent_column(R11, 1e-10)
+    if bad is not None:
+        labels = column_labels(segs.y_names, segs.u_names, y_lags, u_lags, trend == "c")
         raise IdentificationError(
             f"select_order: the largest regressor is rank deficient: column "
-            f"{labels[int(bad[0])]!r} is a linear combination of the columns before it; "
+            f"{labels[bad[0]]!r} is a linear combination of the columns before it; "
             "drop constant or duplicated channels, or lower the orders"
         )
     S_full = R22.T @ R22
-    YtY = np.sum(Y**2, axis=0)
+    YtY = np.sum([np.einsum("ti,ti->i", y[p_max:], y[p_max:]) for y in segs.y], axis=0)
 
     def ucols(b: int, k: int) -> list[int]:
         base = m * na_max
@@ -301,13 +299,20 @@ def select_order(
         lead = trend_col + ucols(b, k)
         cols = lead + list(range(m * na_max))
         kk = len(cols)
+        # rows of R11[:, cols] below its last used column are zero: those rows of R12
+        # only add to what no column fits
+        r = max(cols) + 1
+        A = np.empty((r, kk + m), order="F")
+        A[:, :kk] = R11[:r, cols]
+        A[:, kk:] = R12[:r]
         # R of [R11[:, cols] | R12] = [[R2, z], [0, T]]: z = Q2' R12, T'T = what no column fits
-        R_aug = np.linalg.qr(np.concatenate([R11[:, cols], R12], axis=1), mode="r")
-        z, T = R_aug[:kk, kk:], R_aug[kk : kk + m, kk:]
+        R_aug = qr_factor(A)
+        z, T = R_aug[:kk, kk:], R_aug[kk:, kk:]
         # tail[j] = T'T + sum_{r >= j} z_r z_r^T: the part of Y the first j columns miss
         outer = z[:, :, None] * z[:, None, :]
         tail = np.cumsum(outer[::-1], axis=0)[::-1]
-        tail = np.concatenate([tail, np.zeros((1, m, m))]) + T.T @ T
+        miss = T.T @ T + R12[r:].T @ R12[r:]
+        tail = np.concatenate([tail, np.zeros((1, m, m))]) + miss
         for a in NA:
             if a == 0 and b == 0:
                 continue

@@ -17,7 +17,7 @@ so that a regressor row never straddles two flights and every segment loses its 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -32,8 +32,10 @@ __all__ = [
     "as_segments",
     "check_inputs_vary",
     "column_labels",
+    "block_residuals",
     "lag_regressor",
     "max_lag",
+    "regressor_blocks",
 ]
 
 
@@ -82,6 +84,19 @@ class Segments:
 
     def __len__(self) -> int:
         return len(self.y)
+
+    def take(self, indices: Sequence[int]) -> Segments:
+        """The segments ``indices`` (in that order), with the same channels and rate."""
+        idx = [int(i) for i in indices]
+        return Segments(
+            [self.y[i] for i in idx],
+            [self.u[i] for i in idx],
+            self.y_names,
+            self.u_names,
+            self.fs,
+            [self.names[i] for i in idx],
+            self.from_flights,
+        )
 
 
 def max_lag(na: int, nb: int, nk: int) -> int:
@@ -277,12 +292,7 @@ def lag_regressor(
     phis, ys, rows = [], [], []
     for name, y, u in zip(segs.names, segs.y, segs.u):
         N = y.shape[0]
-        if N <= p:
-            raise IdentificationError(
-                f"{name} has {N} samples, but the lag start-up needs p = {p} of them before "
-                f"the first regression row ({owner}); it needs at least {p + 1} samples, pass "
-                "longer flights or lower the orders"
-            )
+        _check_startup(name, N, p, owner)
         cols = [y[p - lag : N - lag] for lag in y_lags]
         cols += [u[p - lag : N - lag] for lag in u_lags]
         if trend:
@@ -291,6 +301,130 @@ def lag_regressor(
         ys.append(y[p:])
         rows.append(N - p)
     return np.concatenate(phis), np.concatenate(ys), rows
+
+
+def _check_startup(name: str, N: int, p: int, owner: str) -> None:
+    if N <= p:
+        raise IdentificationError(
+            f"{name} has {N} samples, but the lag start-up needs p = {p} of them before "
+            f"the first regression row ({owner}); it needs at least {p + 1} samples, pass "
+            "longer flights or lower the orders"
+        )
+
+
+def regressor_blocks(
+    segs: Segments,
+    y_lags: Sequence[int],
+    u_lags: Sequence[int],
+    p: int,
+    trend: bool,
+    *,
+    rows: int,
+    weights: Sequence[np.ndarray] | None = None,
+    owner: str = "VARX.fit",
+) -> Iterator[tuple[int, np.ndarray]]:
+    r"""The augmented regressor :math:`[\Phi \; Y]` in row blocks, segment by segment.
+
+    The rows are those of :func:`lag_regressor` (``t = p .. N_s - 1`` of each segment), in
+    the same order, but at most ``rows`` at a time and never all at once, so memory is
+    bounded by one block.
+
+    Parameters
+    ----------
+    segs : Segments
+        The data.
+    y_lags, u_lags : sequence of int
+        Output lags (>= 1) and input lags (>= 0) that make the columns, in that order.
+    p : int
+        Start-up samples dropped from every segment; must be ``>=`` every lag.
+    trend : bool
+        A column of ones (intercept) after the lags.
+    rows : int
+        Largest number of rows of a block.
+    weights : list of ndarray of shape (N_s - p,), optional
+        Row weights per segment; a block's rows are multiplied by :math:`\sqrt{w[t]}`.
+    owner : str
+        The caller, named in messages.
+
+    Yields
+    ------
+    segment : int
+        Index of the segment the block comes from.
+    Z : ndarray of shape (r, k + m), Fortran order
+        ``[Phi_block | Y_block]``, a fresh array the consumer may overwrite.
+
+    Raises
+    ------
+    IdentificationError
+        If a segment has no sample left after the start-up.
+    """
+    m, n = segs.m, segs.n
+    k = m * len(y_lags) + n * len(u_lags) + int(trend)
+    for s, (name, y, u) in enumerate(zip(segs.names, segs.y, segs.u)):
+        N = y.shape[0]
+        _check_startup(name, N, p, owner)
+        sw = None if weights is None else np.sqrt(weights[s])
+        for a in range(p, N, rows):
+            b = min(a + rows, N)
+            Z = np.empty((b - a, k + m), order="F")
+            j = 0
+            for lag in y_lags:
+                Z[:, j : j + m] = y[a - lag : b - lag]
+                j += m
+            for lag in u_lags:
+                Z[:, j : j + n] = u[a - lag : b - lag]
+                j += n
+            if trend:
+                Z[:, j] = 1.0
+            Z[:, k:] = y[a:b]
+            if sw is not None:
+                Z *= sw[a - p : b - p, None]
+            yield s, Z
+
+
+def block_residuals(
+    segs: Segments,
+    y_lags: Sequence[int],
+    u_lags: Sequence[int],
+    p: int,
+    trend: bool,
+    Theta: np.ndarray,
+    *,
+    rows: int,
+    owner: str = "VARX.fit",
+) -> np.ndarray:
+    r"""Residuals ``Y - Phi @ Theta`` of every segment, stacked, one row block at a time.
+
+    .. math::
+
+        e[t] = y[t] - \Theta^T \varphi[t], \qquad t = p, \dots, N_s - 1
+
+    Parameters
+    ----------
+    segs, y_lags, u_lags, p, trend
+        As for :func:`lag_regressor`.
+    Theta : ndarray of shape (k, m)
+        Coefficients in regressor column order.
+    rows : int
+        Rows per block (memory beyond the result: one block).
+    owner : str
+        The caller, named in messages.
+
+    Returns
+    -------
+    ndarray of shape (N_eff, m)
+    """
+    k = Theta.shape[0]
+    E = np.empty((sum(y.shape[0] - p for y in segs.y), segs.m))
+    start = [0]
+    for y in segs.y:
+        start.append(start[-1] + max(y.shape[0] - p, 0))
+    pos = list(start[:-1])
+    for s, Z in regressor_blocks(segs, y_lags, u_lags, p, trend, rows=rows, owner=owner):
+        r = Z.shape[0]
+        E[pos[s] : pos[s] + r] = Z[:, k:] - Z[:, :k] @ Theta
+        pos[s] += r
+    return E
 
 
 def column_labels(

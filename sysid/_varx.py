@@ -9,141 +9,25 @@
 
 from __future__ import annotations
 
-import math
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
-from scipy.linalg import solve_triangular
 from sklearn.base import BaseEstimator
 
 from flightdata import Flight, IdentificationError
 from flightdata._validation import check_is_fitted
 
-from ._regressors import (
-    Segments,
-    as_segments,
-    check_inputs_vary,
-    column_labels,
-    lag_regressor,
-    max_lag,
-)
+from ._fit import fit_data, fit_folds, information_criteria, samples_per_parameter
+from ._fit import residuals as _stacked_residuals
+from ._regressors import Segments, as_segments, max_lag
 from ._validation import check_option, check_order
 
-__all__ = ["VARX", "information_criteria", "samples_per_parameter", "solve_least_squares"]
+__all__ = ["VARX", "information_criteria", "samples_per_parameter"]
 
 _METHODS = ("ols", "wls")
 _TRENDS = ("c", "n")
-
-
-def samples_per_parameter(n_samples: int, m: int, n: int, d: int) -> float:
-    r"""Samples per parameter of a VARX fit.
-
-    .. math:: \mathrm{SPP} = N (m + n) / d, \qquad d = m (m n_a + n n_b)
-
-    Parameters
-    ----------
-    n_samples : int
-        N, the number of samples before lag start-up (all flights together).
-    m, n : int
-        Numbers of outputs and inputs (n = 0 for a plain VAR).
-    d : int
-        Number of estimated parameters.
-
-    Returns
-    -------
-    float
-        SPP.
-
-    Notes
-    -----
-    Choice: N counts samples before lag start-up, which reproduces the paper:
-    VARX(12,12,0) with m=3, n=4, N=3000 gives d=252, SPP=83.33; VARX(3,3,0) with m=3,
-    n=6, N=600 gives d=81, SPP=66.66.
-    """
-    return float(n_samples) * (m + n) / d
-
-
-def information_criteria(
-    S: np.ndarray, YtY_diag: np.ndarray, n_obs: int, d: int
-) -> dict[str, np.ndarray]:
-    r"""BIC (trace and det forms), AIC and RSS/SSS from residual cross-products.
-
-    .. math::
-
-        \mathrm{BIC} = \ln \operatorname{tr} \hat\Sigma + d \ln(N) / N, \quad
-        \mathrm{BIC}_{\det} = \ln \det \hat\Sigma + d \ln(N) / N, \quad
-        \mathrm{AIC} = \ln \det \hat\Sigma + 2 d / N, \quad
-        \mathrm{RSS/SSS} = 100 \sum_i \frac{\sum_t e_i[t]^2}{\sum_t y_i[t]^2}
-
-    with :math:`\hat\Sigma = S / N` the maximum-likelihood residual covariance.
-
-    Parameters
-    ----------
-    S : ndarray of shape (..., m, m)
-        Residual cross-product matrices :math:`\sum_t e[t] e[t]^T`.
-    YtY_diag : ndarray of shape (m,)
-        :math:`\sum_t y_i[t]^2` over the same rows.
-    n_obs : int
-        N, the number of regression rows (residuals).
-    d : int or ndarray
-        Number of parameters.
-
-    Returns
-    -------
-    dict
-        ``bic``, ``bic_det``, ``aic``, ``rss_sss`` (in %), each of shape ``S.shape[:-2]``.
-
-    Notes
-    -----
-    Choice: the paper's BIC, :math:`\ln \operatorname{tr}\Sigma + d \ln N / N`, uses the
-    maximum-likelihood :math:`\hat\Sigma` (divided by N, not N - k) and N = the number of
-    residuals, as statsmodels does for its det form.
-    """
-    S = np.asarray(S, dtype=np.float64)
-    d = np.asarray(d, dtype=np.float64)
-    sig = S / n_obs
-    penalty = d * math.log(n_obs) / n_obs
-    tr = np.trace(sig, axis1=-2, axis2=-1)
-    _, logdet = np.linalg.slogdet(sig)
-    rss = np.diagonal(S, axis1=-2, axis2=-1)
-    return {
-        "bic": np.log(tr) + penalty,
-        "bic_det": logdet + penalty,
-        "aic": logdet + 2.0 * d / n_obs,
-        "rss_sss": 100.0 * np.sum(rss / YtY_diag, axis=-1),
-    }
-
-
-def solve_least_squares(
-    Phi: np.ndarray, Y: np.ndarray, labels: Sequence[str], *, rank_tol: float, owner: str
-) -> tuple[np.ndarray, np.ndarray]:
-    """Least squares ``Y = Phi Theta`` by a thin QR, refusing a rank-deficient ``Phi``.
-
-    Returns ``Theta`` (k, m) and the triangular factor ``R`` (k, k) of ``Phi``.
-
-    Raises
-    ------
-    IdentificationError
-        When a column of ``Phi`` is (numerically) a combination of the columns before it:
-        ``|R_jj| <= rank_tol * ||Phi_j||``; the message names the column.
-    """
-    Q, R = np.linalg.qr(Phi, mode="reduced")
-    norms = np.linalg.norm(Phi, axis=0)
-    ratio = np.abs(np.diag(R)) / np.where(norms > 0, norms, 1.0)
-    bad = np.flatnonzero((ratio <= rank_tol) | (norms == 0))
-    if bad.size:
-        j = int(bad[0])
-        raise IdentificationError(
-            f"the regressor of {owner} is rank deficient: column {labels[j]!r} is a linear "
-            f"combination of the columns before it (relative pivot {ratio[j]:.2e} <= "
-            f"rank_tol = {rank_tol:g}); a constant or duplicated channel, or a constant "
-            "input with trend='c', causes this; drop the channel or lower the orders"
-        )
-    Theta = solve_triangular(R, Q.T @ Y, lower=False)
-    return Theta, R
 
 
 class VARX(BaseEstimator):
@@ -333,105 +217,91 @@ class VARX(BaseEstimator):
             samples for the order (the message says how many are needed), non-finite
             values, or flights with different channels.
         """
-        na, nb, nk = self._check_params()
+        self._check_params()
         method = check_option(method, "method", _METHODS, owner="VARX.fit")
         segs = as_segments(data, u, owner="VARX.fit")
-        m, n = segs.m, segs.n
-        if nb > 0 and n == 0:
-            raise IdentificationError(
-                f"VARX(nb={nb}) needs inputs, but the data have none; pass u (arrays) or "
-                "flights with inputs, or set nb=0 for a plain VAR"
-            )
-        if nb > 0:
-            check_inputs_vary(segs)
-        y_lags, u_lags, p = self._lags
-        trend = self.trend == "c"
-        k = m * na + n * nb + int(trend)
-        self._check_length(segs, p, k, na, nb, nk)
-        Phi, Y, rows = lag_regressor(segs, y_lags, u_lags, p, trend)
-        N_eff = Phi.shape[0]
-        labels = column_labels(segs.y_names, segs.u_names, y_lags, u_lags, trend)
-        owner = f"VARX(na={na}, nb={nb}, nk={nk})"
-
-        w = np.ones(N_eff)
-        Theta, R = solve_least_squares(Phi, Y, labels, rank_tol=self.rank_tol, owner=owner)
-        if method == "wls":
-            if weights is None:
-                w = self._huber_weights(Y - Phi @ Theta, N_eff - k, m)
-            else:
-                w = self._row_weights(weights, segs, p)
-            sw = np.sqrt(w)[:, None]
-            Theta, R = solve_least_squares(
-                sw * Phi, sw * Y, labels, rank_tol=self.rank_tol, owner=owner
-            )
-        E = Y - Phi @ Theta
-        Ew = np.sqrt(w)[:, None] * E
-        S = Ew.T @ Ew
-        # (Phi' W Phi)^{-1} = R^{-1} R^{-T}; its diagonal gives the standard errors
-        Rinv = solve_triangular(R, np.eye(k), lower=False)
-        gram_inv_diag = np.sum(Rinv**2, axis=1)
-        self._set_fitted(Theta, S, E, w, gram_inv_diag, segs, Y, N_eff, k, method)
+        fit_data(self, segs, method, weights)
         return self
 
-    def _check_length(self, segs: Segments, p: int, k: int, na: int, nb: int, nk: int) -> None:
-        short = [(nm, y.shape[0]) for nm, y in zip(segs.names, segs.y) if y.shape[0] <= p]
-        n_rows = sum(y.shape[0] - p for y in segs.y)
-        if short or n_rows < k + 1:
-            d = segs.m * k
-            need = p + k + 1
-            got = ", ".join(f"{nm}: {N}" for nm, N in short) if short else f"{n_rows} rows"
-            raise IdentificationError(
-                f"VARX(na={na}, nb={nb}, nk={nk}) has d = {d} parameters (k = {k} per "
-                f"equation) and loses p = {p} start-up samples per flight, so it needs at "
-                f"least {need} samples in one flight (k + 1 = {k + 1} regression rows in "
-                f"all); got {got}; lower na/nb or pass longer flights"
-            )
+    def fit_folds(
+        self,
+        flights: Sequence[Flight] | Sequence[np.ndarray],
+        groups: Sequence[Hashable] | None = None,
+        *,
+        train: Sequence[Sequence[int]] | None = None,
+        method: str = "ols",
+        weights: Sequence[np.ndarray] | None = None,
+        u: Sequence[np.ndarray] | None = None,
+    ) -> list[VARX]:
+        r"""Fit one model per fold (leave one flight or group out), sharing the work.
 
-    def _huber_weights(self, E: np.ndarray, dof: int, m: int) -> np.ndarray:
-        c = (
-            math.sqrt(float(stats.chi2.ppf(0.95, m)))
-            if self.huber_c is None
-            else float(self.huber_c)
-        )
-        if not c > 0:
-            raise IdentificationError(f"parameter 'huber_c' of VARX must be > 0, got {c!r}")
-        sigma = E.T @ E / max(dof, 1)
-        # delta[t] = sqrt(e' Sigma^-1 e), the Mahalanobis distance of each residual
-        L = np.linalg.cholesky(sigma)
-        z = solve_triangular(L, E.T, lower=True)
-        delta = np.sqrt(np.sum(z**2, axis=0))
-        w = np.minimum(1.0, c / np.maximum(delta, 1e-300))
-        return w / w.mean()
+        Each fold's model equals ``clone(self).fit([flights[i] for i in fold])``, but
+        the regressor of every flight is built and factorised once: with the per-flight
+        factors :math:`R_f` of :math:`[\Phi_f \; Y_f]`, a fold needs only the QR of the
+        stacked :math:`R_f` of its flights (TSQR identity, see Notes), then its
+        residuals.
 
-    def _row_weights(self, weights: Any, segs: Segments, p: int) -> np.ndarray:
-        if isinstance(weights, list | tuple):
-            ws = [np.asarray(a, dtype=np.float64).ravel() for a in weights]
-        else:
-            flat = np.asarray(weights, dtype=np.float64).ravel()
-            if flat.shape[0] != segs.n_samples:
-                raise IdentificationError(
-                    f"parameter 'weights' of VARX.fit has {flat.shape[0]} entries but the "
-                    f"data have {segs.n_samples} samples; pass one weight per sample"
-                )
-            ws = np.split(flat, np.cumsum([y.shape[0] for y in segs.y])[:-1])
-        if len(ws) != len(segs):
-            raise IdentificationError(
-                f"parameter 'weights' of VARX.fit has {len(ws)} arrays for {len(segs)} flights"
-            )
-        out = []
-        for nm, wi, y in zip(segs.names, ws, segs.y):
-            if wi.shape[0] != y.shape[0]:
-                raise IdentificationError(
-                    f"weights for {nm} have {wi.shape[0]} entries, the flight has "
-                    f"{y.shape[0]} samples; pass one weight per sample"
-                )
-            out.append(wi[p:])
-        w = np.concatenate(out)
-        if not np.all(np.isfinite(w)) or (w < 0).any() or not (w > 0).any():
-            raise IdentificationError(
-                "parameter 'weights' of VARX.fit must be finite, >= 0 and not all zero"
-            )
-        return w / w.mean()
+        Parameters
+        ----------
+        flights : list of Flight, or list of array_like of shape (N_f, m)
+            All flights (every fold trains on a subset of them).
+        groups : sequence of hashable, optional
+            A label per flight; one fold per distinct label, in order of first
+            appearance, training on the flights of every other label. Default: each
+            flight its own group (leave-one-flight-out, fold ``i`` leaves flight ``i``
+            out).
+        train : sequence of sequences of int, optional
+            Instead of ``groups``: the training flights (indices into ``flights``) of
+            each fold, e.g. the healthy flights of each fold of an assessment.
+        method : {"ols", "wls"}, default="ols"
+            As for :meth:`fit`.
+        weights : list of array_like, optional
+            Per-sample weights for ``method="wls"``, one array per flight (as for
+            :meth:`fit`); each fold normalises its own rows' weights to mean 1, as a
+            fresh fit would.
+        u : list of array_like, optional
+            Inputs per flight when ``flights`` are arrays.
+
+        Returns
+        -------
+        list of VARX
+            Fitted copies of this (unfitted) estimator, one per fold, in fold order;
+            ``self`` is left unchanged.
+
+        Raises
+        ------
+        IdentificationError
+            As :meth:`fit`, for any fold; and for ``groups`` with a single label, a
+            ``train`` index out of range, or both ``groups`` and ``train``.
+
+        Notes
+        -----
+        The R factor of a stack of row blocks is the R factor of the stack of the
+        blocks' R factors (Demmel et al., SIAM J. Sci. Comput. 34(1), 2012), so
+        :math:`\mathrm{qr}([R_f]_{f \in \text{fold}})` gives the fold's coefficients,
+        residual covariance and standard errors exactly (to rounding). Cost: one
+        factorisation of all the data, then per fold :math:`O(F k^3)` for the small QR
+        and :math:`O(N m k)` for the residuals, against :math:`O(N k^2)` per fold for
+        refitting. With weights, the factors of the weighted rows are cached and
+        rescaled by each fold's mean weight. Choice: the two-stage robust fit
+        (``method="wls"``, no weights) reuses the cached OLS factor for its first stage;
+        its second stage depends on the fold's Huber weights and is refactorised per
+        fold.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from sysid import VARX
+        >>> rng = np.random.default_rng(0)
+        >>> ys = [rng.standard_normal((500, 2)) for _ in range(3)]
+        >>> models = VARX(2).fit_folds(ys)       # models[i]: fitted without ys[i]
+        >>> fresh = VARX(2).fit([ys[1], ys[2]])
+        >>> bool(abs(models[0].A_ - fresh.A_).max() < 1e-10)
+        True
+        """
+        self._check_params()
+        method = check_option(method, "method", _METHODS, owner="VARX.fit_folds")
+        return fit_folds(self, flights, groups, train, method, weights, u)
 
     def _set_fitted(
         self,
@@ -441,7 +311,7 @@ class VARX(BaseEstimator):
         w: np.ndarray,
         gram_inv_diag: np.ndarray,
         segs: Segments,
-        Y: np.ndarray,
+        YtY: np.ndarray,
         N_eff: int,
         k: int,
         method: str,
@@ -468,7 +338,7 @@ class VARX(BaseEstimator):
         self.n_outputs_ = int(m)
         self.n_inputs_ = int(n)
         self.spp_ = samples_per_parameter(segs.n_samples, m, n if nb > 0 else 0, d)
-        crit = information_criteria(E.T @ E, np.sum(Y**2, axis=0), N_eff, d)
+        crit = information_criteria(E.T @ E, YtY, N_eff, d)
         self.bic_ = float(crit["bic"])
         self.bic_det_ = float(crit["bic_det"])
         self.aic_ = float(crit["aic"])
@@ -536,9 +406,7 @@ class VARX(BaseEstimator):
             Residuals, ``p = max_lag_``, in the units of y.
         """
         segs = self._one_segment(data, u, "VARX.residuals")
-        y_lags, u_lags, p = self._lags
-        Phi, Y, _ = lag_regressor(segs, y_lags, u_lags, p, self.trend == "c", owner="residuals")
-        return Y - Phi @ self._theta()
+        return _stacked_residuals(self, segs, self._theta(), owner="residuals")
 
     def residuals_batch(self, Y: np.ndarray, U: np.ndarray | None = None) -> np.ndarray:
         r"""One-step-ahead prediction errors of a batch of equal-length windows, vectorised.
