@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 
+from ._airborne import airborne_runs, threshold_runs
 from ._errors import FlightDataError
 from ._events import as_events, empty_events, events_to_records
 from ._onset import find_onset, label_from_filename, rotors_from_filename
@@ -464,10 +465,15 @@ class Flight:
         channels: Sequence[str] | None = None,
         trim_s: tuple[float, float] | None = None,
         min_duration_s: float = 1.0,
+        method: str = "touchdown",
     ) -> list[Flight]:
         """All airborne segments, in time order, each trimmed at both ends.
 
-        A sample is airborne when the mean of the motor channels exceeds ``threshold``.
+        A segment runs from a lift-off (the mean motor command rises above ``threshold``)
+        to a touch-down: a ground contact or a landing the log reports in
+        :attr:`events`, or every motor at or below ``threshold``. A mean that drops while
+        a motor still lifts (a failed motor, a descent) does not end it. The rules, and
+        where a segment ends, are in :mod:`flightdata._airborne`.
 
         Parameters
         ----------
@@ -484,6 +490,24 @@ class Flight:
             steady part. Default ``meta["airborne_trim_s"]``, else ``(0, 0)``.
         min_duration_s : float, default=1.0
             Segments shorter than this after trimming are dropped.
+        method : {"touchdown", "threshold"}, default="touchdown"
+            ``"threshold"``: the earlier test, every run of samples with the mean above
+            ``threshold`` (ends whenever the mean drops, e.g. when a motor fails).
+
+        Returns
+        -------
+        list of Flight
+            Each with ``meta["airborne"] = [lift-off, end]`` (s, before trimming),
+            ``meta["airborne_end_by"]`` (``"landing"``, ``"ground_contact"``, ``"log_end"``
+            or ``"threshold"``) and ``meta["airborne_touchdown_s"]`` (the touch-down
+            evidence, or None).
+
+        Notes
+        -----
+        Choice: the tail trim is not applied to a segment that ends in a ground contact:
+        there is no landing approach to remove, and the seconds before the contact are
+        the fault under study (on ArduPilot SITL logs the quadcopter hits the ground
+        2-3 s after a motor fails, within the 3 s tail trim).
 
         Raises
         ------
@@ -508,14 +532,26 @@ class Flight:
         if threshold is None:
             threshold = float(self.meta.get("airborne_threshold", 0.0))
         lead, tail = trim_s if trim_s is not None else self.meta.get("airborne_trim_s", (0, 0))
-        on = self.u[:, idx].mean(axis=1) > threshold
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], on.astype(np.int8), [0]])))
+        motors = self.u[:, idx]
+        on = motors.mean(axis=1) > threshold
+        if method == "touchdown":
+            runs = airborne_runs(self.t, motors, threshold, self._events.frame)
+        elif method == "threshold":
+            runs = threshold_runs(self.t, on)
+        else:
+            raise FlightDataError(
+                "parameter 'method' of Flight.airborne_segments must be one of "
+                f"['threshold', 'touchdown'], got {method!r}"
+            )
         segments = []
-        for a, b in zip(edges[0::2], edges[1::2]):
-            t0, t1 = self.t[a] + lead, self.t[b - 1] - tail
+        for r in runs:
+            cut = 0.0 if r.end_by == "ground_contact" else tail
+            t0, t1 = self.t[r.start] + lead, self.t[r.end] - cut
             if t1 - t0 >= min_duration_s:
                 seg = self.slice_time(t0, t1)
-                seg.meta["airborne"] = [float(self.t[a]), float(self.t[b - 1])]
+                seg.meta["airborne"] = [float(self.t[r.start]), float(self.t[r.end])]
+                seg.meta["airborne_end_by"] = r.end_by
+                seg.meta["airborne_touchdown_s"] = r.touchdown_s
                 segments.append(seg)
         if not segments:
             chan = ", ".join(channels)
