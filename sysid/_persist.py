@@ -1,33 +1,29 @@
-"""Model files: a JSON description plus a ``.npz`` of the arrays, never pickle.
+"""VARX model files: ``healthy.json`` + ``healthy.npz`` in the one model-file format.
 
-``healthy.json`` holds the schema version, the class, its parameters, the scalar fitted
-attributes, the channel names, the name of the array file (``healthy.npz``, beside it)
-and the SHA-256 of that file. Loading checks the schema version and the digest, so a
-file of another version, a missing array file or a tampered one fails with
-:class:`~flightdata.ModelFileError`. Both files are written atomically (temporary file in
-the same folder, then rename).
+The JSON (schema ``"multirotor-fdi/varx"``, see :mod:`flightdata._modelfile`) holds the
+parameters and the scalar fitted attributes, the ``.npz`` the coefficient, covariance,
+standard-error, residual and weight arrays. Loading verifies the hashes of the whole
+file, then the content: orders are integers, every array has the shape its orders and
+channel counts give, every value is finite, the derived counts agree
+(``n_params_ = m (m na + n nb + [trend])``, ``max_lag_``). Never pickle.
 """
 
 from __future__ import annotations
 
-import hashlib
-import io
-import json
-import math
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from flightdata import ModelFileError
-from flightdata._atomic import atomic_write
+from flightdata import IdentificationError
+from flightdata._modelfile import Int, Names, Real, Str, read_model, write_model
 
-__all__ = ["SCHEMA", "SCHEMA_VERSION", "save_model", "load_model"]
+from ._regressors import max_lag
 
-#: Identifies the file kind.
+__all__ = ["SCHEMA", "save_model", "load_model"]
+
+#: The schema id of a VARX model file (its version: ``flightdata._modelfile.SCHEMAS``).
 SCHEMA = "multirotor-fdi/varx"
-#: Bumped whenever the layout changes; :func:`load_model` refuses other versions.
-SCHEMA_VERSION = 1
 
 _ARRAYS = (
     "A_",
@@ -41,31 +37,34 @@ _ARRAYS = (
     "residuals_",
     "weights_",
 )
-_SCALARS = (
-    "n_params_",
-    "spp_",
-    "bic_",
-    "bic_det_",
-    "aic_",
-    "rss_sss_",
-    "n_obs_",
-    "n_samples_",
-    "n_outputs_",
-    "n_inputs_",
-    "max_lag_",
-    "fs_",
-    "method_",
-    "y_names_",
-    "u_names_",
-)
 
+_PARAMS = {
+    "na": Int(0),
+    "nb": Int(0),
+    "nk": Int(0),
+    "trend": Str(("c", "n")),
+    "huber_c": Real(positive=True, none=True),
+    "rank_tol": Real(positive=True),
+}
 
-def _jsonable(v: Any) -> Any:
-    if isinstance(v, np.generic):
-        v = v.item()
-    if isinstance(v, float) and not math.isfinite(v):
-        return None
-    return v
+_FITTED = {
+    "n_params_": Int(1),
+    "spp_": Real(positive=True),
+    "bic_": Real(finite=False),
+    "bic_det_": Real(finite=False),
+    "aic_": Real(finite=False),
+    "rss_sss_": Real(finite=False),
+    "n_obs_": Int(1),
+    "n_samples_": Int(1),
+    "n_outputs_": Int(1),
+    "n_inputs_": Int(0),
+    "max_lag_": Int(0),
+    "fs_": Real(finite=False),
+    "method_": Str(("ols", "wls")),
+    "y_names_": Names(),
+    "u_names_": Names(),
+}
+_SCALARS = tuple(_FITTED)
 
 
 def save_model(model: Any, path: str | Path) -> Path:
@@ -91,30 +90,12 @@ def save_model(model: Any, path: str | Path) -> Path:
         If the folder does not exist.
     """
     model._check_fitted()
-    path = Path(path)
-    if path.suffix != ".json":
-        path = path.with_name(path.name + ".json")
-    if not path.parent.is_dir():
-        raise ModelFileError(
-            f"cannot save the model to {str(path)!r}: folder {str(path.parent)!r} does not "
-            "exist; create it first"
-        )
-    npz_path = path.with_suffix(".npz")
-    buf = io.BytesIO()
-    np.savez(buf, **{k: np.asarray(getattr(model, k), dtype=np.float64) for k in _ARRAYS})
-    blob = buf.getvalue()
-    doc = {
-        "schema": SCHEMA,
-        "schema_version": SCHEMA_VERSION,
-        "class": type(model).__name__,
-        "params": {k: _jsonable(v) for k, v in model.get_params().items()},
-        "fitted": {k: _jsonable(getattr(model, k)) for k in _SCALARS},
-        "arrays": {"file": npz_path.name, "sha256": hashlib.sha256(blob).hexdigest()},
+    body = {
+        "params": model.get_params(),
+        "fitted": {k: getattr(model, k) for k in _SCALARS},
     }
-    text = json.dumps(doc, indent=2, sort_keys=True, allow_nan=False) + "\n"
-    atomic_write(npz_path, blob)
-    atomic_write(path, text)
-    return path
+    arrays = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in _ARRAYS}
+    return write_model(path, SCHEMA, body, arrays=arrays)
 
 
 def load_model(path: str | Path, *, cls: type | None = None) -> Any:
@@ -135,76 +116,60 @@ def load_model(path: str | Path, *, cls: type | None = None) -> Any:
     Raises
     ------
     ModelFileError
-        If the JSON or the array file is missing or unreadable, the schema or its version
-        differ, or the array file's SHA-256 does not match the one recorded.
+        If a file is missing, unreadable, of another schema or version, edited after it
+        was saved (any JSON value or array), refers outside its folder, or holds values
+        that do not fit together (orders, shapes, non-finite values, channel names).
     """
     if cls is None:
         from ._varx import VARX as cls
-    path = Path(path)
-    if not path.is_file():
-        raise ModelFileError(
-            f"model file {str(path)!r} does not exist; write one with VARX.save() or "
-            "`fdi identify ... --out FILE.json`"
-        )
+    mf = read_model(path, SCHEMA, arrays=True)
+    doc = mf.fields({"params": _PARAMS, "fitted": _FITTED})
+    params, fitted = doc["params"], doc["fitted"]
+    model = cls(**params)
     try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelFileError(
-            f"model file {str(path)!r} is not valid JSON ({exc}); it is damaged or not a "
-            "model file"
-        ) from None
-    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
-        got = doc.get("schema") if isinstance(doc, dict) else type(doc).__name__
-        raise ModelFileError(
-            f"model file {str(path)!r} has schema {got!r}, expected {SCHEMA!r}; it is not a "
-            "VARX model file"
+        model._check_params()
+    except IdentificationError as exc:
+        raise mf.error(str(exc)) from None
+    na, nb, nk = params["na"], params["nb"], params["nk"]
+    m, n = fitted["n_outputs_"], fitted["n_inputs_"]
+    N = fitted["n_obs_"]
+    trend = params["trend"] == "c"
+    # d = m (m na + n nb) (+ m for an intercept)
+    expect = {
+        "n_params_": m * (m * na + n * nb + int(trend)),
+        "max_lag_": max_lag(na, nb, nk),
+        "n_outputs_": len(fitted["y_names_"]),
+        "n_inputs_": len(fitted["u_names_"]),
+    }
+    for key, want in expect.items():
+        if fitted[key] != want:
+            raise mf.error(
+                f"field 'fitted.{key}' is {fitted[key]}, but na={na}, nb={nb}, nk={nk}, "
+                f"trend={params['trend']!r} and the channel names give {want}"
+            )
+    if N > fitted["n_samples_"]:
+        raise mf.error(
+            f"field 'fitted.n_obs_' ({N}) exceeds 'fitted.n_samples_' ({fitted['n_samples_']})"
         )
-    if doc.get("schema_version") != SCHEMA_VERSION:
-        raise ModelFileError(
-            f"model file {str(path)!r} has schema version {doc.get('schema_version')!r}, this "
-            f"version of multirotor-fdi reads version {SCHEMA_VERSION}; re-identify the "
-            "model with `fdi identify`"
-        )
-    try:
-        arrays = doc["arrays"]
-        npz_path = path.parent / str(arrays["file"])
-        digest = str(arrays["sha256"])
-        params, fitted = dict(doc["params"]), dict(doc["fitted"])
-    except (KeyError, TypeError) as exc:
-        raise ModelFileError(
-            f"model file {str(path)!r} lacks the entry {exc}; it is damaged, re-save the model"
-        ) from None
-    if not npz_path.is_file():
-        raise ModelFileError(
-            f"the array file {str(npz_path)!r} named by {str(path)!r} does not exist; keep "
-            "the .json and .npz files together"
-        )
-    blob = npz_path.read_bytes()
-    actual = hashlib.sha256(blob).hexdigest()
-    if actual != digest:
-        raise ModelFileError(
-            f"the array file {str(npz_path)!r} has SHA-256 {actual[:16]}..., but "
-            f"{str(path)!r} records {digest[:16]}...; one of the files was modified or they "
-            "come from different saves; re-save the model"
-        )
-    try:
-        with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-            data = {k: np.array(z[k]) for k in _ARRAYS}
-    except (OSError, ValueError, KeyError) as exc:
-        raise ModelFileError(f"array file {str(npz_path)!r} is unreadable: {exc}") from None
-    try:
-        model = cls(**params)
-    except TypeError as exc:
-        raise ModelFileError(f"model file {str(path)!r} has bad parameters: {exc}") from None
-    for k, v in data.items():
+    if not (np.isnan(fitted["fs_"]) or 0 < fitted["fs_"] < np.inf):
+        raise mf.error(f"field 'fitted.fs_' must be a positive rate or NaN, got {fitted['fs_']}")
+    arrays = mf.arrays(
+        {
+            "A_": (na, m, m),
+            "B_": (nb, m, n),
+            "c_": (m,),
+            "sigma_": (m, m),
+            "sigma_ml_": (m, m),
+            "stderr_A_": (na, m, m),
+            "stderr_B_": (nb, m, n),
+            "stderr_c_": (m,),
+            "residuals_": (N, m),
+            "weights_": (N,),
+        },
+        why=f"na={na}, nb={nb}, m={m}, n={n}, n_obs_={N}",
+    )
+    for k, v in arrays.items():
         setattr(model, k, v)
-    for k in _SCALARS:
-        if k not in fitted:
-            raise ModelFileError(f"model file {str(path)!r} lacks the fitted entry {k!r}")
-        v = fitted[k]
-        if k == "fs_":
-            v = math.nan if v is None else float(v)
-        elif k in ("y_names_", "u_names_"):
-            v = [str(s) for s in v]
+    for k, v in fitted.items():
         setattr(model, k, v)
     return model

@@ -77,8 +77,8 @@ def test_fixed_order_and_json_contents(logs, capsys):
     out = logs["dir"] / "fixed.json"
     assert main(["identify", str(logs["train"]), "--whole", "--order", "2,1,1",
                  "--out", str(out)]) == 0  # fmt: skip
-    doc = json.loads(out.read_text())
-    assert doc["params"]["na"] == 2 and doc["fitted"]["n_params_"] == 2 * (2 * 2 + 2)
+    body = json.loads(out.read_text())["body"]
+    assert body["params"]["na"] == 2 and body["fitted"]["n_params_"] == 2 * (2 * 2 + 2)
     assert "SPP" in capsys.readouterr().out
 
 

@@ -1,4 +1,4 @@
-"""Model files: JSON + npz round trip, schema version, tamper detection, no pickle."""
+"""VARX model files: JSON + npz round trip, whole-file integrity, validation, no pickle."""
 
 from __future__ import annotations
 
@@ -6,6 +6,7 @@ import json
 
 import numpy as np
 import pytest
+from _modelfile_helpers import edit_arrays, edit_json, plant_pickle, read_doc
 from threadpoolctl import threadpool_limits
 
 from flightdata import Flight
@@ -51,8 +52,9 @@ def test_npz_loads_without_pickle(tmp_path, fitted):
     path = fitted[0].save(tmp_path / "m.json")
     with np.load(path.with_suffix(".npz"), allow_pickle=False) as z:
         assert set(z.files) == set(_ARRAYS)
-    doc = json.loads(path.read_text())
-    assert doc["schema_version"] == 1 and len(doc["arrays"]["sha256"]) == 64
+    doc = read_doc(path)
+    assert doc["schema"] == "multirotor-fdi/varx" and doc["schema_version"] == 2
+    assert len(doc["files"]["arrays"]["sha256"]) == 64 and len(doc["integrity"]["sha256"]) == 64
 
 
 def test_suffix_added(tmp_path, fitted):
@@ -61,22 +63,128 @@ def test_suffix_added(tmp_path, fitted):
 
 def test_tampered_npz_is_caught(tmp_path, fitted):
     path = fitted[0].save(tmp_path / "m.json")
-    npz = path.with_suffix(".npz")
-    with np.load(npz) as z:
-        arrays = {k: z[k] for k in z.files}
-    arrays["A_"] = arrays["A_"] * 1.01
-    np.savez(npz, **arrays)
+    edit_arrays(path, lambda a: a.__setitem__("A_", a["A_"] * 1.01), rehash_all=False)
     with pytest.raises(ModelFileError, match="SHA-256"):
         VARX.load(path)
 
 
+# Issue 15, item 3. Each case loaded silently or raised a raw exception before the one
+# model-file format (measured on the previous layout; see docs/model-files.md).
+@pytest.mark.parametrize(
+    ("change", "field"),
+    [
+        (lambda d: d["body"]["fitted"].__setitem__("fs_", 100.0), "fitted.fs_"),
+        (lambda d: d["body"]["fitted"].__setitem__("bic_", -99.0), "fitted.bic_"),
+        (lambda d: d["body"]["fitted"]["u_names_"].reverse(), "fitted.u_names_"),
+        (lambda d: d["body"]["params"].__setitem__("na", 3), "params.na"),
+        (lambda d: d["body"]["params"].__setitem__("na", "two"), "params.na"),
+    ],
+)
+def test_edited_json_value_is_refused_naming_it(tmp_path, fitted, change, field):
+    path = fitted[0].save(tmp_path / "m.json")
+    edit_json(path, change)
+    with pytest.raises(ModelFileError, match=rf"m\.json.*\['{field}'\].*re-save"):
+        VARX.load(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        # na 2 -> 3 with every hash recomputed: the arrays no longer fit the order
+        (
+            lambda d: d["body"]["params"].__setitem__("na", 3),
+            r"'fitted.n_params_' is 18, but na=3.* give 22",
+        ),
+        (
+            lambda d: d["body"]["params"].__setitem__("na", "two"),
+            r"field 'params.na' must be an integer >= 0, got 'two'",
+        ),
+        (
+            lambda d: d["body"]["params"].__setitem__("trend", "x"),
+            r"field 'params.trend' must be one of \['c', 'n'\], got 'x'",
+        ),
+        (
+            lambda d: d["body"]["fitted"].__setitem__("zzz_", 1),
+            r"'fitted' has unknown key\(s\) \['zzz_'\]",
+        ),
+        (
+            lambda d: d["body"]["params"].pop("trend"),
+            r"'params' lacks the key\(s\) \['trend'\]",
+        ),
+        (lambda d: d["body"].pop("params"), r"'body' lacks the key\(s\) \['params'\]"),
+        (
+            lambda d: d["body"]["fitted"]["u_names_"].append("m1"),
+            r"field 'fitted.u_names_' must be a list of distinct strings",
+        ),
+        (
+            lambda d: d["body"]["fitted"].__setitem__("fs_", -5.0),
+            r"'fitted.fs_' must be a positive rate or NaN",
+        ),
+    ],
+)
+def test_edited_and_rehashed_values_are_validated(tmp_path, fitted, change, message):
+    path = fitted[0].save(tmp_path / "m.json")
+    edit_json(path, change, rehash_all=True)
+    with pytest.raises(ModelFileError, match=message):
+        VARX.load(path)
+
+
+def test_wrong_shape_array_with_updated_hash(tmp_path, fitted):
+    path = fitted[0].save(tmp_path / "m.json")
+    edit_arrays(path, lambda a: a.__setitem__("A_", a["A_"][:1]))
+    with pytest.raises(ModelFileError, match=r"'A_' in 'm.npz' has shape \(1, 2, 2\), expected"):
+        VARX.load(path)
+
+
+def test_nan_coefficient_with_updated_hash(tmp_path, fitted):
+    path = fitted[0].save(tmp_path / "m.json")
+    edit_arrays(path, lambda a: a["B_"].__setitem__((1, 0, 1), np.nan))
+    with pytest.raises(ModelFileError, match=r"'B_' in 'm.npz' has a non-finite value \(nan\)"):
+        VARX.load(path)
+
+
+@pytest.mark.parametrize("name", ["../m.npz", "/etc/passwd"])
+def test_array_reference_outside_the_folder(tmp_path, fitted, name):
+    inner = tmp_path / "model"
+    inner.mkdir()
+    path = fitted[0].save(inner / "m.json")
+    (tmp_path / "m.npz").write_bytes(path.with_suffix(".npz").read_bytes())
+    edit_json(path, lambda d: d["files"]["arrays"].__setitem__("name", name), rehash_all=True)
+    with pytest.raises(ModelFileError, match="only a plain file name.*was not opened"):
+        VARX.load(path)
+
+
+def test_pickle_in_place_of_npz(tmp_path, fitted):
+    path = fitted[0].save(tmp_path / "m.json")
+    plant_pickle(path.with_suffix(".npz"), tmp_path / "PICKLE_RAN")
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="pickles are never loaded"):
+        VARX.load(path)
+    assert not (tmp_path / "PICKLE_RAN").exists()
+
+
+def test_plain_var_and_unknown_rate_round_trip(tmp_path):
+    """nb = 0 (empty B_) and fs_ = NaN (fitted on arrays) survive exactly."""
+    rng = np.random.default_rng(1)
+    y = rng.standard_normal((300, 3))
+    model = VARX(2).fit(y)
+    back = VARX.load(model.save(tmp_path / "var.json"))
+    assert back.B_.shape == (0, 3, 0) and np.isnan(back.fs_)
+    np.testing.assert_array_equal(back.residuals(y), model.residuals(y))
+
+
 def test_wrong_schema_version(tmp_path, fitted):
     path = fitted[0].save(tmp_path / "m.json")
-    doc = json.loads(path.read_text())
-    doc["schema_version"] = 99
-    path.write_text(json.dumps(doc))
-    with pytest.raises(ModelFileError, match="schema version 99.*reads version 1"):
+    edit_json(path, lambda d: d.__setitem__("schema_version", 99), rehash_all=True)
+    with pytest.raises(ModelFileError, match="schema version 99.*reads version 2"):
         VARX.load(path)
+
+
+def test_file_of_the_previous_layout_is_refused(tmp_path):
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"schema": "multirotor-fdi/varx", "schema_version": 1}))
+    with pytest.raises(ModelFileError, match="saved by an older version.*VARX.save"):
+        VARX.load(old)
 
 
 def test_not_a_model_file(tmp_path):
@@ -94,7 +202,7 @@ def test_not_a_model_file(tmp_path):
 def test_missing_npz(tmp_path, fitted):
     path = fitted[0].save(tmp_path / "m.json")
     path.with_suffix(".npz").unlink()
-    with pytest.raises(ModelFileError, match="keep the .json and .npz"):
+    with pytest.raises(ModelFileError, match="keep the files of a model together"):
         VARX.load(path)
 
 
