@@ -9,7 +9,6 @@ the same network fed with the correlations of the measured outputs and inputs.
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -18,7 +17,6 @@ import numpy as np
 from sklearn.base import clone
 
 from classify import TSNN, residual_ccf_features, signal_ccf_features
-from classify._persist_nn import load_tsnn, save_tsnn
 from flightdata import (
     HEALTHY,
     ClassificationError,
@@ -26,13 +24,22 @@ from flightdata import (
     Flight,
     FlightDataError,
     IdentificationError,
-    ModelFileError,
     Windows,
 )
+from flightdata._modelfile import AnyJSON, Int, Labels, Names, Real, read_model, write_model
 
 from ._base import Decision, Detector, check_flights, fitted_model, is_fitted_model
+from ._validation import check_int, check_option, check_positive
 
 __all__ = ["TSNNDetector"]
+
+#: The schema id of a TSNNDetector file (its version: ``flightdata._modelfile.SCHEMAS``).
+SCHEMA = "multirotor-fdi/tsnn-detector"
+#: Parameters not stored in the file: the healthy model is a part of its own, and the
+#: flights behind it are training data.
+_NOT_SAVED = ("model", "model_flights")
+#: Parameters the detector passes to its network, which must agree after loading.
+_SHARED_WITH_NET = ("hidden", "n_restarts", "max_iter", "class_weight", "seed")
 
 _FEATURES = ("residual", "signal")
 _EXTRAS = ("moments", "moments_all", "none")
@@ -173,27 +180,11 @@ class TSNNDetector(Detector):
     # ------------------------------------------------------------------ helpers
     def _check_params(self) -> None:
         owner = type(self).__name__
-        if self.features not in _FEATURES:
-            raise DetectionError(
-                f"parameter 'features' of {owner} must be one of {sorted(_FEATURES)}, got "
-                f"{self.features!r}"
-            )
-        if self.extra not in _EXTRAS:
-            raise DetectionError(
-                f"parameter 'extra' of {owner} must be one of {sorted(_EXTRAS)}, got "
-                f"{self.extra!r}"
-            )
-        for name in ("window_s", "step_s"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not np.isfinite(v) or v <= 0:
-                raise DetectionError(
-                    f"parameter {name!r} of {owner} must be a positive number of seconds, "
-                    f"got {v!r}"
-                )
-        if not isinstance(self.max_lag, int | np.integer) or self.max_lag < 0:
-            raise DetectionError(
-                f"parameter 'max_lag' of {owner} must be an integer >= 0, got {self.max_lag!r}"
-            )
+        check_option(self.features, "features", _FEATURES, owner=owner)
+        check_option(self.extra, "extra", _EXTRAS, owner=owner)
+        check_positive(self.window_s, "window_s", owner=owner)
+        check_positive(self.step_s, "step_s", owner=owner)
+        check_int(self.max_lag, "max_lag", owner=owner, minimum=0)
 
     def _check_channels(
         self, y_names: list[str], u_names: list[str], m: int, n: int, where: str, model: Any
@@ -436,10 +427,12 @@ class TSNNDetector(Detector):
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Save the fitted detector: ``path`` (JSON) + ``.npz``, and the healthy model.
+        """Save the fitted detector as a model file with its two parts. No pickle.
 
-        The network goes to ``path`` and ``path.with_suffix(".npz")``; the healthy model to
-        ``<stem>.varx.json`` and its ``.npz`` beside it (``VARX.save``). No pickle.
+        ``path`` (schema ``"multirotor-fdi/tsnn-detector"``) holds the detector's
+        parameters and window geometry and names, with their SHA-256, the healthy model
+        ``<stem>.varx.json`` (``VARX.save``) and the network ``<stem>.net.json``
+        (``TSNN.save``), each with its ``.npz``. It is written last.
 
         Parameters
         ----------
@@ -455,17 +448,9 @@ class TSNNDetector(Detector):
 
         check_is_fitted(self)
         path = Path(path)
-        varx_path = path.with_name(path.stem + ".varx.json")
-        self.model_.save(varx_path)
-        params = {
-            k: v
-            for k, v in self.get_params(deep=False).items()
-            if k not in ("model", "model_flights")
-        }
-        extra = {
-            "detector": type(self).__name__,
+        params = {k: v for k, v in self.get_params(deep=False).items() if k not in _NOT_SAVED}
+        body = {
             "params": params,
-            "healthy_model": varx_path.name,
             "classes": self.classes_,
             "class_counts": self.class_counts_,
             "n_features": self.n_features_,
@@ -476,8 +461,11 @@ class TSNNDetector(Detector):
             "y_names": self.y_names_,
             "u_names": self.u_names_,
         }
-        json.dumps(extra)  # fail before writing if anything is not serialisable
-        return save_tsnn(self.classifier_, path, extra)
+        parts = {
+            "model": (path.with_name(path.stem + ".varx.json"), self.model_),
+            "classifier": (path.with_name(path.stem + ".net.json"), self.classifier_),
+        }
+        return write_model(path, SCHEMA, body, parts=parts)
 
     @classmethod
     def load(cls, path: str | Path) -> TSNNDetector:
@@ -486,27 +474,86 @@ class TSNNDetector(Detector):
         Raises
         ------
         ModelFileError
-            If a file is missing, of another schema version, or tampered with.
+            If a file is missing, of another schema or version, edited after saving
+            (the detector file or either part), or its content does not fit together:
+            parameters, the class list (``"healthy"`` first, the faults sorted) against
+            the network's, window counts, feature and channel counts against the parts.
         """
         from sysid import VARX
 
-        path = Path(path)
-        clf, extra = load_tsnn(path)
-        if extra.get("detector") != cls.__name__:
-            raise ModelFileError(
-                f"{str(path)!r} holds a {extra.get('detector')!r} model, not a {cls.__name__}"
-            )
-        model = VARX.load(path.parent / extra["healthy_model"])
-        det = cls(model, **extra["params"])
+        mf = read_model(path, SCHEMA, parts=("model", "classifier"))
+        keys = set(cls(None).get_params(deep=False)) - set(_NOT_SAVED)
+        doc = mf.fields(
+            {
+                "params": {k: AnyJSON() for k in keys},
+                "classes": Labels(first=HEALTHY),
+                "class_counts": AnyJSON(),
+                "n_features": Int(1),
+                "n_windows": Int(2),
+                "cross_fitted": Names(unique=False),
+                "fs": Real(positive=True),
+                "window_length": Int(1),
+                "y_names": Names(),
+                "u_names": Names(),
+            }
+        )
+        model = VARX.load(mf.parts["model"])
+        clf = TSNN.load(mf.parts["classifier"])
+        det = cls(model, **doc["params"])
+        try:
+            det._check_params()
+        except DetectionError as exc:
+            raise mf.error(str(exc)) from None
+        classes, counts = doc["classes"], doc["class_counts"]
+        checks = [
+            (
+                sorted(classes) == sorted(str(c) for c in clf.classes_),
+                f"classes {classes} differ from the network's {clf.classes_.tolist()}",
+            ),
+            (
+                isinstance(counts, dict)
+                and sorted(counts) == sorted(classes)
+                and all(
+                    isinstance(v, int) and not isinstance(v, bool) and v >= 2
+                    for v in counts.values()
+                ),
+                f"class_counts {counts!r} must give a count >= 2 for each of {classes}",
+            ),
+            (
+                isinstance(counts, dict) and sum(counts.values()) == doc["n_windows"],
+                f"n_windows {doc['n_windows']} is not the sum of class_counts",
+            ),
+            (
+                doc["n_features"] == clf.n_features_in_,
+                f"n_features {doc['n_features']} differs from the network's {clf.n_features_in_}",
+            ),
+            (
+                len(doc["y_names"]) == model.n_outputs_ and len(doc["u_names"]) == model.n_inputs_,
+                f"channels y={doc['y_names']}, u={doc['u_names']} do not match the healthy "
+                f"model's {model.n_outputs_} outputs and {model.n_inputs_} inputs",
+            ),
+            (
+                all(getattr(det, k) == clf.get_params()[k] for k in _SHARED_WITH_NET),
+                f"parameters {list(_SHARED_WITH_NET)} differ from the network's",
+            ),
+            (
+                doc["window_length"] == int(round(det.window_s * doc["fs"])),
+                f"window_length {doc['window_length']} is not window_s x fs = "
+                f"{det.window_s} x {doc['fs']}",
+            ),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise mf.error(message)
         det.classifier_ = clf
         det.model_ = model
-        det.classes_ = list(extra["classes"])
-        det.class_counts_ = dict(extra["class_counts"])
-        det.n_features_ = int(extra["n_features"])
-        det.n_windows_ = int(extra["n_windows"])
-        det.cross_fitted_ = list(extra["cross_fitted"])
-        det.fs_ = float(extra["fs"])
-        det.window_length_ = int(extra["window_length"])
-        det.y_names_ = list(extra["y_names"])
-        det.u_names_ = list(extra["u_names"])
+        det.classes_ = classes
+        det.class_counts_ = dict(counts)
+        det.n_features_ = doc["n_features"]
+        det.n_windows_ = doc["n_windows"]
+        det.cross_fitted_ = doc["cross_fitted"]
+        det.fs_ = doc["fs"]
+        det.window_length_ = doc["window_length"]
+        det.y_names_ = doc["y_names"]
+        det.u_names_ = doc["u_names"]
         return det

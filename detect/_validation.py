@@ -19,6 +19,7 @@ from flightdata._validation import bind_error
 
 __all__ = [
     "check_alpha",
+    "check_int",
     "check_option",
     "check_positive",
     "check_model",
@@ -33,6 +34,7 @@ MODEL_ATTRIBUTES = ("sigma_", "max_lag_", "n_outputs_", "n_inputs_")
 check_alpha = bind_error(_v.check_alpha, DetectionError)
 check_option = bind_error(_v.check_option, DetectionError)
 check_positive = bind_error(_v.check_positive, DetectionError)
+check_int = bind_error(_v.check_int, DetectionError)
 
 
 def check_vector(value: Any, name: str, size: int, *, owner: str = "") -> np.ndarray:

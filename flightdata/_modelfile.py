@@ -142,7 +142,7 @@ def write_model(
     body: Mapping[str, Any],
     *,
     arrays: Mapping[str, np.ndarray] | None = None,
-    parts: Mapping[str, str | Path] | None = None,
+    parts: Mapping[str, tuple[str | Path, Any]] | None = None,
 ) -> Path:
     """Write a model file: ``path`` (JSON) and, with ``arrays``, ``path.with_suffix('.npz')``.
 
@@ -157,9 +157,10 @@ def write_model(
         non-finite float is stored as ``"NaN"``, ``"Infinity"`` or ``"-Infinity"``.
     arrays : mapping of str to ndarray, optional
         Numeric arrays, stored in the ``.npz`` (file role ``"arrays"``).
-    parts : mapping of str to path, optional
-        Model files already written in the same folder (e.g. a detector's network),
-        recorded by name and SHA-256 under their role.
+    parts : mapping of str to (path, object), optional
+        Sub-models saved as model files of their own in the same folder (e.g. a
+        detector's network): ``object.save(path)`` is called, then the file is recorded
+        under its role by name and SHA-256.
 
     Returns
     -------
@@ -169,7 +170,16 @@ def write_model(
     Raises
     ------
     ModelFileError
-        If the folder does not exist or a part lies in another folder.
+        If the folder does not exist or a part would lie in another folder.
+    TypeError
+        If ``body`` holds a value JSON cannot store (raised before any file is written).
+
+    Notes
+    -----
+    Order of writing: ``body`` is serialised first (so a bad value fails before any file
+    exists), then the parts, the ``.npz`` and last the JSON, each file atomically: the
+    JSON exists only once everything it names does, and an interrupted save leaves
+    either the previous model or a set the loader refuses (mismatching hashes).
     """
     version = SCHEMAS[schema][0]
     path = Path(path)
@@ -180,30 +190,25 @@ def write_model(
             f"cannot save the model to {str(path)!r}: folder {str(path.parent)!r} does not "
             "exist; create it first"
         )
+    plain = _jsonable(dict(body), "body")
+    canonical_json(plain)
     files: dict[str, dict[str, str]] = {}
+    for role, (part_path, obj) in (parts or {}).items():
+        part_path = Path(part_path)
+        if part_path.parent.resolve() != path.parent.resolve():
+            raise ModelFileError(
+                f"part {role!r} of {str(path)!r} would be {str(part_path)!r}, in another "
+                "folder; the files of one model must share a folder"
+            )
+        written = Path(obj.save(part_path))
+        files[role] = {"name": written.name, "sha256": _sha256(written.read_bytes())}
     blob = None
     if arrays is not None:
         buf = io.BytesIO()
         np.savez(buf, **{k: np.asarray(v) for k, v in arrays.items()})
         blob = buf.getvalue()
-        npz = path.with_suffix(".npz")
-        files["arrays"] = {"name": npz.name, "sha256": _sha256(blob)}
-    for role, part in (parts or {}).items():
-        part = Path(part)
-        if part.parent.resolve() != path.parent.resolve():
-            raise ModelFileError(
-                f"part {role!r} of {str(path)!r} is {str(part)!r}, in another folder; the "
-                "files of one model must share a folder"
-            )
-        files[role] = {"name": part.name, "sha256": _sha256(part.read_bytes())}
-    doc = seal(
-        {
-            "schema": schema,
-            "schema_version": version,
-            "body": _jsonable(dict(body), "body"),
-            "files": files,
-        }
-    )
+        files["arrays"] = {"name": path.with_suffix(".npz").name, "sha256": _sha256(blob)}
+    doc = seal({"schema": schema, "schema_version": version, "body": plain, "files": files})
     text = json.dumps(doc, indent=1, sort_keys=True, ensure_ascii=False, allow_nan=False) + "\n"
     if blob is not None:
         atomic_write(path.with_suffix(".npz"), blob)
@@ -328,7 +333,7 @@ class Names(Field):
 
 @dataclass
 class Labels(Field):
-    """Class labels: two or more distinct strings (or ints), sorted unless ``first``.
+    """Class labels: two or more distinct values of one type, sorted unless ``first``.
 
     ``first`` is a label that must come first, followed by the others sorted (the
     detectors' ``["healthy", faults...]``); otherwise the whole list must be sorted, as
@@ -342,13 +347,13 @@ class Labels(Field):
     def what(self) -> str:  # type: ignore[override]
         if self.first is not None:
             return f"a list of distinct class labels, {self.first!r} first and the rest sorted"
-        return "a sorted list of two or more distinct class labels (all strings or all ints)"
+        return "a sorted list of two or more distinct class labels of one type"
 
     def check(self, value: Any, where: str) -> list[Any]:
         ok = isinstance(value, list) and len(value) >= 2
         if ok:
             kinds = {type(v) for v in value}
-            ok = kinds in ({str}, {int}) and len(set(value)) == len(value)
+            ok = kinds in ({str}, {int}, {float}, {bool}) and len(set(value)) == len(value)
         if ok:
             rest = value
             if self.first is not None:

@@ -91,14 +91,104 @@ def test_ablation_uses_signal_features(scenario):
 
 def test_save_load_round_trip(tmp_path, scenario, fitted):
     path = fitted.save(tmp_path / "tsnn.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "tsnn.json",
+        "tsnn.net.json",
+        "tsnn.net.npz",
+        "tsnn.varx.json",
+        "tsnn.varx.npz",
+    ]
     back = TSNNDetector.load(path)
     w = scenario[2][2].window_array(1.0, 1.0)
     np.testing.assert_array_equal(back.predict_proba(w), fitted.predict_proba(w))
-    assert (tmp_path / "tsnn.varx.json").is_file()
-    npz = tmp_path / "tsnn.npz"
+    assert back.get_params(deep=False).keys() == fitted.get_params(deep=False).keys()
+    npz = tmp_path / "tsnn.net.npz"
     npz.write_bytes(npz.read_bytes()[:-3] + b"xyz")
     with pytest.raises(ModelFileError, match="SHA-256"):
         TSNNDetector.load(path)
+
+
+# Issue 15, item 3: the detector file and both of its parts are covered.
+@pytest.mark.parametrize(
+    ("target", "change", "rehash", "message"),
+    [
+        # reversing the class list would flip every decision
+        ("tsnn.json", lambda d: d["body"]["classes"].reverse(), False, r"\['classes'\]"),
+        (
+            "tsnn.json",
+            lambda d: d["body"]["classes"].reverse(),
+            True,
+            r"field 'classes' must be .*'healthy' first",
+        ),
+        ("tsnn.net.json", lambda d: d["body"]["classes"].reverse(), False, "'classifier' file"),
+        (
+            "tsnn.json",
+            lambda d: d["files"]["model"].__setitem__("name", "../tsnn.varx.json"),
+            True,
+            "only a plain file name",
+        ),
+        (
+            "tsnn.json",
+            lambda d: d["files"]["classifier"].__setitem__("name", "/etc/passwd"),
+            True,
+            "only a plain file name",
+        ),
+        ("tsnn.json", lambda d: d["body"]["params"].__setitem__("max_lag", 3), False, "max_lag"),
+        (
+            "tsnn.json",
+            lambda d: d["body"]["params"].__setitem__("features", "raw"),
+            True,
+            r"'features' of TSNNDetector must be one of \['residual', 'signal'\]",
+        ),
+        (
+            "tsnn.json",
+            lambda d: d["body"]["params"].__setitem__("hidden", 3),
+            True,
+            r"parameters \['hidden', .*\] differ from the network's",
+        ),
+        (
+            "tsnn.json",
+            lambda d: d["body"]["params"].pop("extra"),
+            True,
+            r"'params' lacks the key\(s\) \['extra'\]",
+        ),
+        (
+            "tsnn.json",
+            lambda d: d["body"].__setitem__("n_windows", 5),
+            True,
+            "n_windows 5 is not the sum of class_counts",
+        ),
+        (
+            "tsnn.varx.json",
+            lambda d: d["body"]["fitted"].__setitem__("fs_", 100.0),
+            False,
+            "'model' file",
+        ),
+    ],
+)
+def test_edited_files_are_refused(tmp_path, fitted, target, change, rehash, message):
+    from _modelfile_helpers import edit_json
+
+    inner = tmp_path / "m"
+    inner.mkdir()
+    path = fitted.save(inner / "tsnn.json")
+    for name in ("tsnn.varx.json", "tsnn.varx.npz"):
+        (tmp_path / name).write_bytes((inner / name).read_bytes())
+    edit_json(inner / target, change, rehash_all=rehash)
+    with pytest.raises(ModelFileError, match=message):
+        TSNNDetector.load(path)
+
+
+def test_pickle_in_place_of_a_part(tmp_path, fitted):
+    from _modelfile_helpers import edit_json, plant_pickle
+
+    path = fitted.save(tmp_path / "tsnn.json")
+    plant_pickle(tmp_path / "tsnn.varx.npz", tmp_path / "RAN")
+    edit_json(tmp_path / "tsnn.varx.json", lambda d: None, rehash_all=True)
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="pickles are never loaded"):
+        TSNNDetector.load(path)
+    assert not (tmp_path / "RAN").exists()
 
 
 def test_bad_input(scenario, fitted):

@@ -257,21 +257,39 @@ def test_missing_integrity_or_top_level_keys(saved):
         read_model(saved, SCHEMA, arrays=True)
 
 
+class _Part:
+    def save(self, path):
+        return write_model(path, SCHEMA, BODY, arrays={"W": np.ones(3)})
+
+
 def test_parts_are_checked_and_the_json_is_written_last(tmp_path):
-    child = write_model(tmp_path / "d.net.json", SCHEMA, BODY, arrays={"W": np.ones(3)})
+    child = tmp_path / "d.net.json"
     path = write_model(
-        tmp_path / "d.json", "multirotor-fdi/tsnn-detector", {"k": 1}, parts={"classifier": child}
+        tmp_path / "d.json",
+        "multirotor-fdi/tsnn-detector",
+        {"k": 1},
+        parts={"classifier": (child, _Part())},
     )
     mf = read_model(path, "multirotor-fdi/tsnn-detector", parts=("classifier",))
     assert mf.parts == {"classifier": child}
     assert path.stat().st_mtime_ns >= child.stat().st_mtime_ns
     # the part changed after the parent was saved: refused, naming the part
-    edit_json(child, lambda d: None, rehash_all=True)  # same content, re-sealed
     child.write_text(child.read_text() + " ")
     with pytest.raises(ModelFileError, match=r"'classifier' file .*d\.net\.json.* SHA-256"):
         read_model(path, "multirotor-fdi/tsnn-detector", parts=("classifier",))
     with pytest.raises(ModelFileError, match=r"names the files \['classifier'\], expected"):
         read_model(path, "multirotor-fdi/tsnn-detector")
+
+
+def test_unstorable_body_fails_before_any_file_is_written(tmp_path):
+    with pytest.raises(TypeError, match="body.x is an array"):
+        write_model(
+            tmp_path / "d.json",
+            "multirotor-fdi/tsnn-detector",
+            {"x": np.zeros(2)},
+            parts={"classifier": (tmp_path / "d.net.json", _Part())},
+        )
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_save_to_a_missing_folder_and_suffix(tmp_path):

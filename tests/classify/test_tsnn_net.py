@@ -1,125 +1,18 @@
-"""Tests of classify._bayes_mlp: trainbr and the TSNN classifier."""
+"""Tests of classify._tsnn_net: the TSNN classifier and its model file."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy import optimize
+from _modelfile_helpers import edit_arrays, edit_json, plant_pickle
 from sklearn.model_selection import cross_val_score
 from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.estimator_checks import check_estimator
 
-from classify import TSNN, trainbr
-from classify._bayes_mlp import _MLPProblem
-from flightdata import ClassificationError, NotFittedError
-
-
-class _Linear:
-    """r = Phi w - t: a linear-in-parameters problem with a closed-form evidence."""
-
-    def __init__(self, Phi: np.ndarray, t: np.ndarray) -> None:
-        self.Phi, self.t = Phi, t
-        self.n_errors, self.n_weights = Phi.shape
-
-    def prepare(self, w):
-        return w
-
-    def residuals(self, w):
-        return self.Phi @ w - self.t
-
-    def jvp(self, w, v):
-        return self.Phi @ v
-
-    def vjp(self, w, r):
-        return self.Phi.T @ r
-
-    def gram(self, w):
-        return self.Phi @ self.Phi.T
-
-    def jacobian(self, w):
-        return self.Phi
-
-
-def _closed_form_log_evidence(log_ab, Phi, t):
-    """ln p(t | alpha, beta) for prior exp(-alpha |w|^2), likelihood exp(-beta |r|^2)."""
-    a, b = np.exp(log_ab)
-    N, k = Phi.shape
-    A = 2 * (b * Phi.T @ Phi + a * np.eye(k))
-    w = np.linalg.solve(A / 2, b * Phi.T @ t)
-    r = Phi @ w - t
-    F = b * r @ r + a * w @ w
-    return (
-        -F
-        - 0.5 * np.linalg.slogdet(A)[1]
-        + 0.5 * k * np.log(2 * np.pi)
-        - 0.5 * k * np.log(np.pi / a)
-        - 0.5 * N * np.log(np.pi / b)
-    )
-
-
-@pytest.fixture(scope="module")
-def linear_problem():
-    rng = np.random.default_rng(0)
-    N, k = 200, 8
-    Q, _ = np.linalg.qr(rng.normal(size=(N, k)))
-    V, _ = np.linalg.qr(rng.normal(size=(k, k)))
-    # four well-determined directions, four nearly unidentifiable ones
-    sv = np.array([30, 25, 20, 15, 0.03, 0.02, 0.01, 0.005])
-    Phi = Q @ np.diag(sv) @ V.T
-    t = Phi @ (V @ np.array([1, -1, 0.5, 2, 1, 1, 1, 1.0])) + 0.3 * rng.normal(size=N)
-    opt = optimize.minimize(
-        lambda th: -_closed_form_log_evidence(th, Phi, t),
-        [0.0, 0.0],
-        method="Nelder-Mead",
-        options=dict(xatol=1e-10, fatol=1e-12, maxiter=5000),
-    )
-    return Phi, t, np.exp(opt.x), -opt.fun, sv
-
-
-@pytest.mark.parametrize("space", ["weight", "sample"])
-def test_trainbr_reaches_the_closed_form_evidence_maximum(linear_problem, space):
-    Phi, t, (alpha, beta), logev, sv = linear_problem
-    w0 = np.random.default_rng(3).normal(size=Phi.shape[1])
-    res = trainbr(_Linear(Phi, t), w0, max_iter=300, tol=1e-12, space=space)
-    assert res.converged
-    np.testing.assert_allclose([res.alpha, res.beta], [alpha, beta], rtol=1e-5)
-    np.testing.assert_allclose(res.log_evidence, logev, rtol=1e-8)
-    # gamma = sum lambda / (lambda + alpha), lambda = beta s^2: close to 4 well-determined
-    lam = beta * sv**2
-    np.testing.assert_allclose(res.gamma, np.sum(lam / (lam + alpha)), rtol=1e-5)
-    assert abs(res.gamma - 4) < 0.05
-
-
-def test_network_jacobian_products_match_finite_differences():
-    rng = np.random.default_rng(1)
-    X, T = rng.normal(size=(15, 4)), np.sign(rng.normal(size=(15, 3)))
-    P = _MLPProblem(X, T, 3)
-    w = 0.5 * rng.normal(size=P.n_weights)
-    st = P.prepare(w)
-    J = P.jacobian(st)
-    eps = 1e-6
-    fd = np.column_stack(
-        [
-            (P.residuals(P.prepare(w + eps * e)) - P.residuals(P.prepare(w - eps * e))) / (2 * eps)
-            for e in np.eye(P.n_weights)
-        ]
-    )
-    np.testing.assert_allclose(J, fd, atol=1e-8)
-    v, r = rng.normal(size=P.n_weights), rng.normal(size=P.n_errors)
-    np.testing.assert_allclose(P.jvp(st, v), J @ v, atol=1e-12)
-    np.testing.assert_allclose(P.vjp(st, r), J.T @ r, atol=1e-12)
-    np.testing.assert_allclose(P.gram(st), J @ J.T, atol=1e-12)
-    np.testing.assert_allclose(P.normal_matrix(st), J.T @ J, atol=1e-12)
-    # per-sample weights scale each sample's rows by sqrt(w_n)
-    wts = rng.uniform(0.5, 2.0, size=15)
-    Pw = _MLPProblem(X, T, 3, wts)
-    stw = Pw.prepare(w)
-    Jw = Pw.jacobian(stw)
-    np.testing.assert_allclose(Jw, J * np.repeat(np.sqrt(wts), 3)[:, None], atol=1e-12)
-    np.testing.assert_allclose(Pw.normal_matrix(stw), Jw.T @ Jw, atol=1e-12)
-    np.testing.assert_allclose(Pw.gram(stw), Jw @ Jw.T, atol=1e-12)
+from classify import TSNN
+from flightdata import ClassificationError, ModelFileError, NotFittedError
 
 
 def test_sample_and_weight_space_give_the_same_fit():
@@ -182,7 +75,7 @@ def test_deterministic_with_a_seed():
     np.testing.assert_array_equal(a.predict_proba(X), b.predict_proba(X))
 
 
-def test_string_labels_proba_and_state_round_trip():
+def test_string_labels_proba_and_file_round_trip(tmp_path):
     rng = np.random.default_rng(4)
     X = rng.normal(size=(60, 3))
     y = np.array(["healthy", "front", "back"])[np.argmax(X, axis=1)]
@@ -191,9 +84,10 @@ def test_string_labels_proba_and_state_round_trip():
     np.testing.assert_allclose(P.sum(axis=1), 1.0)
     np.testing.assert_array_equal(clf.predict(X), clf.classes_[P.argmax(axis=1)])
     assert clf.score(X, y) > 0.8
-    state = clf.get_state()
-    back = TSNN.from_state(state["meta"], state["arrays"])
+    back = TSNN.load(clf.save(tmp_path / "net.json"))
     np.testing.assert_array_equal(back.predict_proba(X), P)
+    assert back.get_params() == clf.get_params() and back.history_ == clf.history_
+    assert back.evidences_ == clf.evidences_ and back.classes_.tolist() == clf.classes_.tolist()
 
 
 def test_sklearn_cross_val_score_and_pipeline():
@@ -245,3 +139,76 @@ def test_balanced_class_weight_raises_minority_recall():
         recall[cw] = np.mean(pred[yt == 1] == 1)
     # ~400 minority test windows: a recall difference of 0.1 is > 3 standard errors
     assert recall["balanced"] > recall[None] + 0.1, recall
+
+
+# ------------------------------------------------------------------ model file (issue 15)
+@pytest.fixture(scope="module")
+def three_class():
+    rng = np.random.default_rng(4)
+    X = rng.normal(size=(60, 3))
+    y = np.array(["healthy", "front", "back"])[np.argmax(X, axis=1)]
+    return X, TSNN(hidden=4, n_restarts=2, max_iter=20).fit(X, y)
+
+
+def test_reversed_class_list_is_refused(tmp_path, three_class):
+    """Reversing the classes would flip every decision; refused with or without re-hash."""
+    X, clf = three_class
+    path = clf.save(tmp_path / "net.json")
+    edit_json(path, lambda d: d["body"]["classes"].reverse())
+    with pytest.raises(ModelFileError, match=r"\['classes'\] do not match the hashes"):
+        TSNN.load(path)
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="field 'classes' must be a sorted list"):
+        TSNN.load(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (
+            lambda d: d["body"]["params"].__setitem__("hidden", 5),
+            r"'n_weights' is 31, but .* give 38",
+        ),
+        (lambda d: d["body"].__setitem__("n_weights", 7), r"'n_weights' is 7, but p=3"),
+        (lambda d: d["body"]["params"].__setitem__("space", "x"), r"'params.space' must be one"),
+        (
+            lambda d: d["body"]["params"].__setitem__("class_weight", "even"),
+            r"'class_weight' of TSNN must be one of \['balanced'\]",
+        ),
+        (lambda d: d["body"].pop("alpha"), r"'body' lacks the key\(s\) \['alpha'\]"),
+        (lambda d: d["body"]["params"].__setitem__("new", 1), r"unknown key\(s\) \['new'\]"),
+    ],
+)
+def test_rehashed_edits_are_validated(tmp_path, three_class, change, message):
+    path = three_class[1].save(tmp_path / "net.json")
+    edit_json(path, change, rehash_all=True)
+    with pytest.raises(ModelFileError, match=message):
+        TSNN.load(path)
+
+
+def test_nan_weight_and_wrong_shape_with_updated_hash(tmp_path, three_class):
+    path = three_class[1].save(tmp_path / "net.json")
+    edit_arrays(path, lambda a: a["W2"].__setitem__((0, 0), np.nan))
+    with pytest.raises(ModelFileError, match=r"'W2' in 'net.npz' has a non-finite value"):
+        TSNN.load(path)
+    path = three_class[1].save(tmp_path / "net.json")
+    edit_arrays(path, lambda a: a.__setitem__("mean", a["mean"][:2]))
+    with pytest.raises(ModelFileError, match=r"'mean' in 'net.npz' has shape \(2,\), expected"):
+        TSNN.load(path)
+
+
+def test_pickle_in_place_of_the_npz(tmp_path, three_class):
+    path = three_class[1].save(tmp_path / "net.json")
+    plant_pickle(path.with_suffix(".npz"), tmp_path / "RAN")
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="pickles are never loaded"):
+        TSNN.load(path)
+    assert not (tmp_path / "RAN").exists()
+
+
+def test_integer_labels_round_trip(tmp_path):
+    X, y = _noisy(40, 2)
+    clf = TSNN(hidden=2, n_restarts=1, max_iter=10).fit(X, y)
+    back = TSNN.load(clf.save(tmp_path / "int.json"))
+    assert back.classes_.dtype == clf.classes_.dtype
+    np.testing.assert_array_equal(back.predict(X), clf.predict(X))
