@@ -35,7 +35,6 @@ import glob as _glob
 import math
 import os
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -48,17 +47,10 @@ from detect import registry
 from flightdata import ConfigError, Flight
 from flightdata.sim import scenarios
 
+from .specs import AssessConfig, DatasetSpec, DetectorSpec, LogSpec, ModelSpec, WindowSpec
 from .splits import MARKS, SPLITS, check_training, resolve_split
 
-__all__ = [
-    "AssessConfig",
-    "DatasetSpec",
-    "DetectorSpec",
-    "LogSpec",
-    "ModelSpec",
-    "WindowSpec",
-    "load_config",
-]
+__all__ = ["load_config"]
 
 
 _CRITERIA = ("aic", "bic", "bic_det")
@@ -84,189 +76,6 @@ _LOG_KEYS = ("glob", "label", "split")
 _WINDOW_KEYS = ("length_s", "step_s")
 _MODEL_KEYS = ("alpha", "criterion", "max_lag", "method", "na", "nb", "nk")
 _GLOB_CHARS = set("*?[")
-
-
-@dataclass(frozen=True)
-class LogSpec:
-    """One glob of user logs with its label.
-
-    Attributes
-    ----------
-    key : str
-        The config key, e.g. ``"datasets.hover.logs[0]"``.
-    glob : str
-        The pattern as written in the configuration.
-    label : str
-        Health class of every matching file (``"healthy"`` or a fault label).
-    split : {"train", "test"} or None
-        Assignment for ``split = "assigned"``; None otherwise.
-    paths : tuple of str
-        Matching files, sorted, as absolute paths (never shown in reports).
-    shown : tuple of str
-        The same files as reports name them: relative to the configuration folder, or
-        to the parent of the dataset's common folder (never absolute).
-    glob_shown : str
-        The pattern as reports show it (an absolute pattern made relative the same way).
-    """
-
-    key: str
-    glob: str
-    label: str
-    split: str | None
-    paths: tuple[str, ...]
-    shown: tuple[str, ...]
-    glob_shown: str = ""
-
-
-@dataclass(frozen=True)
-class WindowSpec:
-    """Window geometry: ``length_s`` and ``step_s``, in seconds."""
-
-    length_s: float
-    step_s: float
-
-
-@dataclass(frozen=True)
-class ModelSpec:
-    """Healthy-model identification settings.
-
-    Attributes
-    ----------
-    na, nb, nk : tuple of int
-        Candidate orders; a single value each means no order search.
-    criterion : {"aic", "bic", "bic_det"}
-        Column of the order-selection table to minimise (``bic`` is the paper's
-        ``ln(trace(Sigma)) + d ln(N) / N``).
-    max_lag : int
-        Lags of the residual correlation functions used in validation.
-    alpha : float
-        Significance level of the validation bands and tests.
-    method : {"ols", "wls"}
-        Estimation method passed to ``VARX.fit``.
-    """
-
-    na: tuple[int, ...]
-    nb: tuple[int, ...]
-    nk: tuple[int, ...]
-    criterion: str = "bic"
-    max_lag: int = 20
-    alpha: float = 0.05
-    method: str = "ols"
-
-    @property
-    def searches(self) -> bool:
-        """True when more than one order combination is a candidate."""
-        return len(self.na) * len(self.nb) * len(self.nk) > 1
-
-
-@dataclass(frozen=True)
-class DetectorSpec:
-    """One detector to run: its config name, registry type and parameters."""
-
-    name: str
-    type: str
-    params: Mapping[str, Any]
-    key: str
-
-    @property
-    def entry(self) -> registry.DetectorType:
-        """The :mod:`detect.registry` entry."""
-        return registry.DETECTORS[self.type]
-
-
-@dataclass(frozen=True)
-class DatasetSpec:
-    """One dataset of an assessment (see the module docstring for the keys)."""
-
-    name: str
-    source: str
-    split: str
-    windows: WindowSpec
-    model: ModelSpec
-    detectors: tuple[DetectorSpec, ...]
-    scenario: str | None = None
-    options: Mapping[str, Any] = field(default_factory=dict)
-    logs: tuple[LogSpec, ...] = ()
-    flights: tuple[Flight, ...] = ()
-    resample_hz: float | None = None
-    airborne: bool = True
-    y: tuple[str, ...] | None = None
-    u: tuple[str, ...] | None = None
-
-    def describe(self) -> dict[str, Any]:
-        """A JSON-ready description without absolute paths (for the report)."""
-        out: dict[str, Any] = {"source": self.source, "split": self.split}
-        if self.scenario:
-            out["scenario"] = self.scenario
-        if self.options:
-            out["options"] = dict(self.options)
-        if self.logs:
-            out["logs"] = [
-                {"glob": s.glob_shown, "label": s.label, "split": s.split, "files": list(s.shown)}
-                for s in self.logs
-            ]
-        if self.flights:
-            out["flights"] = [f.name for f in self.flights]
-        if self.resample_hz:
-            out["resample_hz"] = self.resample_hz
-        if self.source == "logs":
-            out["airborne"] = self.airborne
-        if self.y:
-            out["y"] = list(self.y)
-        if self.u:
-            out["u"] = list(self.u)
-        out["windows"] = {"length_s": self.windows.length_s, "step_s": self.windows.step_s}
-        m = self.model
-        out["model"] = {
-            "na": list(m.na),
-            "nb": list(m.nb),
-            "nk": list(m.nk),
-            "criterion": m.criterion,
-            "max_lag": m.max_lag,
-            "alpha": m.alpha,
-            "method": m.method,
-        }
-        out["detectors"] = {d.name: {"type": d.type, **dict(d.params)} for d in self.detectors}
-        return out
-
-
-@dataclass(frozen=True)
-class AssessConfig:
-    """A validated assessment configuration.
-
-    Attributes
-    ----------
-    title : str
-        Report title.
-    seed : int
-        Seed of every random step (simulation, network initialisation, shuffling).
-    datasets : tuple of DatasetSpec
-        The datasets, in configuration order.
-    source : str
-        Where the configuration came from: the file name (no folder), or ``"<dict>"``.
-    figures : bool
-        ``report.figures``: draw figures (default True; False makes a quick text report).
-    max_timelines : int
-        ``report.max_timelines``: monitoring timelines drawn per detector (one flight per
-        class, at most this many; default 3).
-    """
-
-    title: str
-    seed: int
-    datasets: tuple[DatasetSpec, ...]
-    source: str = "<dict>"
-    figures: bool = True
-    max_timelines: int = 3
-
-    def describe(self) -> dict[str, Any]:
-        """A JSON-ready description (no absolute paths, no clock times)."""
-        return {
-            "title": self.title,
-            "seed": self.seed,
-            "source": self.source,
-            "report": {"figures": self.figures, "max_timelines": self.max_timelines},
-            "datasets": {d.name: d.describe() for d in self.datasets},
-        }
 
 
 # ---------------------------------------------------------------------- helpers

@@ -15,8 +15,8 @@ import pandas as pd
 from flightdata import HEALTHY, FDIError, Flight
 from sysid import VARX, ValidationResult, select_order, validate
 
-from .config import DatasetSpec
 from .progress import Clock
+from .specs import DatasetSpec
 from .splits import Fold
 
 __all__ = ["HealthyModel", "identify"]

@@ -22,8 +22,8 @@ from ..render.document import Document
 from ..render.html import render_html
 from ..render.pdf import render_pdf
 from ..render.summary import summary_lines
-from .config import AssessConfig, DatasetSpec
 from .healthy import HealthyModel
+from .specs import AssessConfig, DatasetSpec
 
 __all__ = ["Assessment", "DatasetResult", "DetectorRun"]
 

@@ -33,10 +33,11 @@ from flightdata import HEALTHY, ConfigError, FDIError, Flight, read_log, scenari
 from ..render.document import Document
 from ..render.sections import build_document
 from ..render.summary import headline_table
-from .config import AssessConfig, DatasetSpec, DetectorSpec, load_config
+from .config import load_config
 from .healthy import HealthyModel, identify
 from .progress import Clock, Progress
 from .results import Assessment, DatasetResult, DetectorRun
+from .specs import AssessConfig, DatasetSpec, DetectorSpec
 from .splits import Fold, check_training, make_folds, resolve_split
 
 __all__ = ["assess"]

@@ -67,6 +67,10 @@ def test_help_has_an_example(capsys):
         main(["simulate", "--help"])
     out = capsys.readouterr().out
     assert "fdi simulate mambo --out" in out and "--seed" in out
+    # the scenarios of the registry, each with its paper tag
+    help_text = " ".join(out.split())
+    for name, entry in scenarios.SCENARIOS.items():
+        assert f"{name} ({entry.paper})" in help_text
 
 
 def test_propellers_option_reaches_the_ardrone_scenario(tmp_path, capsys):
