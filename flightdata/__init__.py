@@ -18,10 +18,12 @@ from ._errors import (
     IdentificationError,
     ModelFileError,
     NotFittedError,
+    PhysicalRangeWarning,
     SimulationError,
 )
 from ._events import EVENT_COLUMNS, EVENT_KINDS
 from ._flight import FAULT, HEALTHY, Flight, Windows
+from ._limits import check_limits
 from ._onset import Onset, find_onset, label_from_filename, rotors_from_filename
 from .logs import read_log, unique_names, write_csv, write_parquet
 from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
@@ -53,8 +55,10 @@ __all__ = [
     "IdentificationError",
     "ModelFileError",
     "NotFittedError",
+    "PhysicalRangeWarning",
     "SimulationError",
     "Windows",
+    "check_limits",
     "read_log",
     "unique_names",
     "write_csv",

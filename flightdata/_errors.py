@@ -25,6 +25,7 @@ __all__ = [
     "NotFittedError",
     "FDIWarning",
     "CRCMismatchWarning",
+    "PhysicalRangeWarning",
     "ConvergenceWarning",
     "CalibrationWarning",
 ]
@@ -77,6 +78,38 @@ class FDIWarning(UserWarning):
 
 class CRCMismatchWarning(FDIWarning):
     """A log's checksum does not match; the records that decoded are kept."""
+
+
+class PhysicalRangeWarning(FDIWarning):
+    """A channel holds values no sensor or actuator gives (see :mod:`flightdata._limits`).
+
+    Attributes
+    ----------
+    channel : str
+        The channel.
+    index : int
+        Its first sample beyond the limits.
+    value : float
+        That sample's value.
+    limits : (float, float)
+        The limits of the channel's unit.
+    count : int
+        Samples beyond the limits.
+    """
+
+    def __init__(
+        self,
+        message: str,
+        *,
+        channel: str = "",
+        index: int = -1,
+        value: float = float("nan"),
+        limits: tuple[float, float] = (float("nan"), float("nan")),
+        count: int = 0,
+    ) -> None:
+        super().__init__(message)
+        self.channel, self.index, self.value = channel, index, value
+        self.limits, self.count = limits, count
 
 
 class ConvergenceWarning(FDIWarning):

@@ -23,6 +23,7 @@ from typing import Any
 
 from .._errors import FlightDataError
 from .._flight import Flight
+from .._limits import check_limits
 from ._crazyflie import USD_MAGIC, read_crazyflie
 from ._dataflash import DATAFLASH_MAGIC, read_dataflash
 from ._files import read_bytes, unreadable
@@ -194,6 +195,14 @@ def read_log(
         names the channel and sample), unknown channel (the message lists the available
         ones), unknown preset or option. Every failure while reading is one of these.
 
+    Warns
+    -----
+    PhysicalRangeWarning
+        Once per channel holding values beyond the physical limits of its unit (a body
+        rate beyond 2000 deg/s, a PWM beyond 3000 us, ...; the table is in
+        :mod:`flightdata._limits`), with the channel, the first sample index and its value.
+        The samples are kept.
+
     Examples
     --------
     >>> import tempfile, pathlib
@@ -222,6 +231,7 @@ def read_log(
     flight = _read(path, label, preset, y, u, options)
     if name is not None:
         flight.meta["name"] = str(name)
+    check_limits(flight)
     return flight
 
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from .._errors import SimulationError
 
-__all__ = ["RotorFault", "FaultArrays", "fault_arrays"]
+__all__ = ["RotorFault", "FaultArrays", "fault_arrays", "check_onsets"]
 
 
 @dataclass(frozen=True)
@@ -174,6 +174,42 @@ def fault_arrays(
                     ml[r - 1, b] += f.mass_loss
                     ml_on[r - 1, b] = min(ml_on[r - 1, b], float(f.onset_s))
     return FaultArrays(onset, speed, kt, kq, ml, ml_on)
+
+
+def check_onsets(
+    faults: Sequence[RotorFault | Sequence[RotorFault] | None],
+    last_s: Sequence[float],
+    names: Sequence[str | None] | None = None,
+) -> None:
+    """Refuse a fault that starts after the last sample of its flight.
+
+    Such a flight would carry a fault label (``rotor1``) and a fault in ``meta`` but no
+    faulty sample: a silent wrong answer.
+
+    Parameters
+    ----------
+    faults : sequence
+        Per flight a :class:`RotorFault`, a sequence of them, or None.
+    last_s : sequence of float
+        Per flight, the time of its last sample, s from the start.
+    names : sequence of str, optional
+        Per flight, a name for the message.
+
+    Raises
+    ------
+    SimulationError
+        Naming the fault, the flight and the latest onset it allows.
+    """
+    for b, (fault, end) in enumerate(zip(faults, last_s)):
+        for f in _as_list(fault):
+            if float(f.onset_s) > end + 1e-9:
+                who = f"flight {names[b]!r}" if names and names[b] else f"flight {b}"
+                raise SimulationError(
+                    f"RotorFault(rotor={f.rotor}, onset_s={f.onset_s}) of {who} starts after "
+                    f"the flight ends (its last sample is at {end:.6g} s), so the flight would "
+                    f"be labelled faulty with no fault in it; pass onset_s <= {end:.6g} s, a "
+                    "longer duration_s, or fault=None for a healthy flight"
+                )
 
 
 def fault_meta(fault: RotorFault | Sequence[RotorFault] | None) -> Any:

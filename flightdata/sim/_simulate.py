@@ -13,6 +13,8 @@ quads, 500 Hz for the hexa); the log keeps one control tick in ``ctrl_hz / fs``.
 
 from __future__ import annotations
 
+import difflib
+import inspect
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -24,11 +26,11 @@ from .._flight import HEALTHY, Flight
 from ._airframes import Airframe, get_airframe
 from ._control import CascadedPID
 from ._dynamics import Plant, hover_state, rotation_matrices
-from ._faults import RotorFault, fault_arrays, fault_meta, fault_onset
+from ._faults import RotorFault, check_onsets, fault_arrays, fault_meta, fault_onset
 from ._sensors import decimate, imbalance, imu_noise, vibration
 from ._wind import Wind, wind_field
 
-__all__ = ["simulate", "simulate_batch", "MANEUVERS"]
+__all__ = ["simulate", "simulate_batch", "MANEUVERS", "SIMULATE_OPTIONS"]
 
 #: Manoeuvres the reference generator knows.
 MANEUVERS = ("forward", "hover", "turn")
@@ -218,7 +220,9 @@ def simulate_batch(
     ------
     SimulationError
         On an unknown airframe or manoeuvre, a non-positive duration or rate, a rotor
-        index out of range, or per-flight lists of different lengths.
+        index out of range, per-flight lists of different lengths, or a fault whose onset
+        comes after its flight's last sample (the flight would be labelled faulty with no
+        fault in it).
     """
     af = get_airframe(airframe)
     duration_s = _positive(duration_s, "duration_s")
@@ -268,6 +272,7 @@ def simulate_batch(
             )
     n = af.n_rotors
     fa = fault_arrays(faults, n)
+    check_onsets(faults, [(int(round(d * fs)) - 1) / fs for d in durs], names)
 
     # ---- time bases
     dec = max(1, int(round(af.ctrl_hz / fs)))
@@ -453,6 +458,20 @@ def _seed_repr(ss: np.random.SeedSequence) -> Any:
     return int(e) if isinstance(e, (int, np.integer)) else [int(x) for x in e]
 
 
+#: Keyword options :func:`simulate` takes (those of :func:`simulate_batch` for one flight).
+SIMULATE_OPTIONS = tuple(
+    sorted(
+        {
+            p.name
+            for p in inspect.signature(simulate_batch).parameters.values()
+            if p.kind is inspect.Parameter.KEYWORD_ONLY
+        }
+        - {"n_flights", "durations_s", "names", "labels"}
+        | {"label", "name"}
+    )
+)
+
+
 def simulate(
     airframe: str | Airframe = "mambo",
     duration_s: float = 60.0,
@@ -498,8 +517,9 @@ def simulate(
     Raises
     ------
     SimulationError
-        On an unknown airframe (the message lists the presets), a non-positive duration
-        or rate, a rotor index out of range.
+        On an unknown airframe (the message lists the presets), an unknown keyword option
+        (the message lists :data:`SIMULATE_OPTIONS`, sorted), a non-positive duration or
+        rate, a rotor index out of range, or a fault onset after the flight's last sample.
 
     Examples
     --------
@@ -508,6 +528,16 @@ def simulate(
     >>> f.y.shape, f.u_names, f.label
     ((400, 3), ['w1', 'w2', 'w3', 'w4'], 'healthy')
     """
+    unknown = sorted(set(kwargs) - set(SIMULATE_OPTIONS))
+    if unknown:
+        close = {k: difflib.get_close_matches(k, SIMULATE_OPTIONS, n=1) for k in unknown}
+        hint = "; ".join(f"{k!r}: did you mean {v[0]!r}?" for k, v in close.items() if v)
+        raise SimulationError(
+            f"simulate got unknown parameter(s) {unknown}"
+            + (f" ({hint})" if hint else "")
+            + "; it takes airframe, duration_s, fs, maneuver, wind, fault, seed and the "
+            f"keyword options {sorted(SIMULATE_OPTIONS)}"
+        )
     label = kwargs.pop("label", None)
     name = kwargs.pop("name", None)
     if not isinstance(seed, (int, np.integer)) or int(seed) < 0:

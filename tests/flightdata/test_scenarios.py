@@ -17,8 +17,8 @@ def _counts(flights):
 # ---------------------------------------------------------------- mambo
 @pytest.fixture(scope="module")
 def mambo_short():
-    """The Mambo flight set cut to 2 s (metadata, helpers and determinism)."""
-    return scenarios.mambo(seed=0, duration_s=2.0)
+    """The Mambo flight set cut to 2 s, fault at 1 s (metadata, helpers and determinism)."""
+    return scenarios.mambo(seed=0, duration_s=2.0, onset_s=1.0)
 
 
 @pytest.fixture(scope="module")
@@ -69,7 +69,7 @@ def test_mambo_counts_splits_and_labels(mambo_short):
         else:
             assert f.meta["fault"]["rotor"] == 1
             assert f.meta["fault"]["thrust_loss"] == f.meta["severity"] in (0.1, 0.2)
-            assert f.meta["fault_onset_s"] == 20.0
+            assert f.meta["fault_onset_s"] == 1.0
     assert len({f.name for f in fl}) == 32
     assert "mambo_healthy_03" in {f.name for f in fl}
 
@@ -94,7 +94,7 @@ def test_mambo_segments_and_fault_compensation(mambo_one):
 
 
 def test_mambo_quick_is_small_and_consistent():
-    fl = scenarios.mambo(seed=0, quick=True, duration_s=3.0)
+    fl = scenarios.mambo(seed=0, quick=True, duration_s=3.0, onset_s=1.0)
     assert len(fl) == 5 and {f.meta["split"] for f in fl} == {"train", "test"}
 
 
@@ -181,9 +181,9 @@ def test_split_helper(mambo_short):
 
 
 def test_same_seed_same_scenario_other_seed_other_flights(mambo_short):
-    again = scenarios.mambo(seed=0, duration_s=2.0, cache=False)
+    again = scenarios.mambo(seed=0, duration_s=2.0, onset_s=1.0, cache=False)
     assert all(np.array_equal(a.y, b.y) and a.meta == b.meta for a, b in zip(mambo_short, again))
-    other = scenarios.mambo(seed=1, duration_s=2.0, cache=False)
+    other = scenarios.mambo(seed=1, duration_s=2.0, onset_s=1.0, cache=False)
     assert not np.array_equal(mambo_short[0].y, other[0].y)
     # flights within a scenario use independent sub-seeds
     assert not np.array_equal(mambo_short[0].y, mambo_short[1].y)
@@ -191,10 +191,10 @@ def test_same_seed_same_scenario_other_seed_other_flights(mambo_short):
 
 
 def test_cache_returns_equal_independent_copies(mambo_short):
-    a = scenarios.mambo(seed=0, duration_s=2.0)
+    a = scenarios.mambo(seed=0, duration_s=2.0, onset_s=1.0)
     assert all(np.array_equal(p.y, q.y) and p.meta == q.meta for p, q in zip(a, mambo_short))
     a[0].meta["split"] = "edited"
-    assert scenarios.mambo(seed=0, duration_s=2.0)[0].meta["split"] == "train"
+    assert scenarios.mambo(seed=0, duration_s=2.0, onset_s=1.0)[0].meta["split"] == "train"
 
 
 def test_unknown_scenario_lists_the_known_ones():
@@ -209,6 +209,7 @@ def test_unknown_scenario_lists_the_known_ones():
         (lambda: scenarios.hexacopter(n_flights=0), "n_flights"),
         (lambda: scenarios.ardrone(windows_per_flight=0), "windows_per_flight"),
         (lambda: scenarios.mambo(duration_s=-5.0), "duration_s"),
+        (lambda: scenarios.mambo(duration_s=2.0), r"onset_s=20.0\) of flight 'mambo_front10_01'"),
         (lambda: scenarios.ardrone(windows={"train": {"broken10": 3}}), "broken10"),
         (lambda: scenarios.ardrone(windows=[3]), "'windows'"),
     ],

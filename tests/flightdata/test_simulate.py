@@ -372,3 +372,40 @@ def test_propeller_seeds_fix_the_imbalance_and_leave_the_other_draws_alone():
     # the propellers change only the vibration: the closed loop (commands) is untouched
     assert np.array_equal(free[1].u, fixed[1].u)
     assert not np.array_equal(free[1].y, fixed[1].y)
+
+
+# ----------------------------------------------------------------- issue 15, item 7
+def test_unknown_option_names_it_and_lists_the_accepted_ones_sorted():
+    from flightdata.sim._simulate import SIMULATE_OPTIONS
+
+    with pytest.raises(SimulationError) as exc:
+        simulate("mambo", altitude=3.0)
+    msg = str(exc.value)
+    assert "unknown parameter(s) ['altitude'] ('altitude': did you mean 'altitude_m'?)" in msg
+    assert msg.endswith(f"keyword options {sorted(SIMULATE_OPTIONS)}")
+    assert list(SIMULATE_OPTIONS) == sorted(SIMULATE_OPTIONS)
+    assert {"altitude_m", "accel", "label", "name", "decimation"} <= set(SIMULATE_OPTIONS)
+    assert not {"labels", "names", "n_flights", "durations_s"} & set(SIMULATE_OPTIONS)
+
+
+@pytest.mark.parametrize(
+    ("fault", "match"),
+    [
+        (RotorFault(rotor=1, onset_s=100.0, thrust_loss=0.2), r"onset_s=100.0\) of flight 0"),
+        (RotorFault(rotor=2, onset_s=2.0, mass_loss=0.1), r"last sample is at 1.995 s"),
+        ([RotorFault(rotor=1, onset_s=0.5, thrust_loss=0.1),
+          RotorFault(rotor=3, onset_s=7.0, tip_loss=0.1)], r"RotorFault\(rotor=3, onset_s=7.0"),
+    ],
+)  # fmt: skip
+def test_fault_onset_after_the_flight_is_refused(fault, match):
+    """A 2 s flight labelled 'rotor1' with its fault at 100 s has no fault in it."""
+    with pytest.raises(SimulationError, match=match):
+        simulate("mambo", duration_s=2.0, fault=fault, seed=0)
+
+
+def test_fault_onset_at_the_last_sample_and_per_flight_durations():
+    f = simulate("mambo", duration_s=1.0, fault=RotorFault(onset_s=0.995, thrust_loss=0.2))
+    assert f.label == "rotor1" and f.window_array(0.5).labels[-1] == "rotor1"
+    with pytest.raises(SimulationError, match=r"of flight 'short' starts after .* 0.495 s"):
+        simulate_batch("mambo", 2.0, 200.0, faults=[None, RotorFault(onset_s=1.0, mass_loss=0.1)],
+                       seeds=[0, 1], durations_s=[2.0, 0.5], names=["long", "short"])  # fmt: skip
