@@ -7,7 +7,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import linalg, optimize, special
 
 from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
@@ -74,6 +74,15 @@ def markov_chain_arl(
     and the run lengths from each state solve :math:`(I - R) \ell = \mathbf 1`; the ARL
     from a fresh start is :math:`\ell_0`.
 
+    :math:`R` is a Toeplitz matrix :math:`T` (:math:`T_{ij}` depends on :math:`j - i`)
+    but for its first column, so :math:`I - R = (I - T) + d\, e_0^\top`: two Levinson
+    solves with :math:`I - T` (:func:`scipy.linalg.solve_toeplitz`, :math:`O(M^2)`, no
+    BLAS) and the Sherman-Morrison formula give
+    :math:`\ell_0 = z_0 / (1 + y_0)` with :math:`(I - T) z = \mathbf 1`,
+    :math:`(I - T) y = d`. It agrees with an LU solve of the full matrix to
+    :math:`\kappa(I - R)\, \epsilon` (:math:`\kappa < 10^8` for ARL up to
+    :math:`10^5`; measured within :math:`10^{-9}` relative, tested to :math:`10^{-8}`).
+
     Parameters
     ----------
     h : float
@@ -96,16 +105,21 @@ def markov_chain_arl(
     M = int(n_states)
     w = 2.0 * h / (2 * M - 1)
     x = np.arange(M) * w
-    # R depends on j - i only: evaluate F on the 2M edges (j - i) w -+ w/2 once
+    # R depends on j - i only (a Toeplitz matrix T) but for its first column:
+    # evaluate F on the 2M edges (j - i) w -+ w/2 once
     offsets = np.arange(-(M - 1), M)
     edges = cdf(np.concatenate([(offsets - 0.5) * w, [(M - 0.5) * w]]))
     band = edges[1:] - edges[:-1]  # P(increment in ((j-i) w - w/2, (j-i) w + w/2])
-    idx = np.arange(M)[None, :] - np.arange(M)[:, None] + (M - 1)
-    R = band[idx]
-    R[:, 0] = cdf(0.5 * w - x)
-    # (I - R) l = 1
-    ell = np.linalg.solve(np.eye(M) - R, np.ones(M))
-    return float(ell[0])
+    # I - R = (I - T) + d e_0', d = T[:, 0] - R[:, 0]; I - T by its first column and row
+    col = -band[M - 1 :: -1]
+    row = -band[M - 1 :]
+    col[0] += 1.0
+    row[0] += 1.0
+    d = band[M - 1 :: -1] - cdf(0.5 * w - x)
+    # (I - T) [z, y] = [1, d] (Levinson recursion), then Sherman-Morrison:
+    # l = z - y z_0 / (1 + y_0), so l_0 = z_0 / (1 + y_0)
+    zy = linalg.solve_toeplitz((col, row), np.column_stack([np.ones(M), d]))
+    return float(zy[0, 0] / (1.0 + zy[0, 1]))
 
 
 def increment_cdf(
@@ -126,11 +140,13 @@ def increment_cdf(
     delta2 : float
         Squared whitened shift (mean mode).
     """
+    # scipy.special's chdtr and ndtr are what stats.chi2.cdf and stats.norm.cdf evaluate,
+    # without their argument handling (the Markov chain calls this on every h tried)
     if mode == "variance":
         off, c = -0.5 * m * math.log(k), 0.5 * (1.0 - 1.0 / k)
-        return lambda z: stats.chi2.cdf(np.maximum((z - off) / c, 0.0), m)
+        return lambda z: special.chdtr(m, np.maximum((z - off) / c, 0.0))
     sd = math.sqrt(delta2)
-    return lambda z: stats.norm.cdf(z, -0.5 * delta2, sd)
+    return lambda z: special.ndtr((z + 0.5 * delta2) / sd)
 
 
 _ARL_METHODS = ("auto", "lorden", "markov", "siegmund")

@@ -63,6 +63,40 @@ def test_siegmund_threshold_inverts_the_approximation():
     assert markov_chain_arl(h, increment_cdf("variance", 3, 2.0, 0.0)) == pytest.approx(500.0)
 
 
+def dense_markov_arl(h, cdf, M=200):
+    """Brook-Evans ARL from the full transition matrix and an LU solve (numpy)."""
+    w = 2.0 * h / (2 * M - 1)
+    i, j = np.arange(M)[:, None], np.arange(M)[None, :]
+    R = cdf((j - i + 0.5) * w) - cdf((j - i - 0.5) * w)
+    R[:, 0] = cdf(0.5 * w - np.arange(M) * w)
+    A = np.eye(M) - R
+    return float(np.linalg.solve(A, np.ones(M))[0]), np.linalg.cond(A)
+
+
+def scipy_stats_cdf(mode, m, k, delta2):
+    """The increment cdf through scipy.stats (what increment_cdf evaluated before)."""
+    if mode == "variance":
+        off, c = -0.5 * m * math.log(k), 0.5 * (1.0 - 1.0 / k)
+        return lambda z: stats.chi2.cdf(np.maximum((z - off) / c, 0.0), m)
+    return lambda z: stats.norm.cdf(z, -0.5 * delta2, math.sqrt(delta2))
+
+
+@pytest.mark.parametrize(
+    "mode, m, k, delta2",
+    [("variance", 3, 2.0, 0.0), ("variance", 6, 1.2, 0.0), ("mean", 3, 2.0, 4.0)],
+)
+def test_toeplitz_solve_equals_the_dense_lu_solve(mode, m, k, delta2):
+    """Both solves are backward stable to about eps, so they agree to kappa(I - R) eps:
+    kappa <= 1e8 on these chains (ARL up to 1e5) gives the 1e-8 relative tolerance."""
+    fast, ref = increment_cdf(mode, m, k, delta2), scipy_stats_cdf(mode, m, k, delta2)
+    z = np.linspace(-5.0, 30.0, 101)
+    assert np.array_equal(fast(z), ref(z))  # the same special functions underneath
+    for h in (0.05, 1.0, 4.6, 8.0):
+        dense, kappa = dense_markov_arl(h, ref)
+        assert kappa < 1e8
+        assert markov_chain_arl(h, fast) == pytest.approx(dense, rel=1e-8)
+
+
 def test_markov_chain_agrees_with_siegmund_on_gaussian_increments():
     cdf = increment_cdf("mean", 3, 2.0, 0.25)
     for h in (2.0, 3.0, 4.5):
