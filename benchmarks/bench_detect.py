@@ -1,14 +1,20 @@
-"""Decisions per second of every statistical detector, batched and one window at a time.
+"""Decisions per second of every statistical detector, batched, through monitor() and one
+window at a time.
 
 Two geometries (DESIGN.md): the quad, 1 s windows at 200 Hz, m = 3, n = 4, VARX(12, 12, 0);
 the hexa, 10 s windows at 10 Hz, m = 3, n = 6, VARX(3, 3, 0). Each detector decides the
-same windows twice in one run: through ``decide_batch`` on a ``Windows`` batch, and one
-``decide`` call per window. The named baseline for the chi-square test is a plain loop
-(``VARX.residuals`` and ``numpy.linalg.solve`` per window); ratios are printed against it.
-Target: at least 20,000 chi-square decisions/s batched on one core.
+same windows three times in one run: through ``decide_batch`` on a ``Windows`` batch,
+through ``monitor()`` on the flight (``latency_windows=0``: the batch alone), and one
+window per call (what a live monitor pays, ``monitor``'s ``latency_s``). The named
+baseline is a plain loop (``VARX.residuals`` and ``numpy.linalg.solve`` per window);
+ratios are printed against it. Targets: at least 20,000 chi-square decisions/s batched on
+one core; SPRT and CUSUM through ``monitor()`` at least as fast as the baseline, Kalman
+within 3x of chi-square (issue 18). The CUSUM threshold's Markov-chain ARL is timed
+against the dense LU solve it replaced.
 
-Rates are per CPU second of this process (``time.process_time``, best of 3), one BLAS
-thread: on a shared machine wall time measures the neighbours, not the code.
+Rates are per CPU second of this process (``time.process_time``, best of 3), BLAS pools
+at one thread (``threadpoolctl``): on a shared machine wall time measures the
+neighbours, not the code.
 
 With ``--gap`` it also prints how far the theoretical chi-square threshold is off on
 healthy flights (model mismatch), against the empirical one, on simulated Mambo hovers
@@ -30,6 +36,7 @@ import warnings  # noqa: E402
 from typing import Any  # noqa: E402
 
 import numpy as np  # noqa: E402
+from threadpoolctl import threadpool_limits  # noqa: E402
 
 from detect import (  # noqa: E402
     ChiSquareDetector,
@@ -38,6 +45,7 @@ from detect import (  # noqa: E402
     MultipleModelDetector,
     SPRTDetector,
     WindowStatsDetector,
+    monitor,
 )
 from flightdata import Flight, Windows  # noqa: E402
 from sysid import VARX  # noqa: E402
@@ -67,8 +75,9 @@ def _rate(fn, n_items: int, repeat: int = 3) -> float:
     return n_items / best
 
 
-def bench_geometry(title: str, g: dict, W: int, n_single: int) -> None:
-    """Print decisions per second of every detector for one window geometry."""
+def bench_geometry(title: str, g: dict, W: int, n_single: int) -> dict[str, float]:
+    """Print decisions per second of every detector for one window geometry; return the
+    rates the targets of issue 18 compare."""
     fs, L, n = g["fs"], g["L"], g["n"]
     train = _flight(20 * L, fs, n, 0)
     model = VARX(*g["order"]).fit(train)
@@ -82,7 +91,7 @@ def bench_geometry(title: str, g: dict, W: int, n_single: int) -> None:
         "chi2 mean": ChiSquareDetector(model, mode="mean").fit(),
         "sprt variance": SPRTDetector(model).fit(),
         "cusum variance": CUSUMDetector(model).fit(),
-        "kalman (filterpy)": KalmanInnovationDetector(model).fit(),
+        "kalman": KalmanInnovationDetector(model).fit(),
         "multiple-model": MultipleModelDetector(model).fit(None, faulty),
         "window-stats": WindowStatsDetector(L / fs).fit([train], faulty),
     }
@@ -95,28 +104,66 @@ def bench_geometry(title: str, g: dict, W: int, n_single: int) -> None:
     base = _rate(baseline, len(singles))
     print(f"\n== {title}: {W} windows batched, {len(singles)} one at a time")
     print(f"   baseline (loop: VARX.residuals + linalg.solve per window): {base:12,.0f} /s")
-    print(f"   {'detector':<20s}{'batched /s':>14s}{'single /s':>14s}{'batch/base':>12s}")
+    head = ("batched /s", "monitor /s", "single /s", "batch/base", "mon/base")
+    print(f"   {'detector':<18s}" + "".join(f"{h:>12s}" for h in head))
+    rates = {"baseline": base}
     for name, det in dets.items():
-        # the filterpy loop is slow: time it on the first windows only
-        wb = Windows.stack(singles) if name.startswith("kalman") else batch
 
-        def run_batch(det: Any = det, wb: Windows = wb) -> None:
+        def run_batch(det: Any = det) -> None:
             det.reset()
-            det.decide_batch(wb)
+            det.decide_batch(batch)
+
+        def run_monitor(det: Any = det) -> None:
+            monitor(det, test, L / fs, L / fs, latency_windows=0)
 
         def run_single(det: Any = det) -> None:
             det.reset()
             for w in one_batches:
                 det.decide_batch(w)
 
-        rb = _rate(run_batch, len(wb))
+        rb = _rate(run_batch, len(batch))
+        rm = _rate(run_monitor, len(batch))
         rs = _rate(run_single, len(one_batches))
-        print(f"   {name:<20s}{rb:14,.0f}{rs:14,.0f}{rb / base:12.1f}")
+        rates[name], rates[name + " monitor"] = rb, rm
+        cells = (f"{rb:12,.0f}", f"{rm:12,.0f}", f"{rs:12,.0f}", f"{rb / base:12.2f}")
+        print(f"   {name:<18s}" + "".join(cells) + f"{rm / base:12.2f}")
+    return rates
+
+
+def _dense_markov_arl(h: float, cdf: Any, M: int = 200) -> float:
+    """The Brook-Evans ARL as computed before issue 18: the full chain, a dense LU."""
+    w = 2.0 * h / (2 * M - 1)
+    x = np.arange(M) * w
+    offsets = np.arange(-(M - 1), M)
+    edges = cdf(np.concatenate([(offsets - 0.5) * w, [(M - 0.5) * w]]))
+    band = edges[1:] - edges[:-1]
+    R = band[np.arange(M)[None, :] - np.arange(M)[:, None] + (M - 1)]
+    R[:, 0] = cdf(0.5 * w - x)
+    return float(np.linalg.solve(np.eye(M) - R, np.ones(M))[0])
+
+
+def bench_cusum_threshold() -> float:
+    """Print the time of one Markov-chain ARL and return dense / Toeplitz."""
+    from scipy import stats
+
+    from detect._cusum import increment_cdf, markov_chain_arl
+
+    cdf = increment_cdf("variance", 3, 2.0, 0.0)
+    off, c = -1.5 * np.log(2.0), 0.25
+
+    def stats_cdf(z: np.ndarray) -> np.ndarray:  # the increment cdf before issue 18
+        return stats.chi2.cdf(np.maximum((z - off) / c, 0.0), 3)
+
+    h = 4.608  # arl0 = 1000 samples
+    dense = 1.0 / _rate(lambda: [_dense_markov_arl(h, stats_cdf) for _ in range(50)], 50)
+    fast = 1.0 / _rate(lambda: [markov_chain_arl(h, cdf) for _ in range(50)], 50)
+    print("\n== CUSUM threshold: one Brook-Evans ARL, 200 states (variance LLR, m=3, k=2)")
+    print(f"   baseline (dense LU of I - R, scipy.stats cdf): {1e3 * dense:.3f} ms")
+    print(f"   Toeplitz + Sherman-Morrison, scipy.special cdf: {1e3 * fast:.3f} ms")
+    return dense / fast
 
 
 def _fa(det: Any, flights: list[Flight], window_s: float) -> tuple[float, int]:
-    from detect import monitor
-
     tls = [monitor(det, f, window_s, window_s) for f in flights]
     n = sum(len(t) for t in tls)
     return 100.0 * sum(int((t.decision != "healthy").sum()) for t in tls) / n, n
@@ -153,8 +200,6 @@ def calibration_gap() -> None:
             f"   {kind:<12s} calibration {100 * det.healthy_false_alarm_:6.1f}  "
             f"unseen calm {fa_t:6.1f} (n={n_t})  unseen gusty {fa_g:6.1f} (n={n_g})"
         )
-        from detect import monitor
-
         power = []
         for s, f in zip(sev, fl[10:]):
             tl = monitor(det, f, 1.0, 1.0)
@@ -191,17 +236,35 @@ def calibration_gap() -> None:
 
 
 def main() -> None:
-    """Run the benchmark for both geometries."""
+    """Run the benchmark for both geometries and print the ratios of issue 18."""
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--windows", type=int, default=2000, help="windows per batch (2000)")
     ap.add_argument("--single", type=int, default=100, help="windows decided one at a time")
     ap.add_argument("--gap", action="store_true", help="also the calibration-gap table")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    for title, g in GEOMETRIES.items():
-        bench_geometry(title, g, args.windows, args.single)
-    if args.gap:
-        calibration_gap()
+    with threadpool_limits(1):
+        rates = {t: bench_geometry(t, g, args.windows, args.single) for t, g in GEOMETRIES.items()}
+        arl_speedup = bench_cusum_threshold()
+        print("\n== ratios (one run, one BLAS thread; targets of issue 18)")
+        for title, r in rates.items():
+            print(f"   {title.split(',')[0]}:")
+            for name in ("sprt variance", "cusum variance"):
+                print(
+                    f"     {name:<15s} through monitor() / baseline loop "
+                    f"{r[name + ' monitor'] / r['baseline']:6.2f}  (target >= 1)"
+                )
+            print(
+                f"     kalman          batched / chi2 nis batched        "
+                f"{r['kalman'] / r['chi2 nis']:6.2f}  (target >= 0.33)"
+            )
+            print(
+                f"     kalman          through monitor() / chi2 monitor  "
+                f"{r['kalman monitor'] / r['chi2 nis monitor']:6.2f}  (target >= 0.33)"
+            )
+        print(f"   CUSUM ARL (fit): dense LU / Toeplitz {arl_speedup:.1f}")
+        if args.gap:
+            calibration_gap()
 
 
 if __name__ == "__main__":

@@ -1,12 +1,16 @@
 """The classical innovation approach: the healthy VARX in companion state-space form, run
-through filterpy's Kalman filter, with a chi-square test on its innovations."""
+through a Kalman filter, with a chi-square test on its innovations.
+
+The filter's covariances and gains do not depend on the data, so they are computed once
+per window length (:func:`kalman_gains`) and the state recursion runs for all windows of
+a batch at once (:func:`kalman_innovations`); filterpy's ``KalmanFilter`` is the
+reference it is tested against."""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from flightdata import Flight, Windows
 
@@ -14,7 +18,12 @@ from ._base import as_windows, check_is_fitted
 from ._chi2 import ChiSquareDetector
 from ._validation import check_windows_for_model
 
-__all__ = ["KalmanInnovationDetector", "companion_form"]
+__all__ = ["KalmanInnovationDetector", "companion_form", "kalman_gains", "kalman_innovations"]
+
+#: Windows filtered together: a step of the recursion costs a few NumPy calls whatever
+#: the number of windows, so large batches amortise them (1024 windows of 200 samples
+#: keep the per-step arrays in cache).
+FILTER_CHUNK = 1024
 
 
 def companion_form(model: Any) -> dict[str, np.ndarray]:
@@ -74,12 +83,136 @@ def companion_form(model: Any) -> dict[str, np.ndarray]:
     return {"F": F, "G": G, "H": H, "Q": Q, "na": na, "nb": nb, "nk": nk, "trend": trend}
 
 
+def kalman_gains(
+    system: dict[str, Any], N: int, R: np.ndarray | None = None, P0: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""Kalman gains and innovation covariances of ``N`` predict-update steps.
+
+    From :math:`P_{0|0} = P_0`, with filterpy's equations (Joseph form):
+
+    .. math::
+
+        P_{t|t-1} = F P_{t-1|t-1} F^\top + Q, \quad
+        S_t = H P_{t|t-1} H^\top + R, \quad
+        K_t = P_{t|t-1} H^\top S_t^{-1}, \\
+        P_{t|t} = (I - K_t H) P_{t|t-1} (I - K_t H)^\top + K_t R K_t^\top
+
+    Parameters
+    ----------
+    system : dict
+        Companion form of the model (:func:`companion_form`).
+    N : int
+        Steps (innovations per window).
+    R : ndarray of shape (m, m), optional
+        Measurement noise covariance, in the outputs' units squared; default 0.
+    P0 : ndarray of shape (m na, m na), optional
+        Covariance of the initial state; default 0 (the state is measured).
+
+    Returns
+    -------
+    K : ndarray of shape (N, m na, m)
+        Gains.
+    S : ndarray of shape (N, m, m)
+        Innovation covariances.
+    """
+    F, H, Q = system["F"], system["H"], system["Q"]
+    dx, m = F.shape[0], H.shape[0]
+    R = np.zeros((m, m)) if R is None else np.asarray(R, dtype=np.float64)
+    P = np.zeros((dx, dx)) if P0 is None else np.asarray(P0, dtype=np.float64)
+    K, S = np.empty((N, dx, m)), np.empty((N, m, m))
+    eye = np.eye(dx)
+    for t in range(N):
+        P = F @ P @ F.T + Q
+        PHT = P @ H.T
+        S[t] = H @ PHT + R
+        K[t] = PHT @ np.linalg.inv(S[t])
+        I_KH = eye - K[t] @ H
+        P = I_KH @ P @ I_KH.T + K[t] @ R @ K[t].T
+    return K, S
+
+
+def kalman_innovations(
+    system: dict[str, Any],
+    Y: np.ndarray,
+    U: np.ndarray,
+    p: int,
+    gains: tuple[np.ndarray, np.ndarray],
+) -> np.ndarray:
+    r"""Innovations of the Kalman filter over a batch of windows, all windows at once.
+
+    Each window starts at sample ``p - 1`` with the state
+    :math:`\hat x = [y_{p-1}; \dots; y_{p-n_a}]`; then for :math:`t = p, \dots, L-1`
+
+    .. math::
+
+        \hat x \leftarrow F \hat x + G v_t, \qquad
+        \nu_t = y_t - H \hat x, \qquad
+        \hat x \leftarrow \hat x + K_t \nu_t
+
+    with the gains of :func:`kalman_gains`. :math:`F` is a companion matrix and
+    :math:`G v_t` touches the first ``m`` states only, so a step costs two
+    ``(W, m na) x (m na, m)`` products; the input term :math:`G v_t` is computed for
+    every step and window beforehand.
+
+    Parameters
+    ----------
+    system : dict
+        Companion form of the model (:func:`companion_form`).
+    Y : ndarray of shape (W, L, m)
+        Outputs per window.
+    U : ndarray of shape (W, L, n)
+        Inputs per window.
+    p : int
+        The model's start-up lag (``max_lag_``), at least ``na``.
+    gains : (K, S)
+        From :func:`kalman_gains` with ``N = L - p``.
+
+    Returns
+    -------
+    ndarray of shape (W, L - p, m)
+        Innovations, in the outputs' units.
+    """
+    F, G = system["F"], system["G"]
+    na, nb, nk, trend = system["na"], system["nb"], system["nk"], system["trend"]
+    W, L, m = Y.shape
+    N = L - p
+    K = gains[0]
+    # G v_t = sum_i B_i u_{t-nk-i} (+ c), for t = p..L-1; time-major (N, W, m) arrays
+    # keep each step's rows contiguous
+    gv = np.zeros((N, W, m))
+    n = U.shape[2]
+    Ut = U.transpose(1, 0, 2)
+    for i in range(nb):
+        gv += Ut[p - nk - i : L - nk - i] @ G[:m, i * n : (i + 1) * n].T
+    if trend:
+        gv += G[:m, -1]
+    Yt = Y[:, p:].transpose(1, 0, 2)
+    Fm = np.ascontiguousarray(F[:m].T)  # (m na, m): the rows that are not a shift
+    KT = np.ascontiguousarray(K.transpose(0, 2, 1))
+    x = Y[:, p - na : p][:, ::-1].reshape(W, m * na).copy()
+    xn = np.empty_like(x)
+    nu = np.empty((N, W, m))
+    for j in range(N):
+        # predict: x <- F x + G v_t (the companion rows below m shift the state down)
+        np.matmul(x, Fm, out=xn[:, :m])
+        xn[:, :m] += gv[j]
+        xn[:, m:] = x[:, :-m]
+        # nu_t = y_t - H x
+        np.subtract(Yt[j], xn[:, :m], out=nu[j])
+        # update: x <- x + K_t nu_t
+        x, xn = xn, x
+        x += nu[j] @ KT[j]
+    return nu.transpose(1, 0, 2)
+
+
 class KalmanInnovationDetector(ChiSquareDetector):
     r"""Chi-square test on the innovations of a Kalman filter built from the healthy VARX.
 
-    The VARX is written in companion form (:func:`companion_form`) and run through
-    :class:`filterpy.kalman.KalmanFilter` over each window; the test statistic is the
-    window sum of normalised innovations squared,
+    The VARX is written in companion form (:func:`companion_form`) and each window is
+    run through a Kalman filter (:func:`kalman_gains` once per window length, then
+    :func:`kalman_innovations` for all windows of a batch at once; equal to
+    :class:`filterpy.kalman.KalmanFilter` to rounding, tested); the test statistic is
+    the window sum of normalised innovations squared,
 
     .. math:: q = \sum_t \nu_t^\top S_t^{-1} \nu_t \sim \chi^2(N m) \quad \text{under } H_0,
 
@@ -115,8 +248,10 @@ class KalmanInnovationDetector(ChiSquareDetector):
     ``Sigma``. Then :math:`P_{t|t-1} = Q`, :math:`S_t = \Sigma`, and the innovations equal
     the VARX one-step residuals exactly (the classical equivalence, tested), so the
     detector decides as ``ChiSquareDetector(mode="nis")`` does, at the price of a
-    sample-by-sample filter (see ``benchmarks/bench_detect.py``). It is the starting
-    point for filters with measurement noise or unknown initial states.
+    sample-by-sample recursion (about 0.6 times chi-square's rate batched, see
+    ``benchmarks/bench_detect.py``). It is the starting point for filters with
+    measurement noise or unknown initial states: :func:`kalman_gains` takes ``R`` and
+    ``P0``.
 
     References
     ----------
@@ -145,36 +280,22 @@ class KalmanInnovationDetector(ChiSquareDetector):
     def _setup_model(self, healthy_flights: Any = None) -> None:
         super()._setup_model(healthy_flights)
         self.system_ = companion_form(self.model_)
+        self._gains_by_length: dict[int, tuple[np.ndarray, ...]] = {}
 
-    def _filter(self, y: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Innovations (N, m) and their covariances (N, m, m) of one window."""
-        sysm = self.system_
-        m, p = self.n_outputs_, self.max_lag_
-        na, nb, nk, trend = sysm["na"], sysm["nb"], sysm["nk"], sysm["trend"]
-        dx, dv = sysm["F"].shape[0], sysm["G"].shape[1]
-        L = y.shape[0]
-        kf = KalmanFilter(dim_x=dx, dim_z=m, dim_u=dv)
-        kf.F, kf.H, kf.Q = sysm["F"], sysm["H"], sysm["Q"]
-        kf.B = sysm["G"] if dv else None
-        kf.R = np.zeros((m, m))
-        # x_{p-1} = [y_{p-1}; ...; y_{p-na}] (outputs before the window start are zero
-        # when na > p, which cannot happen: p >= na)
-        kf.x = y[p - na : p][::-1].reshape(dx, 1)
-        kf.P = np.zeros((dx, dx))
-        N = L - p
-        nu = np.empty((N, m))
-        S = np.empty((N, m, m))
-        for j, t in enumerate(range(p, L)):
-            if dv:
-                # v_t = [u_{t-nk}; ...; u_{t-nk-nb+1}; 1]
-                parts = [u[t - nk - i] for i in range(nb)] + ([np.ones(1)] if trend else [])
-                kf.predict(u=np.concatenate(parts).reshape(dv, 1))
-            else:
-                kf.predict()
-            kf.update(y[t].reshape(m, 1))
-            nu[j] = kf.y[:, 0]
-            S[j] = kf.S
-        return nu, S
+    def _gains(self, N: int) -> tuple[np.ndarray, ...]:
+        """Gains, innovation covariances and their inverses for windows of ``N``
+        innovations (computed once per window length)."""
+        cache = self._gains_by_length
+        if N not in cache:
+            K, S = kalman_gains(self.system_, N)
+            cache[N] = (K, S, np.linalg.inv(S))
+        return cache[N]
+
+    def _filter(self, Y: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Innovations (W, N, m) of a batch and their covariances (N, m, m)."""
+        p = self.max_lag_
+        K, S, _ = self._gains(Y.shape[1] - p)
+        return kalman_innovations(self.system_, Y, U, p, (K, S)), S
 
     def innovations(self, window: Flight | Windows) -> tuple[np.ndarray, np.ndarray]:
         """Kalman innovations of one window and their covariances.
@@ -194,16 +315,22 @@ class KalmanInnovationDetector(ChiSquareDetector):
         check_is_fitted(self)
         w = as_windows(window)
         self._check(w)
-        return self._filter(np.asarray(w.y[0], float), np.asarray(w.u[0], float))
+        nu, S = self._filter(np.asarray(w.y[:1], float), np.asarray(w.u[:1], float))
+        return nu[0], S
 
     def _check(self, windows: Windows) -> None:
         check_windows_for_model(windows, self.model_, type(self).__name__)
 
     def _statistic(self, windows: Windows) -> tuple[np.ndarray, int]:
         self._check(windows)
+        Y, U = np.asarray(windows.y, float), np.asarray(windows.u, float)
+        _, S, S_inv = self._gains(windows.length - self.max_lag_)
+        steady = bool((S == S[0]).all())
         q = np.empty(len(windows))
-        for i in range(len(windows)):
-            nu, S = self._filter(np.asarray(windows.y[i], float), np.asarray(windows.u[i], float))
+        C = FILTER_CHUNK
+        for a in range(0, len(windows), C):
+            nu, _ = self._filter(Y[a : a + C], U[a : a + C])
             # q = sum_t nu_t' S_t^{-1} nu_t
-            q[i] = float(np.einsum("tm,tm->", nu, np.linalg.solve(S, nu[..., None])[..., 0]))
+            Snu = nu @ S_inv[0] if steady else np.einsum("tmk,wtk->wtm", S_inv, nu)
+            q[a : a + C] = np.einsum("wtm,wtm->w", nu, Snu)
         return q, windows.length - self.max_lag_

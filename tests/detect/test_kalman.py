@@ -1,5 +1,7 @@
 """KalmanInnovationDetector: with a perfectly known model the filter's innovations equal
-the VARX one-step residuals; the chi-square test on them is calibrated."""
+the VARX one-step residuals; the batched filter equals filterpy's KalmanFilter window by
+window, also with measurement noise and an uncertain initial state; the chi-square test
+on the innovations is calibrated."""
 
 from __future__ import annotations
 
@@ -9,7 +11,12 @@ from _detect_helpers import one_blas_thread, simulate_flight, true_model  # noqa
 from scipy import stats
 
 from detect._chi2 import ChiSquareDetector
-from detect._kalman import KalmanInnovationDetector, companion_form
+from detect._kalman import (
+    KalmanInnovationDetector,
+    companion_form,
+    kalman_gains,
+    kalman_innovations,
+)
 from flightdata import DetectionError
 from sysid import VARX
 
@@ -32,6 +39,53 @@ def test_innovations_equal_varx_residuals(flight, orders):
     assert np.allclose(nu, e, atol=1e-10)
     # with the state known, every innovation covariance is Sigma
     assert np.allclose(S, model.sigma_[None], atol=1e-12)
+
+
+def filterpy_innovations(sysm, y, u, p, R, P0):
+    """One window through filterpy's KalmanFilter (the reference)."""
+    from filterpy.kalman import KalmanFilter
+
+    m = y.shape[1]
+    na, nb, nk, trend = sysm["na"], sysm["nb"], sysm["nk"], sysm["trend"]
+    dx, dv = sysm["F"].shape[0], sysm["G"].shape[1]
+    kf = KalmanFilter(dim_x=dx, dim_z=m, dim_u=dv)
+    kf.F, kf.H, kf.Q, kf.R, kf.P = sysm["F"], sysm["H"], sysm["Q"], R, P0
+    kf.B = sysm["G"] if dv else None
+    kf.x = y[p - na : p][::-1].reshape(dx, 1)
+    nu, S = [], []
+    for t in range(p, y.shape[0]):
+        parts = [u[t - nk - i] for i in range(nb)] + ([np.ones(1)] if trend else [])
+        kf.predict(u=np.concatenate(parts).reshape(dv, 1) if dv else None)
+        kf.update(y[t].reshape(m, 1))
+        nu.append(kf.y[:, 0].copy())
+        S.append(kf.S.copy())
+    return np.array(nu), np.array(S)
+
+
+@pytest.mark.parametrize(
+    "orders", [dict(na=2, nb=2, nk=0), dict(na=1, nb=3, nk=1, trend="c"), dict(na=3, nb=0)]
+)
+@pytest.mark.parametrize("noisy", [False, True])
+def test_batched_filter_equals_filterpy(flight, orders, noisy):
+    """The batched recursion against filterpy, window by window: R = 0 and P0 = 0 (the
+    detector's filter), and a measurement noise R with an uncertain start P0 (gains
+    that change over the window before they settle)."""
+    model = VARX(**orders).fit(flight)
+    sysm = companion_form(model)
+    m, dx, p = 3, sysm["F"].shape[0], model.max_lag_
+    rng = np.random.default_rng(len(orders) + noisy)
+    R, P0 = np.zeros((m, m)), np.zeros((dx, dx))
+    if noisy:
+        a, b = rng.standard_normal((m, m)), rng.standard_normal((dx, dx))
+        R, P0 = 0.5 * model.sigma_ + 0.01 * a @ a.T, 0.1 * b @ b.T
+    w = flight.window_array(0.8, 0.6)
+    gains = kalman_gains(sysm, w.length - p, R, P0)
+    nu = kalman_innovations(sysm, np.asarray(w.y), np.asarray(w.u), p, gains)
+    assert noisy == (not np.allclose(gains[0][0], gains[0][-1]))
+    for i in (0, 7, len(w) - 1):
+        ref_nu, ref_S = filterpy_innovations(sysm, w.y[i], w.u[i], p, R, P0)
+        assert np.allclose(nu[i], ref_nu, rtol=0, atol=1e-8 * np.abs(ref_nu).max())
+        assert np.allclose(gains[1], ref_S, rtol=1e-8, atol=0)
 
 
 def test_companion_form_reproduces_one_step_prediction(flight):
