@@ -6,8 +6,6 @@ sigmoid (or tanh) hidden layer and a softmax output layer, in NumPy.
 
 from __future__ import annotations
 
-import hashlib
-import json
 from pathlib import Path
 from typing import Any
 
@@ -19,17 +17,33 @@ from sklearn.utils.multiclass import check_classification_targets
 from flightdata import (
     ClassificationError,
     ConvergenceWarning,
-    ModelFileError,
 )
-from flightdata._atomic import atomic_write
+from flightdata._modelfile import Bool, Int, Labels, Real, Str, read_model, write_model
 from flightdata._validation import check_is_fitted
 
 from ._validation import check_int, check_option, check_positive
 
 __all__ = ["BPNet"]
 
-_SCHEMA = 1
+#: The schema id of a BPNet model file (its version: ``flightdata._modelfile.SCHEMAS``).
+SCHEMA = "multirotor-fdi/bpnet"
 _ACTIVATIONS = ("sigmoid", "tanh")
+_WEIGHTS = ("W1_", "b1_", "W2_", "b2_", "mean_", "scale_")
+_SPEC = {
+    "params": {
+        "hidden": Int(1),
+        "activation": Str(_ACTIVATIONS),
+        "lr": Real(positive=True),
+        "momentum": Real(),
+        "max_epochs": Int(1),
+        "tol": Real(),
+        "standardize": Bool(),
+        "seed": Int(0),
+    },
+    "classes": Labels(),
+    "n_features_in": Int(1),
+    "n_epochs": Int(1),
+}
 
 
 def _sigmoid(z: np.ndarray) -> np.ndarray:
@@ -106,42 +120,6 @@ def _check_y(y: Any, n_samples: int, owner: str) -> np.ndarray:
             "windows)"
         )
     return a
-
-
-def _read_model_json(path: Any, kind: str) -> dict[str, Any]:
-    """Read a model JSON file, checking the class name and schema version."""
-    path = Path(path)
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ModelFileError(
-            f"model file {str(path)!r} does not exist; pass the path given to save()"
-        ) from None
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise ModelFileError(
-            f"model file {str(path)!r} is not valid JSON ({exc}); it may be truncated or not "
-            f"a {kind} file"
-        ) from None
-    if not isinstance(doc, dict) or doc.get("model") != kind:
-        got = doc.get("model") if isinstance(doc, dict) else type(doc).__name__
-        raise ModelFileError(
-            f"model file {str(path)!r} holds a {got!r} model, expected {kind!r}; load it with "
-            "the class that saved it"
-        )
-    if doc.get("schema") != _SCHEMA:
-        raise ModelFileError(
-            f"model file {str(path)!r} has schema version {doc.get('schema')!r}, this version "
-            f"of multirotor-fdi reads schema {_SCHEMA}; re-fit and save the model again"
-        )
-    return doc
-
-
-def _labels_to_json(classes: np.ndarray) -> list[Any]:
-    return [c.item() if isinstance(c, np.generic) else c for c in classes.tolist()]
-
-
-def _sha256(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()
 
 
 class BPNet(ClassifierMixin, BaseEstimator):
@@ -380,7 +358,11 @@ class BPNet(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: Any) -> Path:
-        """Write the fitted network to one JSON file (no pickle), atomically.
+        """Write the fitted network as a model file: ``path`` (JSON) and ``.npz``. No pickle.
+
+        The format of :mod:`flightdata._modelfile` (schema ``"multirotor-fdi/bpnet"``):
+        parameters and classes in the JSON, weights, standardisation and training history
+        in the ``.npz``; written atomically, the JSON last.
 
         Parameters
         ----------
@@ -393,22 +375,15 @@ class BPNet(ClassifierMixin, BaseEstimator):
             The file written.
         """
         check_is_fitted(self, "classes_")
-        path = Path(path)
-        doc = {
-            "model": "BPNet",
-            "schema": _SCHEMA,
+        body = {
             "params": self.get_params(),
-            "classes": _labels_to_json(self.classes_),
+            "classes": self.classes_.tolist(),
             "n_features_in": int(self.n_features_in_),
             "n_epochs": int(self.n_epochs_),
-            "arrays": {
-                k: getattr(self, k).tolist()
-                for k in ("W1_", "b1_", "W2_", "b2_", "mean_", "scale_")
-            },
-            "history": self.history_,
         }
-        atomic_write(path, json.dumps(doc, indent=1))
-        return path
+        arrays = {k: getattr(self, k) for k in _WEIGHTS}
+        arrays.update({f"history_{k}": np.asarray(v) for k, v in self.history_.items()})
+        return write_model(path, SCHEMA, body, arrays=arrays)
 
     @classmethod
     def load(cls, path: Any) -> BPNet:
@@ -417,30 +392,39 @@ class BPNet(ClassifierMixin, BaseEstimator):
         Raises
         ------
         ModelFileError
-            If the file is missing, not a BPNet file, of another schema, or malformed.
+            If a file is missing, of another schema or version, edited after saving, or
+            its content does not fit together (parameters, a class list that is not sorted
+            and distinct, weight shapes other than the features, hidden units and classes
+            give, non-finite weights).
         """
-        doc = _read_model_json(path, "BPNet")
+        mf = read_model(path, SCHEMA, arrays=True)
+        doc = mf.fields(_SPEC)
+        est = cls(**doc["params"])
         try:
-            est = cls(**doc["params"])
-            est.classes_ = np.asarray(doc["classes"])
-            est.n_features_in_ = int(doc["n_features_in"])
-            est.n_epochs_ = int(doc["n_epochs"])
-            for k, v in doc["arrays"].items():
-                setattr(est, k, np.asarray(v, dtype=np.float64))
-            est.history_ = doc["history"]
-            ok = (
-                est.W1_.shape == (est.n_features_in_, int(est.hidden))
-                and est.W2_.shape == (int(est.hidden), est.classes_.size)
-                and est.mean_.shape == (est.n_features_in_,)
-            )
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(
-                f"model file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
-                "re-fit and save the model again"
-            ) from None
-        if not ok:
-            raise ModelFileError(
-                f"model file {str(path)!r} has weight shapes that do not match its "
-                "parameters; it was edited or damaged, re-fit and save the model again"
-            )
+            est._check_params()
+        except ClassificationError as exc:
+            raise mf.error(str(exc)) from None
+        p, h, K, E = doc["n_features_in"], int(est.hidden), len(doc["classes"]), doc["n_epochs"]
+        a = mf.arrays(
+            {
+                "W1_": (p, h),
+                "b1_": (h,),
+                "W2_": (h, K),
+                "b2_": (K,),
+                "mean_": (p,),
+                "scale_": (p,),
+                "history_loss": (E,),
+                "history_accuracy": (E,),
+            },
+            nonfinite=("history_loss", "history_accuracy"),
+            why=f"n_features_in={p}, hidden={h}, {K} classes, n_epochs={E}",
+        )
+        if not (a["scale_"] > 0).all():
+            raise mf.error("array 'scale_' has a value <= 0; feature scales must be positive")
+        est.classes_ = np.asarray(doc["classes"])
+        est.n_features_in_ = p
+        est.n_epochs_ = E
+        for k in _WEIGHTS:
+            setattr(est, k, a[k])
+        est.history_ = {k: a[f"history_{k}"].tolist() for k in ("loss", "accuracy")}
         return est

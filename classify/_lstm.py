@@ -2,7 +2,7 @@
 
 PyTorch on the CPU, seeded and deterministic, with early stopping on a validation split
 drawn from the training data, scikit-learn's classifier API and pickle-free persistence
-(``state_dict`` through ``torch.save`` / ``torch.load(weights_only=True)`` plus JSON).
+(the ``state_dict`` as float64 arrays in the model file's ``.npz``, plus JSON).
 torch is imported on first use, so ``import classify`` stays fast.
 """
 
@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import io
-import json
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -19,22 +17,41 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
 
-from flightdata import ClassificationError, ModelFileError
-from flightdata._atomic import atomic_write
+from flightdata import ClassificationError
+from flightdata._modelfile import Bool, Int, Labels, Real, read_model, write_model
 from flightdata._validation import check_is_fitted
 
-from ._bp import (
-    _check_X,
-    _check_y,
-    _labels_to_json,
-    _read_model_json,
-    _sha256,
-)
+from ._bp import _check_X, _check_y
 from ._validation import check_int, check_positive
 
 __all__ = ["WaveletLSTM", "make_sequences"]
 
-_SCHEMA = 1
+#: The schema id of a WaveletLSTM model file (its version: ``flightdata._modelfile.SCHEMAS``).
+SCHEMA = "multirotor-fdi/wavelet-lstm"
+#: The training history, one value per epoch each.
+_HISTORY = ("train_loss", "val_loss", "val_accuracy")
+_SPEC = {
+    "params": {
+        "seq_len": Int(1),
+        "hidden_size": Int(1),
+        "num_layers": Int(1),
+        "dropout": Real(),
+        "lr": Real(positive=True),
+        "weight_decay": Real(),
+        "batch_size": Int(1),
+        "max_epochs": Int(1),
+        "patience": Int(1),
+        "tol": Real(),
+        "validation_fraction": Real(),
+        "standardize": Bool(),
+        "seed": Int(0),
+        "n_threads": Int(1),
+        "verbose": Bool(),
+    },
+    "classes": Labels(),
+    "n_features_in": Int(1),
+    "best_epoch": Int(0),
+}
 
 
 def make_sequences(X: Any, seq_len: int, groups: Any = None) -> tuple[np.ndarray, np.ndarray]:
@@ -558,10 +575,13 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
     # ------------------------------------------------------------------ persistence
     def save(self, path: Any) -> Path:
-        """Write the model as JSON (``path``) plus a torch ``state_dict`` (``path`` + ``.pt``).
+        """Write the model as a model file: ``path`` (JSON) and ``.npz``. No pickle.
 
-        No pickle: the weights file holds tensors only and is read back with
-        ``torch.load(weights_only=True)``; the JSON records its SHA-256.
+        The format of :mod:`flightdata._modelfile` (schema
+        ``"multirotor-fdi/wavelet-lstm"``): parameters and classes in the JSON; the
+        network's ``state_dict`` (as float64 arrays ``net.<name>``), the standardisation
+        and the training history in the ``.npz``, read back with
+        ``np.load(allow_pickle=False)``; written atomically, the JSON last.
 
         Parameters
         ----------
@@ -574,28 +594,16 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             The JSON file written.
         """
         check_is_fitted(self, "net_")
-        torch = _torch()
-        path = Path(path)
-        weights = path.with_name(path.name + ".pt")
-        buf = io.BytesIO()
-        torch.save({k: v.detach().clone() for k, v in self.net_.state_dict().items()}, buf)
-        data = buf.getvalue()
-        doc = {
-            "model": "WaveletLSTM",
-            "schema": _SCHEMA,
+        body = {
             "params": self.get_params(),
-            "classes": _labels_to_json(self.classes_),
+            "classes": self.classes_.tolist(),
             "n_features_in": int(self.n_features_in_),
-            "mean": self.mean_.tolist(),
-            "scale": self.scale_.tolist(),
             "best_epoch": int(self.best_epoch_),
-            "history": self.history_,
-            "weights_file": weights.name,
-            "weights_sha256": _sha256(data),
         }
-        atomic_write(weights, data)
-        atomic_write(path, json.dumps(doc, indent=1))
-        return path
+        arrays = {f"net.{k}": v.detach().numpy() for k, v in self.net_.state_dict().items()}
+        arrays.update(mean=self.mean_, scale=self.scale_)
+        arrays.update({f"history.{k}": np.asarray(self.history_[k]) for k in _HISTORY})
+        return write_model(path, SCHEMA, body, arrays=arrays)
 
     @classmethod
     def load(cls, path: Any) -> WaveletLSTM:
@@ -604,53 +612,47 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         Raises
         ------
         ModelFileError
-            If a file is missing, the weights do not match the recorded checksum, or the
-            JSON is not a WaveletLSTM file of this schema version.
+            If a file is missing, of another schema or version, edited after saving, or
+            its content does not fit together (parameters, a class list that is not sorted
+            and distinct, weights other than the network the parameters describe,
+            non-finite weights or standardisation).
         """
         torch = _torch()
-        path = Path(path)
-        doc = _read_model_json(path, "WaveletLSTM")
+        mf = read_model(path, SCHEMA, arrays=True)
+        doc = mf.fields(_SPEC)
+        est = cls(**doc["params"])
         try:
-            weights = path.with_name(str(doc["weights_file"]))
-            est = cls(**doc["params"])
-            classes = np.asarray(doc["classes"])
-            p = int(doc["n_features_in"])
-            sha = str(doc["weights_sha256"])
-            mean = np.asarray(doc["mean"], dtype=np.float64)
-            scale = np.asarray(doc["scale"], dtype=np.float64)
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(
-                f"model file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
-                "re-fit and save the model again"
-            ) from None
-        try:
-            data = weights.read_bytes()
-        except OSError:
-            raise ModelFileError(
-                f"weights file {str(weights)!r} of model {str(path)!r} is missing; keep the "
-                ".pt file next to the JSON file"
-            ) from None
-        if _sha256(data) != sha:
-            raise ModelFileError(
-                f"weights file {str(weights)!r} does not match the checksum recorded in "
-                f"{str(path)!r}; it was replaced or damaged, save the model again"
-            )
-        state = torch.load(io.BytesIO(data), weights_only=True)
+            est._check_params()
+        except ClassificationError as exc:
+            raise mf.error(str(exc)) from None
+        p, K = doc["n_features_in"], len(doc["classes"])
         net = _build_net(
-            p, int(est.hidden_size), int(est.num_layers), float(est.dropout), classes.size
+            p, int(est.hidden_size), int(est.num_layers), float(est.dropout), K
         ).double()
-        try:
-            net.load_state_dict(state)
-        except (RuntimeError, KeyError) as exc:
-            raise ModelFileError(
-                f"weights file {str(weights)!r} does not fit the network described in "
-                f"{str(path)!r} ({exc}); save the model again"
-            ) from None
+        shapes: dict[str, tuple[int | None, ...]] = {
+            f"net.{k}": tuple(v.shape) for k, v in net.state_dict().items()
+        }
+        shapes.update(mean=(p,), scale=(p,))
+        shapes.update({f"history.{k}": (None,) for k in _HISTORY})
+        a = mf.arrays(
+            shapes,
+            nonfinite=tuple(f"history.{k}" for k in _HISTORY),
+            why=f"n_features_in={p}, hidden_size={est.hidden_size}, "
+            f"num_layers={est.num_layers}, {K} classes",
+        )
+        if not (a["scale"] > 0).all():
+            raise mf.error("array 'scale' has a value <= 0; feature scales must be positive")
+        n_epochs = a["history.train_loss"].shape[0]
+        if any(a[f"history.{k}"].shape[0] != n_epochs for k in _HISTORY):
+            raise mf.error("the history arrays differ in length; one value per epoch each")
+        if not 0 <= doc["best_epoch"] < max(n_epochs, 1):
+            raise mf.error(f"field 'best_epoch' {doc['best_epoch']} is not an epoch of the run")
+        net.load_state_dict({k[4:]: torch.from_numpy(v) for k, v in a.items() if k[:4] == "net."})
         net.eval()
-        est.classes_, est.n_features_in_ = classes, p
-        est.mean_, est.scale_ = mean, scale
-        est.best_epoch_ = int(doc.get("best_epoch", 0))
-        est.history_ = doc.get("history", {})
-        est.n_epochs_ = len(est.history_.get("train_loss", []))
+        est.classes_, est.n_features_in_ = np.asarray(doc["classes"]), p
+        est.mean_, est.scale_ = a["mean"], a["scale"]
+        est.best_epoch_ = doc["best_epoch"]
+        est.history_ = {k: a[f"history.{k}"].tolist() for k in _HISTORY}
+        est.n_epochs_ = n_epochs
         est.net_ = net
         return est

@@ -9,7 +9,6 @@ health class. The ``axes`` parameter selects the fusion method of the paper: ``(
 
 from __future__ import annotations
 
-import json
 from abc import abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
@@ -25,19 +24,14 @@ from flightdata import (
     DetectionError,
     Flight,
     FlightDataError,
-    ModelFileError,
     Windows,
 )
-from flightdata._atomic import atomic_write
+from flightdata._modelfile import AnyJSON, Int, Labels, Real, read_model, write_model
 
 from ._base import Decision, Detector, check_flights, check_is_fitted
 
 __all__ = ["WaveletLSTMDetector", "BPDetector"]
 
-#: Identifies a saved wavelet detector file; :meth:`_WaveletDetector.load` checks it.
-SCHEMA = "multirotor-fdi/wavelet-detector"
-#: Bumped whenever the file layout changes; other versions are refused.
-SCHEMA_VERSION = 1
 
 #: Gyro axis names and the column of ``Flight.y`` they read (body rates p, q, r).
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -64,6 +58,8 @@ class _WaveletDetector(Detector):
 
     #: The classifier class (its ``load`` reads the network file).
     _net_type: Any = None
+    #: The schema id of the detector's model file (``flightdata._modelfile.SCHEMAS``).
+    _schema: str = ""
 
     @abstractmethod
     def _classifier(self) -> Any:
@@ -222,12 +218,12 @@ class _WaveletDetector(Detector):
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
-        """Save the fitted detector: ``path`` (JSON) and its network beside it. No pickle.
+        """Save the fitted detector as a model file with its network as a part. No pickle.
 
-        The network goes to ``<stem>.net.json`` (plus ``.pt``, torch tensors only, for the
-        LSTM), written by the classifier's own ``save``; ``path`` holds the detector's
-        parameters and the window geometry and is written last, so it only exists once
-        everything it refers to does.
+        The network goes to ``<stem>.net.json`` and ``<stem>.net.npz`` (the classifier's
+        own ``save``); ``path`` (schema ``"multirotor-fdi/wavelet-lstm-detector"`` or
+        ``"multirotor-fdi/bp-detector"``) holds the detector's parameters and the window
+        geometry, names the network with its SHA-256, and is written last.
 
         Parameters
         ----------
@@ -241,22 +237,15 @@ class _WaveletDetector(Detector):
         """
         check_is_fitted(self)
         path = Path(path)
-        net_path = path.with_name(path.stem + ".net.json")
-        doc = {
-            "schema": SCHEMA,
-            "schema_version": SCHEMA_VERSION,
-            "detector": type(self).__name__,
-            "params": {k: (list(v) if k == "axes" else v) for k, v in self.get_params().items()},
-            "classifier": net_path.name,
+        body = {
+            "params": self.get_params(),
             "classes": list(self.classes_),
             "fs": self.fs_,
             "window_length": self.window_length_,
             "n_windows": self.n_windows_,
         }
-        text = json.dumps(doc, indent=1)  # fails before any file is written
-        self.classifier_.save(net_path)
-        atomic_write(path, text)
-        return path
+        net = (path.with_name(path.stem + ".net.json"), self.classifier_)
+        return write_model(path, self._schema, body, parts={"classifier": net})
 
     @classmethod
     def load(cls, path: str | Path) -> _WaveletDetector:
@@ -265,49 +254,62 @@ class _WaveletDetector(Detector):
         Raises
         ------
         ModelFileError
-            If a file is missing or malformed, of another schema version, holds another
-            detector, or the network's weights do not match their recorded checksum.
+            If a file is missing, of another schema or version (another detector's file
+            included), edited after saving (the detector file or its network), or its
+            content does not fit together: parameters, the class list (``"healthy"``
+            first, the faults sorted) against the network's, the window geometry, the
+            network's feature count against ``axes`` and ``level``.
         """
-        path = Path(path)
-        try:
-            doc = json.loads(path.read_text())
-        except OSError as exc:
-            raise ModelFileError(
-                f"cannot read detector file {str(path)!r} ({exc.strerror or exc}); check the path"
-            ) from None
-        except ValueError as exc:
-            raise ModelFileError(
-                f"detector file {str(path)!r} is not valid JSON ({exc}); save the detector again"
-            ) from None
-        if (
-            not isinstance(doc, dict)
-            or doc.get("schema") != SCHEMA
-            or doc.get("schema_version") != SCHEMA_VERSION
-        ):
-            found = (doc.get("schema"), doc.get("schema_version")) if isinstance(doc, dict) else ()
-            raise ModelFileError(
-                f"{str(path)!r} is not a {SCHEMA} file of version {SCHEMA_VERSION} (found "
-                f"{found!r}); save the detector again with this version"
-            )
-        if doc.get("detector") != cls.__name__:
-            raise ModelFileError(
-                f"{str(path)!r} holds a {doc.get('detector')!r}, not a {cls.__name__}; load it "
-                f"with {doc.get('detector')}.load"
-            )
-        try:
-            params = dict(doc["params"])
+        mf = read_model(path, cls._schema, parts=("classifier",))
+        keys = cls().get_params()
+        doc = mf.fields(
+            {
+                "params": {k: AnyJSON() for k in keys},
+                "classes": Labels(first=HEALTHY),
+                "fs": Real(positive=True),
+                "window_length": Int(1),
+                "n_windows": Int(1),
+            }
+        )
+        params = dict(doc["params"])
+        if isinstance(params["axes"], list):
             params["axes"] = tuple(params["axes"])
-            det = cls(**params)
-            det.classifier_ = cls._net_type.load(path.parent / str(doc["classifier"]))
-            det.classes_ = [str(c) for c in doc["classes"]]
-            det.fs_ = float(doc["fs"])
-            det.window_length_ = int(doc["window_length"])
-            det.n_windows_ = int(doc["n_windows"])
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ModelFileError(
-                f"detector file {str(path)!r} is malformed ({type(exc).__name__}: {exc}); "
-                "save the detector again"
-            ) from None
+        det = cls(**params)
+        try:
+            cols = _check_axes(det.axes, cls.__name__)
+            det._seq_len  # noqa: B018 - validates seq_len
+        except DetectionError as exc:
+            raise mf.error(str(exc)) from None
+        clf = cls._net_type.load(mf.parts["classifier"])
+        expect_net = det._classifier().get_params()
+        checks = [
+            (
+                sorted(doc["classes"]) == sorted(str(c) for c in clf.classes_),
+                f"classes {doc['classes']} differ from the network's {clf.classes_.tolist()}",
+            ),
+            (
+                clf.n_features_in_ == len(cols) * 2 ** int(det.level),
+                f"the network reads {clf.n_features_in_} features, but axes {list(det.axes)} "
+                f"at level {det.level} give {len(cols) * 2 ** int(det.level)}",
+            ),
+            (
+                all(clf.get_params()[k] == v for k, v in expect_net.items()),
+                "the network's parameters differ from the ones the detector gives it",
+            ),
+            (
+                doc["window_length"] == int(round(det.window_s * doc["fs"])),
+                f"window_length {doc['window_length']} is not window_s x fs = "
+                f"{det.window_s} x {doc['fs']}",
+            ),
+        ]
+        for ok, message in checks:
+            if not ok:
+                raise mf.error(message)
+        det.classifier_ = clf
+        det.classes_ = doc["classes"]
+        det.fs_ = doc["fs"]
+        det.window_length_ = doc["window_length"]
+        det.n_windows_ = doc["n_windows"]
         det._history = None
         return det
 
@@ -421,6 +423,7 @@ class WaveletLSTMDetector(_WaveletDetector):
     """
 
     _net_type = WaveletLSTM
+    _schema = "multirotor-fdi/wavelet-lstm-detector"
 
     def __init__(
         self,
@@ -522,6 +525,7 @@ class BPDetector(_WaveletDetector):
     """
 
     _net_type = BPNet
+    _schema = "multirotor-fdi/bp-detector"
 
     def __init__(
         self,

@@ -33,7 +33,7 @@ import json
 import math
 import os
 import zipfile
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -42,6 +42,7 @@ import numpy as np
 
 from ._atomic import atomic_write
 from ._errors import ModelFileError
+from ._modelfields import AnyJSON, Bool, Field, Int, Labels, Names, Real, Str, _Bad
 
 __all__ = [
     "SCHEMAS",
@@ -58,7 +59,6 @@ __all__ = [
     "read_model",
     "canonical_json",
     "seal",
-    "wrap_errors",
 ]
 
 #: Every model-file schema: id -> (current version, the class that loads it).
@@ -74,7 +74,6 @@ SCHEMAS: dict[str, tuple[int, str]] = {
 
 _TOP_KEYS = ("body", "files", "integrity", "schema", "schema_version")
 _RESAVE = "re-save the model from its training run"
-_NONFINITE = {"NaN": math.nan, "Infinity": math.inf, "-Infinity": -math.inf}
 
 
 # --------------------------------------------------------------------------- hashing
@@ -214,155 +213,6 @@ def write_model(
         atomic_write(path.with_suffix(".npz"), blob)
     atomic_write(path, text)
     return path
-
-
-# --------------------------------------------------------------------------- field specs
-class _Bad(Exception):
-    """A field value that does not pass its spec (the message, without the file)."""
-
-
-class Field:
-    """A check of one body value; ``check(value, where)`` returns it converted."""
-
-    what = "a JSON value"
-
-    def check(self, value: Any, where: str) -> Any:
-        return value
-
-    def fail(self, value: Any, where: str) -> None:
-        shown = repr(value) if len(repr(value)) < 80 else repr(value)[:77] + "..."
-        raise _Bad(f"field {where!r} must be {self.what}, got {shown}")
-
-
-class AnyJSON(Field):
-    """Any JSON value, passed through (checked by the model's own constructor)."""
-
-
-@dataclass
-class Int(Field):
-    """An integer (not a bool) ``>= minimum``."""
-
-    minimum: int = 0
-
-    @property
-    def what(self) -> str:  # type: ignore[override]
-        return f"an integer >= {self.minimum}"
-
-    def check(self, value: Any, where: str) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < self.minimum:
-            self.fail(value, where)
-        return int(value)
-
-
-@dataclass
-class Real(Field):
-    """A float; ``finite`` refuses NaN/inf, ``positive`` requires > 0, ``none`` allows null."""
-
-    finite: bool = True
-    positive: bool = False
-    none: bool = False
-
-    @property
-    def what(self) -> str:  # type: ignore[override]
-        s = "a positive number" if self.positive else "a number"
-        s += "" if not self.finite else " (finite)"
-        return s + (" or null" if self.none else "")
-
-    def check(self, value: Any, where: str) -> float | None:
-        if value is None and self.none:
-            return None
-        if isinstance(value, str) and value in _NONFINITE and not self.finite:
-            return _NONFINITE[value]
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            self.fail(value, where)
-        v = float(value)
-        if (self.finite and not math.isfinite(v)) or (self.positive and not v > 0):
-            self.fail(value, where)
-        return v
-
-
-@dataclass
-class Str(Field):
-    """A string, one of ``options`` when given."""
-
-    options: Sequence[str] | None = None
-
-    @property
-    def what(self) -> str:  # type: ignore[override]
-        return "a string" if self.options is None else f"one of {sorted(self.options)}"
-
-    def check(self, value: Any, where: str) -> str:
-        if not isinstance(value, str) or (self.options is not None and value not in self.options):
-            self.fail(value, where)
-        return value
-
-
-class Bool(Field):
-    """true or false."""
-
-    what = "true or false"
-
-    def check(self, value: Any, where: str) -> bool:
-        if not isinstance(value, bool):
-            self.fail(value, where)
-        return value
-
-
-@dataclass
-class Names(Field):
-    """A list of strings (channel or flight names), distinct when ``unique``."""
-
-    unique: bool = True
-    length: int | None = None
-
-    @property
-    def what(self) -> str:  # type: ignore[override]
-        n = "" if self.length is None else f"{self.length} "
-        return f"a list of {n}{'distinct ' if self.unique else ''}strings"
-
-    def check(self, value: Any, where: str) -> list[str]:
-        ok = isinstance(value, list) and all(isinstance(v, str) for v in value)
-        if ok and self.unique:
-            ok = len(set(value)) == len(value)
-        if ok and self.length is not None:
-            ok = len(value) == self.length
-        if not ok:
-            self.fail(value, where)
-        return list(value)
-
-
-@dataclass
-class Labels(Field):
-    """Class labels: two or more distinct values of one type, sorted unless ``first``.
-
-    ``first`` is a label that must come first, followed by the others sorted (the
-    detectors' ``["healthy", faults...]``); otherwise the whole list must be sorted, as
-    ``np.unique`` makes a classifier's ``classes_``. A reordered class list therefore
-    fails even when its hashes were recomputed.
-    """
-
-    first: str | None = None
-
-    @property
-    def what(self) -> str:  # type: ignore[override]
-        if self.first is not None:
-            return f"a list of distinct class labels, {self.first!r} first and the rest sorted"
-        return "a sorted list of two or more distinct class labels of one type"
-
-    def check(self, value: Any, where: str) -> list[Any]:
-        ok = isinstance(value, list) and len(value) >= 2
-        if ok:
-            kinds = {type(v) for v in value}
-            ok = kinds in ({str}, {int}, {float}, {bool}) and len(set(value)) == len(value)
-        if ok:
-            rest = value
-            if self.first is not None:
-                ok = value[0] == self.first
-                rest = value[1:]
-            ok = ok and rest == sorted(rest)
-        if not ok:
-            self.fail(value, where)
-        return list(value)
 
 
 # --------------------------------------------------------------------------- reading
@@ -723,11 +573,3 @@ def read_model(
         parts={r: targets[r][0] for r in parts},
         _arrays=loaded,
     )
-
-
-def wrap_errors(mf: ModelFile, fn: Callable[[], Any], errors: tuple[type, ...]) -> Any:
-    """Run ``fn``; turn ``errors`` (e.g. a constructor's parameter errors) into ModelFileError."""
-    try:
-        return fn()
-    except errors as exc:
-        raise mf.error(str(exc)) from None

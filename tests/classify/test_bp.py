@@ -7,6 +7,7 @@ import warnings
 
 import numpy as np
 import pytest
+from _modelfile_helpers import edit_arrays, edit_json, plant_pickle
 from sklearn.base import clone
 
 from classify import BPNet, ClassificationError, NotFittedError
@@ -113,21 +114,70 @@ def test_save_load_roundtrip(tmp_path):
 def test_load_rejects_other_schema_and_damage(tmp_path):
     X, y = _blobs(seed=8)
     path = BPNet(hidden=2, max_epochs=5, tol=0).fit(X, y).save(tmp_path / "bp.json")
-    doc = json.loads(path.read_text())
-    doc["schema"] = 99
-    (tmp_path / "v99.json").write_text(json.dumps(doc))
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["bp.json", "bp.npz"]
+    edit_json(path, lambda d: d.__setitem__("schema_version", 99), rehash_all=True)
     with pytest.raises(ModelFileError, match="schema version 99"):
-        BPNet.load(tmp_path / "v99.json")
-    doc["schema"] = 1
-    doc["arrays"]["W1_"] = [[0.0]]
-    (tmp_path / "bad.json").write_text(json.dumps(doc))
-    with pytest.raises(ModelFileError, match="weight shapes"):
-        BPNet.load(tmp_path / "bad.json")
+        BPNet.load(path)
     with pytest.raises(ModelFileError, match="does not exist"):
         BPNet.load(tmp_path / "missing.json")
     (tmp_path / "trunc.json").write_text(path.read_text()[:50])
     with pytest.raises(ModelFileError, match="not valid JSON"):
         BPNet.load(tmp_path / "trunc.json")
+    old = tmp_path / "old.json"
+    old.write_text(json.dumps({"model": "BPNet", "schema": 1, "arrays": {"W1_": [[0.0]]}}))
+    with pytest.raises(ModelFileError, match="saved by an older version"):
+        BPNet.load(old)
+
+
+# Issue 15, item 3: the BP weights lived in the JSON with no checksum at all.
+def test_edited_weights_are_refused(tmp_path):
+    X, y = _blobs(seed=8)
+    net = BPNet(hidden=2, max_epochs=5, tol=0).fit(X, y)
+    path = net.save(tmp_path / "bp.json")
+    edit_arrays(path, lambda a: a["W1_"].__setitem__((0, 0), 5.0), rehash_all=False)
+    with pytest.raises(ModelFileError, match=r"'arrays' file .*bp\.npz.* has SHA-256"):
+        BPNet.load(path)
+    path = net.save(tmp_path / "bp.json")
+    edit_arrays(path, lambda a: a.__setitem__("W1_", a["W1_"][:, :1]))
+    with pytest.raises(ModelFileError, match=r"'W1_' in 'bp.npz' has shape \(5, 1\), expected"):
+        BPNet.load(path)
+    path = net.save(tmp_path / "bp.json")
+    edit_arrays(path, lambda a: a["b2_"].__setitem__(1, np.inf))
+    with pytest.raises(ModelFileError, match=r"'b2_' in 'bp.npz' has a non-finite value"):
+        BPNet.load(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "rehash", "message"),
+    [
+        (lambda d: d["body"]["classes"].reverse(), False, r"\['classes'\]"),
+        (lambda d: d["body"]["classes"].reverse(), True, "field 'classes' must be a sorted"),
+        (lambda d: d["body"]["params"].__setitem__("momentum", 1.5), True, "'momentum'"),
+        (lambda d: d["body"]["params"].__setitem__("hidden", "2"), True, "'params.hidden'"),
+        (lambda d: d["body"].pop("n_epochs"), True, r"lacks the key\(s\) \['n_epochs'\]"),
+        (
+            lambda d: d["files"]["arrays"].__setitem__("name", "../bp.npz"),
+            True,
+            "only a plain file name",
+        ),
+    ],
+)
+def test_edited_json_is_refused(tmp_path, change, rehash, message):
+    X, y = _blobs(seed=8)
+    path = BPNet(hidden=2, max_epochs=5, tol=0).fit(X, y).save(tmp_path / "bp.json")
+    edit_json(path, change, rehash_all=rehash)
+    with pytest.raises(ModelFileError, match=message):
+        BPNet.load(path)
+
+
+def test_pickle_in_place_of_the_npz(tmp_path):
+    X, y = _blobs(seed=8)
+    path = BPNet(hidden=2, max_epochs=5, tol=0).fit(X, y).save(tmp_path / "bp.json")
+    plant_pickle(path.with_suffix(".npz"), tmp_path / "RAN")
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="pickles are never loaded"):
+        BPNet.load(path)
+    assert not (tmp_path / "RAN").exists()
 
 
 def test_bad_input_and_parameters():

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import json
-
 import numpy as np
 import pytest
 import torch
+from _modelfile_helpers import edit_arrays, edit_json, plant_pickle
 from sklearn.base import clone
 
 from classify import ClassificationError, NotFittedError, WaveletLSTM
@@ -170,23 +169,66 @@ def test_save_load_roundtrip_and_tampering(fitted, tmp_path):
     path = m.save(tmp_path / "lstm.json")
     back = WaveletLSTM.load(path)
     np.testing.assert_array_equal(back.predict_proba(X), m.predict_proba(X))
-    assert back.get_params() == m.get_params()
-    weights = tmp_path / "lstm.json.pt"
-    # the weights file holds tensors only: readable with weights_only=True
-    state = torch.load(weights, weights_only=True)
-    assert set(state) == set(m.net_.state_dict())
-    data = bytearray(weights.read_bytes())
+    assert back.get_params() == m.get_params() and back.best_epoch_ == m.best_epoch_
+    np.testing.assert_array_equal(back.history_["val_loss"], m.history_["val_loss"])
+    npz = tmp_path / "lstm.npz"
+    # the weights are plain float64 arrays: readable without pickle
+    with np.load(npz, allow_pickle=False) as z:
+        assert {k[4:] for k in z.files if k.startswith("net.")} == set(m.net_.state_dict())
+    data = bytearray(npz.read_bytes())
     data[len(data) // 2] ^= 0xFF
-    weights.write_bytes(bytes(data))
-    with pytest.raises(ModelFileError, match="checksum"):
+    npz.write_bytes(bytes(data))
+    with pytest.raises(ModelFileError, match="SHA-256"):
         WaveletLSTM.load(path)
-    weights.unlink()
-    with pytest.raises(ModelFileError, match="missing"):
+    npz.unlink()
+    with pytest.raises(ModelFileError, match="does not exist"):
         WaveletLSTM.load(path)
-    doc = json.loads(path.read_text())
-    doc["model"] = "BPNet"
-    path.write_text(json.dumps(doc))
-    with pytest.raises(ModelFileError, match="expected 'WaveletLSTM'"):
+    path = m.save(tmp_path / "lstm.json")
+    edit_json(path, lambda d: d.__setitem__("schema", "multirotor-fdi/bpnet"), rehash_all=True)
+    with pytest.raises(ModelFileError, match="expected 'multirotor-fdi/wavelet-lstm'"):
+        WaveletLSTM.load(path)
+
+
+# Issue 15, item 3: the LSTM's mean_ lived in the JSON, outside any checksum.
+def test_edited_standardisation_and_weights_are_refused(fitted, tmp_path):
+    m = fitted[2]
+    path = m.save(tmp_path / "lstm.json")
+    edit_arrays(path, lambda a: a["mean"].__setitem__(0, 0.0), rehash_all=False)
+    with pytest.raises(ModelFileError, match=r"'arrays' file .*lstm\.npz.* has SHA-256"):
+        WaveletLSTM.load(path)
+    path = m.save(tmp_path / "lstm.json")
+    edit_arrays(path, lambda a: a["mean"].__setitem__(0, np.nan))
+    with pytest.raises(ModelFileError, match=r"'mean' in 'lstm.npz' has a non-finite value"):
+        WaveletLSTM.load(path)
+    path = m.save(tmp_path / "lstm.json")
+    key = "net.lstm.weight_hh_l0"
+    edit_arrays(path, lambda a: a.__setitem__(key, a[key][:, :3]))
+    with pytest.raises(ModelFileError, match=rf"'{key}' in 'lstm.npz' has shape \(24, 3\)"):
+        WaveletLSTM.load(path)
+    path = m.save(tmp_path / "lstm.json")
+    edit_json(path, lambda d: d["body"]["classes"].reverse(), rehash_all=True)
+    with pytest.raises(ModelFileError, match="field 'classes' must be a sorted"):
+        WaveletLSTM.load(path)
+
+
+def test_pickle_torch_file_or_truncation_in_place_of_the_weights(fitted, tmp_path):
+    m = fitted[2]
+    path = m.save(tmp_path / "lstm.json")
+    npz = path.with_suffix(".npz")
+    plant_pickle(npz, tmp_path / "RAN")
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="pickles are never loaded"):
+        WaveletLSTM.load(path)
+    assert not (tmp_path / "RAN").exists()
+    # a torch .pt (a zip holding a pickle) is not unpickled either
+    torch.save(m.net_.state_dict(), npz)
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="non-numeric array"):
+        WaveletLSTM.load(path)
+    m.save(tmp_path / "lstm.json")
+    npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
+    edit_json(path, lambda d: None, rehash_all=True)
+    with pytest.raises(ModelFileError, match="not a readable .npz"):
         WaveletLSTM.load(path)
 
 

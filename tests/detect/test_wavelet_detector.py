@@ -228,8 +228,7 @@ def test_save_load_gives_the_same_decisions(toy_flights, tmp_path, kind):
         det = BPDetector(axes=("x", "y"), max_epochs=1000).fit(healthy, faulty)
     path = det.save(tmp_path / "det.json")
     files = sorted(p.name for p in tmp_path.iterdir())
-    net_files = ["det.net.json", "det.net.json.pt"] if kind == "lstm" else ["det.net.json"]
-    assert files == sorted(["det.json", *net_files])
+    assert files == ["det.json", "det.net.json", "det.net.npz"]
     back = type(det).load(path)
     assert back.get_params() == det.get_params()
     assert back.classes_ == det.classes_ and back.window_length_ == det.window_length_
@@ -242,29 +241,64 @@ def test_save_load_gives_the_same_decisions(toy_flights, tmp_path, kind):
 
 
 def test_load_refuses_bad_files(fitted_lstm, tmp_path):
+    from _modelfile_helpers import edit_json
+
     from flightdata import ModelFileError
 
     with pytest.raises(NotFittedError):
         WaveletLSTMDetector().save(tmp_path / "unfitted.json")
     path = fitted_lstm.save(tmp_path / "det.json")
-    with pytest.raises(ModelFileError, match="holds a 'WaveletLSTMDetector', not a BPDetector"):
+    with pytest.raises(
+        ModelFileError,
+        match="holds a 'multirotor-fdi/wavelet-lstm-detector' model, expected "
+        "'multirotor-fdi/bp-detector'; load it with detect.WaveletLSTMDetector.load",
+    ):
         BPDetector.load(path)
     doc = json.loads(path.read_text())
     bad = tmp_path / "old.json"
     bad.write_text(json.dumps({**doc, "schema_version": 0}))
-    with pytest.raises(ModelFileError, match="version 1"):
+    with pytest.raises(ModelFileError, match="older version.*version 2"):
         WaveletLSTMDetector.load(bad)
-    weights = tmp_path / "det.net.json.pt"
+    weights = tmp_path / "det.net.npz"
     data = bytearray(weights.read_bytes())
     data[len(data) // 2] ^= 0xFF
     weights.write_bytes(bytes(data))
-    with pytest.raises(ModelFileError, match="checksum"):
+    with pytest.raises(ModelFileError, match="SHA-256"):
         WaveletLSTMDetector.load(path)
     weights.unlink()
-    with pytest.raises(ModelFileError, match="missing"):
+    with pytest.raises(ModelFileError, match="does not exist"):
         WaveletLSTMDetector.load(path)
-    with pytest.raises(ModelFileError, match="cannot read detector file"):
+    with pytest.raises(ModelFileError, match="does not exist"):
         WaveletLSTMDetector.load(tmp_path / "nothing.json")
+    # the network file is a part of the detector's: editing it is noticed there too
+    path = fitted_lstm.save(tmp_path / "det.json")
+    edit_json(tmp_path / "det.net.json", lambda d: d["body"]["classes"].reverse(), rehash_all=True)
+    with pytest.raises(ModelFileError, match=r"'classifier' file .*det\.net\.json.* SHA-256"):
+        WaveletLSTMDetector.load(path)
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["body"]["classes"].reverse(), "'healthy' first"),
+        (lambda d: d["body"]["params"].__setitem__("axes", ["x", "q"]), "parameter 'axes'"),
+        (lambda d: d["body"]["params"].__setitem__("axes", ["x"]), "the network reads"),
+        (lambda d: d["body"]["params"].__setitem__("seq_len", 0), "'seq_len'"),
+        (lambda d: d["body"]["params"].__setitem__("hidden_size", 7), "network's parameters"),
+        (lambda d: d["body"].__setitem__("window_length", 7), "window_length 7"),
+        (lambda d: d["body"]["params"].pop("level"), r"lacks the key\(s\) \['level'\]"),
+        (lambda d: d["files"]["classifier"].__setitem__("name", "/etc/hosts"), "plain file"),
+    ],
+)
+def test_rehashed_edits_are_validated(fitted_lstm, tmp_path, change, message):
+    from _modelfile_helpers import edit_json
+
+    from flightdata import ModelFileError
+
+    path = fitted_lstm.save(tmp_path / "det.json")
+    edit_json(path, change, rehash_all=True)
+    with pytest.raises(ModelFileError, match=message):
+        WaveletLSTMDetector.load(path)
 
 
 @pytest.mark.slow

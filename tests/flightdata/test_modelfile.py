@@ -302,3 +302,23 @@ def test_save_to_a_missing_folder_and_suffix(tmp_path):
 def test_seal_is_deterministic():
     doc = {"schema": SCHEMA, "schema_version": 2, "body": BODY, "files": {}}
     assert seal(doc) == seal(json.loads(json.dumps(doc)))
+
+
+def test_no_pickle_path_in_the_package_code():
+    """Every np.load refuses pickles, nothing calls torch.load or imports pickle."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    bad = []
+    for pkg in ("flightdata", "sysid", "classify", "detect", "reports"):
+        for path in (root / pkg).rglob("*.py"):
+            for i, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+                code = line.split("#")[0]
+                if code.lstrip().startswith(">>>"):
+                    continue
+                if re.search(r"\bnp\.load\(", code) and "allow_pickle=False" not in code:
+                    bad.append(f"{path.relative_to(root)}:{i}")
+                if re.search(r"\btorch\.load\(|^\s*(import|from) (c?pickle|joblib|dill)\b", code):
+                    bad.append(f"{path.relative_to(root)}:{i}")
+    assert bad == []
