@@ -135,7 +135,7 @@ def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residu
     what = "residual" if which == "residual" else "residual-input"
     fig.suptitle(
         f"{what} correlations, band ±{b:.3f} ({100 * (1 - result.alpha):g} %), "
-        f"N = {result.n_obs}: {result.decision.upper()}",
+        f"N = {result.n_obs}\n{result.verdict_title()}",
         fontsize=9,
     )
     return fig

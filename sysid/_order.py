@@ -70,9 +70,31 @@ class OrderSelection(pd.DataFrame):
         Samples before lag start-up (N, used in SPP).
     trend : str
         ``"n"`` or ``"c"``.
+    on_edge : dict of str to str
+        The parameters whose chosen value sits on an edge of the searched grid, with
+        the edge: ``"upper"`` (no eligible candidate with a larger value and the other
+        two parameters as chosen: the largest value of the grid, or the larger ones fall
+        below ``min_spp``) or ``"lower"`` (the smallest value of the grid, when that is
+        above 0). Empty when the choice is inside the grid. A parameter searched over a
+        single value is never on an edge. The best order may lie outside the grid:
+        widen it (or add data, for an SPP edge) before trusting the choice.
+    edge_reason : dict of str to str
+        For each parameter of ``on_edge``: ``"grid"`` (the end of the candidate values)
+        or ``"min_spp"`` (larger values exist but are not eligible).
     """
 
-    _metadata = ["criterion", "min_spp", "na", "nb", "nk", "n_obs", "n_samples", "trend"]
+    _metadata = [
+        "criterion",
+        "min_spp",
+        "na",
+        "nb",
+        "nk",
+        "n_obs",
+        "n_samples",
+        "trend",
+        "on_edge",
+        "edge_reason",
+    ]
 
     def __init__(
         self,
@@ -86,6 +108,8 @@ class OrderSelection(pd.DataFrame):
         n_obs: int,
         n_samples: int,
         trend: str = "n",
+        on_edge: dict[str, str] | None = None,
+        edge_reason: dict[str, str] | None = None,
     ) -> None:
         super().__init__(table)
         self.criterion = criterion
@@ -96,6 +120,30 @@ class OrderSelection(pd.DataFrame):
         self.n_obs = n_obs
         self.n_samples = n_samples
         self.trend = trend
+        self.on_edge = dict(on_edge or {})
+        self.edge_reason = dict(edge_reason or {})
+
+    def edge_notes(self) -> list[str]:
+        """One sentence per parameter of :attr:`on_edge` (empty when inside the grid)."""
+        t = self.table
+        out = []
+        for p, edge in self.on_edge.items():
+            v = getattr(self, p)
+            values = sorted(int(x) for x in t[p].unique())
+            if edge == "lower":
+                what = f"the smallest candidate ({p} in {_span(values)})"
+                todo = f"add {p} = {v - 1}"
+            elif self.edge_reason.get(p) == "min_spp":
+                what = f"the largest eligible candidate (larger {p} have SPP < {self.min_spp:g})"
+                todo = "add data or lower min_spp"
+            else:
+                what = f"the largest candidate ({p} in {_span(values)})"
+                todo = f"widen the grid to {p} = {v + 1} and beyond"
+            out.append(
+                f"the chosen {p} = {v} is on the {edge} edge of the order grid: {what}; "
+                f"the best order may lie outside, {todo}"
+            )
+        return out
 
     @property
     def _constructor(self) -> type[pd.DataFrame]:
@@ -145,8 +193,34 @@ class OrderSelection(pd.DataFrame):
                 body,
                 f"chosen: VARX({self.na}, {self.nb}, {self.nk})  d = {int(b['n_params'])}  "
                 f"SPP = {b['spp']:.2f}  BIC = {b['bic']:.5f}  RSS/SSS = {b['rss_sss']:.4f} %",
+                *(f"warning: {w}" for w in self.edge_notes()),
             ]
         )
+
+
+def _span(values: list[int]) -> str:
+    contiguous = values == list(range(values[0], values[-1] + 1))
+    return f"{values[0]}..{values[-1]}" if contiguous else str(values)
+
+
+def _edges(table: pd.DataFrame, best: int, grids: dict[str, list[int]]) -> dict[str, str]:
+    """Which chosen parameters sit on an edge of the grid (see ``OrderSelection.on_edge``)."""
+    row = table.loc[best]
+    out: dict[str, str] = {}
+    for p, values in grids.items():
+        if len(values) < 2 or (p == "nk" and int(row["nb"]) == 0):
+            continue
+        v = int(row[p])
+        others = [q for q in grids if q != p and not (q == "nk" and p == "nb")]
+        same = np.logical_and.reduce([table[q] == row[q] for q in others])
+        if p == "nb":  # nb = 0 rows are scored once, with the first nk
+            same &= (table["nk"] == row["nk"]) | (table["nb"] == 0)
+        larger = table[same & (table[p] > v)]
+        if not bool(larger["eligible"].any()):
+            out[p] = "upper:grid" if larger.empty else "upper:min_spp"
+        elif v == min(values) and v > 0:
+            out[p] = "lower:grid"
+    return out
 
 
 def _progress(total: int, progress: bool | None) -> Any:
@@ -355,6 +429,7 @@ def select_order(
     table["chosen"] = False
     table.loc[best, "chosen"] = True
     table = table[_COLUMNS]
+    edges = _edges(table, best, {"na": NA, "nb": NB, "nk": NK})
     return OrderSelection(
         table=table,
         criterion=criterion,
@@ -365,4 +440,6 @@ def select_order(
         n_obs=int(N_eff),
         n_samples=int(segs.n_samples),
         trend=trend,
+        on_edge={p: e.split(":")[0] for p, e in edges.items()},
+        edge_reason={p: e.split(":")[1] for p, e in edges.items()},
     )

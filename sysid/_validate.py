@@ -4,7 +4,9 @@ The paper's criterion (Dutta et al., Method A): the residual auto- and cross-cor
 matrix functions stay inside the 95 % band :math:`\\pm z_{1-\\alpha/2}/\\sqrt{N}` and the
 residuals are uncorrelated with the inputs. :func:`validate` computes those, the
 Ljung–Box test per residual, a multivariate portmanteau test and Ljung's residual–input
-test, and returns a verdict with reasons.
+test, and returns a three-level verdict (PASS, PASS-WITH-WARNINGS, FAIL) that lists every
+criterion with its value (:meth:`ValidationResult.verdict_lines`, the one wording used by
+the command line, the figures and the reports).
 """
 
 from __future__ import annotations
@@ -29,10 +31,75 @@ from ._whiteness import (
     portmanteau,
 )
 
-__all__ = ["ValidationResult", "validate", "CHECKS"]
+__all__ = [
+    "CHECKS",
+    "Criterion",
+    "STRICT",
+    "VERDICTS",
+    "WHITENESS",
+    "ValidationResult",
+    "validate",
+]
 
 #: The checks a verdict can require.
 CHECKS = ("band", "input_band", "input_test", "ljung_box", "portmanteau", "variance")
+#: The checks of residual whiteness and input independence (all but ``variance``).
+WHITENESS = ("band", "input_band", "input_test", "ljung_box", "portmanteau")
+#: The paper's criterion, ``validate(..., strict=True)``.
+STRICT = ("band", "input_band")
+#: The three verdicts, best first.
+VERDICTS = ("PASS", "PASS-WITH-WARNINGS", "FAIL")
+
+# display order and names of the criteria
+_ORDER = ("variance", "band", "input_band", "portmanteau", "ljung_box", "input_test")
+_LABELS = {
+    "variance": "variance ratio",
+    "band": "band",
+    "input_band": "input band",
+    "portmanteau": "portmanteau",
+    "ljung_box": "Ljung-Box",
+    "input_test": "residual-input",
+}
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One criterion of a validation verdict, as :meth:`ValidationResult.criteria` lists it.
+
+    Attributes
+    ----------
+    name : str
+        The check, one of :data:`CHECKS`.
+    label : str
+        Its name in verdicts (``"variance ratio"``, ``"band"``, ``"input band"``,
+        ``"portmanteau"``, ``"Ljung-Box"``, ``"residual-input"``).
+    value : float
+        The variance ratio, the fraction of correlations outside the band, or the
+        (smallest) p-value.
+    limit : float
+        The largest value that passes (variance, bands) or the smallest p-value that
+        passes (tests, Bonferroni-adjusted where there are several).
+    passed : bool
+        The outcome (True when not applicable).
+    required : bool
+        Whether it decides the verdict.
+    applicable : bool
+        False for the input criteria of a model without inputs.
+    short : str
+        The criterion and its value in a few words, as in the verdict line.
+    detail : str
+        The value with its context, as in the criterion lines.
+    """
+
+    name: str
+    label: str
+    value: float
+    limit: float
+    passed: bool
+    required: bool
+    applicable: bool
+    short: str
+    detail: str
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,11 +139,12 @@ class ValidationResult:
     require : tuple of str
         The checks that decide the verdict.
     passed : bool
-        The verdict.
+        Whether every required check passed (the verdict is not ``"FAIL"``); see
+        :attr:`verdict` for the three-level verdict.
     reasons : tuple of str
         Why each required check failed (empty when ``passed``).
     notes : tuple of str
-        Checks that failed but were not required.
+        Checks that failed but were not required (the verdict's warnings).
     y_names, u_names : list of str
         Channel names.
     """
@@ -105,9 +173,155 @@ class ValidationResult:
     u_names: list[str] = field(default_factory=list)
 
     @property
+    def verdict(self) -> str:
+        """``"PASS"``, ``"PASS-WITH-WARNINGS"`` or ``"FAIL"`` (see :func:`validate`)."""
+        if not self.passed:
+            return "FAIL"
+        if any(not c.passed for c in self.criteria()):
+            return "PASS-WITH-WARNINGS"
+        return "PASS"
+
+    @property
     def decision(self) -> str:
-        """``"pass"`` or ``"fail"``."""
-        return "pass" if self.passed else "fail"
+        """The verdict in lower case: ``"pass"``, ``"pass-with-warnings"`` or ``"fail"``."""
+        return self.verdict.lower()
+
+    @property
+    def warnings(self) -> tuple[str, ...]:
+        """The checks that failed but do not decide the verdict."""
+        return tuple(c.name for c in self.criteria() if not c.passed and not c.required)
+
+    def criteria(self) -> list[Criterion]:
+        """Every criterion with its value, limit and outcome, in verdict order."""
+        L, m = self.max_lag, self.acf.shape[1]
+        n = self.ccf_input.shape[2]
+        out = []
+        for name in _ORDER:
+            ok, applicable = bool(self.checks[name]), True
+            if name == "variance":
+                value, limit = self.variance_ratio, self.max_variance_ratio
+                rel = "<=" if ok else ">"
+                short = f"variance ratio {value:.3g} {rel} {limit:g}"
+                detail = f"{value:.3f} x the model's Sigma (limit {limit:g})"
+            elif name in ("band", "input_band"):
+                inp = name == "input_band"
+                value = self.frac_outside_input if inp else self.frac_outside
+                limit = self.outside_limit_input if inp else self.outside_limit
+                applicable = n > 0 or not inp
+                K = m * n * (L + 1) if inp else m * m * L
+                what = "residual-input " if inp else "residual auto/cross-"
+                lags = f"0..{L}" if inp else f"1..{L}"
+                short = f"{_LABELS[name]} {100 * value:.1f} % of lags outside"
+                short += f" (limit {100 * limit:.1f} %)"
+                detail = (
+                    f"{100 * value:.2f} % of the {K} {what}correlations at lags {lags} "
+                    f"outside +/-{self.band:.4f} (limit {100 * limit:.2f} %)"
+                )
+            elif name == "portmanteau":
+                pm = self.portmanteau
+                value, limit = pm.p_value, self.alpha
+                short = f"portmanteau p = {value:.2g}"
+                detail = (
+                    f"p = {value:.3g} ({pm.name}, Q = {pm.statistic:.2f}, df = {pm.df}; "
+                    f"limit p >= {limit:g})"
+                )
+            elif name == "ljung_box":
+                i = int(self.ljung_box["p_value"].to_numpy().argmin())
+                row = self.ljung_box.iloc[i]
+                value, limit = float(row["p_value"]), self._bonferroni(len(self.ljung_box))
+                short = f"Ljung-Box p = {value:.2g} ({row['channel']})"
+                detail = (
+                    f"smallest p = {value:.3g} ({row['channel']}; limit p >= {limit:.3g}, "
+                    f"Bonferroni over {len(self.ljung_box)} channels)"
+                )
+            else:
+                it = self.input_test
+                applicable = len(it) > 0
+                limit = self._bonferroni(len(it))
+                if applicable:
+                    row = it.iloc[int(it["p_value"].to_numpy().argmin())]
+                    value = float(row["p_value"])
+                    pair = f"{row['residual']} vs {row['input']}"
+                    short = f"residual-input p = {value:.2g} ({pair})"
+                    detail = (
+                        f"smallest p = {value:.3g} ({pair}; limit p >= {limit:.3g}, "
+                        f"Bonferroni over {len(it)} pairs)"
+                    )
+                else:
+                    value = math.nan
+            if not applicable:
+                ok, short, detail = True, "", "n/a: the model has no inputs"
+            out.append(
+                Criterion(
+                    name=name,
+                    label=_LABELS[name],
+                    value=float(value) if applicable else math.nan,
+                    limit=float(limit),
+                    passed=ok,
+                    required=name in self.require,
+                    applicable=applicable,
+                    short=short,
+                    detail=detail,
+                )
+            )
+        return out
+
+    def verdict_line(self) -> str:
+        """The verdict in one line, naming the deciding criteria and every failure.
+
+        ``"Validation: PASS-WITH-WARNINGS: variance ratio 1.41 <= 3 passes; whiteness
+        failures: band 17.8 % of lags outside (limit 7.8 %), ..."``.
+        """
+        crit = self.criteria()
+        req = [c for c in crit if c.required]
+        failed = [c for c in crit if not c.passed]
+        v = self.verdict
+        if v == "PASS":
+            return (
+                f"Validation: PASS: every criterion passes (decided by "
+                f"{', '.join(c.short for c in req)})"
+            )
+        others = [c for c in failed if not c.required]
+        kind = "whiteness failures" if all(c.name in WHITENESS for c in others) else "failures"
+        tail = ", ".join(c.short for c in others)
+        if v == "FAIL":
+            head = f"Validation: FAIL: {', '.join(c.short for c in failed if c.required)}"
+            return head + (f"; also {kind}: {tail}" if others else "")
+        verb = "passes" if len(req) == 1 else "pass"
+        passes = ", ".join(c.short for c in req)
+        return f"Validation: PASS-WITH-WARNINGS: {passes} {verb}; {kind}: {tail}"
+
+    def verdict_title(self) -> str:
+        """A short verdict for figure titles: ``"PASS-WITH-WARNINGS (variance ratio 1.41
+        <= 3; fails band, input band, portmanteau, Ljung-Box, residual-input)"``."""
+        crit = self.criteria()
+        req = "; ".join(c.short for c in crit if c.required and c.passed)
+        bad_req = "; ".join(c.short for c in crit if c.required and not c.passed)
+        others = [c.label for c in crit if not c.passed and not c.required]
+        v = self.verdict
+        if v == "PASS":
+            return f"PASS (all {sum(c.applicable for c in crit)} criteria)"
+        lead = bad_req if v == "FAIL" else req
+        fails = f"; {'also ' if v == 'FAIL' else ''}fails {', '.join(others)}" if others else ""
+        return f"{v} ({lead}{fails})"
+
+    def verdict_lines(self) -> list[str]:
+        """The verdict line, the setting, and one line per criterion (PASS/FAIL, value).
+
+        The one wording of a validation verdict: ``fdi validate``, the correlation
+        figure's title (:meth:`verdict_title`) and the assessment report use it.
+        """
+        lines = [
+            self.verdict_line(),
+            f"  N = {self.n_obs} residuals, lags 1..{self.max_lag}, alpha = {self.alpha:g}, "
+            f"band = +/-{self.band:.4f}; verdict decided by: "
+            + ", ".join(_LABELS[c] for c in _ORDER if c in self.require),
+        ]
+        for c in self.criteria():
+            mark = "n/a " if not c.applicable else ("PASS" if c.passed else "FAIL")
+            role = "  [decides the verdict]" if c.required else ""
+            lines.append(f"  {mark}  {c.label:<15} {c.detail}{role}")
+        return lines
 
     @property
     def lags(self) -> np.ndarray:
@@ -146,36 +360,19 @@ class ValidationResult:
         return self.alpha / max(k, 1)
 
     def summary(self) -> str:
-        """The verdict, the reasons and one line per check. Deterministic text."""
-        L = self.max_lag
-        lines = [
-            f"Validation: {self.decision.upper()} (N = {self.n_obs} residuals, lags 1..{L}, "
-            f"alpha = {self.alpha:g}, band = +/-{self.band:.4f})",
-            f"  band: {100 * self.frac_outside:.2f} % of residual auto/cross-correlations "
-            f"outside (limit {100 * self.outside_limit:.2f} %)"
-            + ("" if self.checks["band"] else "  FAILED"),
-            f"  input_band: {100 * self.frac_outside_input:.2f} % of residual-input "
-            f"correlations at lags 0..{L} outside (limit {100 * self.outside_limit_input:.2f} %)"
-            + ("" if self.checks["input_band"] else "  FAILED"),
-            "  " + self.portmanteau.summary(),
-            f"  variance: residual variance {self.variance_ratio:.3f} x the model's Sigma "
-            f"(limit {self.max_variance_ratio:g})"
-            + ("" if self.checks["variance"] else "  FAILED"),
-        ]
+        """The verdict lines, Ljung-Box per channel, reasons and notes. Deterministic text."""
+        lines = self.verdict_lines()
         for r in self.ljung_box.itertuples(index=False):
             lines.append(
                 f"  Ljung-Box {r.channel}: Q = {r.statistic:.3f} (df = {r.df}), "
                 f"p = {r.p_value:.4g}"
             )
-        if len(self.input_test):
-            worst = self.input_test.loc[self.input_test["p_value"].idxmin()]
-            lines.append(
-                f"  input_test: smallest p = {worst.p_value:.4g} ({worst.residual} vs "
-                f"{worst.input}), Bonferroni level {self._bonferroni(len(self.input_test)):.4g}"
-            )
-        lines.append(f"  verdict decided by: {', '.join(self.require)}")
         lines += [f"  reason: {r}" for r in self.reasons]
-        lines += [f"  note: {r}" for r in self.notes]
+        # the notes of the tests whose criterion line shows only the worst case
+        failed = [c for c in CHECKS if c not in self.require and not self.checks[c]]
+        lines += [
+            f"  note: {r}" for c, r in zip(failed, self.notes) if c in ("input_test", "ljung_box")
+        ]
         return "\n".join(lines)
 
     def __str__(self) -> str:
@@ -195,7 +392,8 @@ def validate(
     alpha: float = 0.05,
     *,
     u: np.ndarray | None = None,
-    require: Sequence[str] = ("variance",),
+    require: Sequence[str] | None = None,
+    strict: bool = False,
     model_df: int = 0,
     max_variance_ratio: float = 3.0,
 ) -> ValidationResult:
@@ -221,9 +419,11 @@ def validate(
         Significance level of the band and of every test.
     u : array_like of shape (N, n), optional
         Inputs when ``flight`` is an array.
-    require : sequence of str, default=("variance",)
-        The checks among :data:`CHECKS` that decide the verdict; the others are reported
-        as notes. ``("band", "input_band")`` is the paper's whiteness criterion.
+    require : sequence of str, optional
+        The checks among :data:`CHECKS` that decide the verdict; the others give
+        warnings. Default ``("variance",)``, or :data:`STRICT` with ``strict=True``.
+    strict : bool, default=False
+        Decide by the paper's whiteness criterion, ``require=("band", "input_band")``.
     model_df : int, default=0
         Degrees of freedom the model takes from the portmanteau and Ljung–Box tests; 0 for
         fresh validation data, ``m**2 * na`` (and ``na`` for Ljung–Box) on estimation data.
@@ -233,11 +433,18 @@ def validate(
     Returns
     -------
     ValidationResult
+        Its :attr:`~ValidationResult.verdict` is ``"FAIL"`` when a required check
+        fails, ``"PASS-WITH-WARNINGS"`` when every required check passes but another
+        criterion fails, and ``"PASS"`` only when every criterion passes; so a verdict
+        decided by the variance ratio is never a bare PASS while a whiteness test
+        rejects. :meth:`~ValidationResult.verdict_lines` lists each criterion with
+        PASS/FAIL and its value.
 
     Raises
     ------
     IdentificationError
-        Bad parameters, or flights too short for ``max_lag``.
+        Bad parameters (``strict`` together with ``require`` among them), or flights
+        too short for ``max_lag``.
 
     Notes
     -----
@@ -264,7 +471,12 @@ def validate(
         model._check_fitted()
     L = check_lag(max_lag, "max_lag", owner="validate")
     alpha = check_alpha(alpha, owner="validate")
-    require = tuple(require)
+    if strict and require is not None:
+        raise IdentificationError(
+            "validate takes either strict=True (the paper's criterion, require="
+            f"{list(STRICT)}) or 'require', not both; got require={list(require)}"
+        )
+    require = STRICT if strict else ("variance",) if require is None else tuple(require)
     unknown = sorted(set(require) - set(CHECKS))
     if unknown or not require:
         raise IdentificationError(

@@ -95,7 +95,9 @@ def run(args: argparse.Namespace) -> int:
         print(r.summary())
         results.append(r)
     n_pass = sum(r.passed for r in results)
-    print(f"verdict: {n_pass} of {len(results)} pass")
+    n_warn = sum(r.verdict == "PASS-WITH-WARNINGS" for r in results)
+    warn = f" ({n_warn} with warnings: a criterion that does not decide failed)" if n_warn else ""
+    print(f"verdict: {n_pass} of {len(results)} pass{warn}")
     plot = (
         Path(args.plot)
         if args.plot

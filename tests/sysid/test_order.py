@@ -156,3 +156,45 @@ def test_summary_is_deterministic(sweep):
     text = sweep.summary()
     assert text == sweep.summary()
     assert f"chosen: VARX({sweep.na}, {sweep.nb}, {sweep.nk})" in text
+
+
+# ---------------------------------------------------------------- edge of the grid
+@pytest.fixture(scope="module")
+def true_221():
+    """Data of the known VARX(2, 2, 1): BIC picks (2, 2, 1) on wide enough grids."""
+    return simulate(2000, seed=4)
+
+
+@pytest.mark.parametrize(
+    "grid,edge,reason",
+    [
+        (dict(na=range(1, 6), nb=range(1, 5), nk=[0, 1, 2]), {}, {}),
+        (dict(na=range(1, 3), nb=range(1, 5), nk=[0, 1, 2]), {"na": "upper"}, {"na": "grid"}),
+        (dict(na=range(1, 6), nb=range(1, 3), nk=[0, 1, 2]), {"nb": "upper"}, {"nb": "grid"}),
+        (dict(na=range(1, 6), nb=range(1, 5), nk=[1, 2]), {"nk": "lower"}, {"nk": "grid"}),
+        # a parameter searched over one value is never on an edge
+        (dict(na=[2], nb=[2], nk=[1]), {}, {}),
+    ],
+)
+def test_choice_on_the_edge_of_the_grid_is_flagged(true_221, grid, edge, reason):
+    y, u = true_221
+    sel = select_order(y, u, progress=False, **grid)
+    assert sel.order == (2, 2, 1)
+    assert sel.on_edge == edge and sel.edge_reason == reason
+    warnings = [line for line in sel.summary().splitlines() if line.startswith("warning:")]
+    assert len(warnings) == len(edge)
+    for p, e in edge.items():
+        assert any(f"chosen {p} = {getattr(sel, p)} is on the {e} edge" in w for w in warnings)
+
+
+def test_edge_set_by_the_spp_floor_is_flagged(true_221):
+    y, u = true_221
+    wide = dict(na=range(1, 6), nb=range(0, 5), nk=[0, 1, 2], progress=False)
+    t = select_order(y, u, **wide).table.set_index(["na", "nb", "nk"])["spp"]
+    # a floor between SPP of (2, 2, 1) and of (3, 2, 1) = (2, 3, 1): larger na, nb ineligible
+    floor = (t[(2, 2, 1)] + t[(3, 2, 1)]) / 2
+    sel = select_order(y, u, min_spp=floor, **wide)
+    assert sel.order == (2, 2, 1)
+    assert sel.on_edge == {"na": "upper", "nb": "upper"}
+    assert sel.edge_reason == {"na": "min_spp", "nb": "min_spp"}
+    assert "larger na have SPP <" in sel.summary()
