@@ -24,6 +24,7 @@ from ._errors import (
 from ._events import EVENT_COLUMNS, EVENT_KINDS
 from ._flight import FAULT, HEALTHY, Flight, Windows
 from ._limits import check_limits
+from ._normalise import NORMALISATION_SCHEMA
 from ._onset import Onset, find_onset, label_from_filename, rotors_from_filename
 from .logs import read_log, unique_names, write_csv, write_parquet
 from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
@@ -31,6 +32,7 @@ from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
 __all__ = [
     "EVENT_COLUMNS",
     "EVENT_KINDS",
+    "NORMALISATION_SCHEMA",
     "Onset",
     "find_onset",
     "label_from_filename",

@@ -32,12 +32,25 @@ and rise again.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
 
-__all__ = ["AirborneRun", "airborne_runs", "threshold_runs", "touchdown_times"]
+from ._errors import FlightDataError
+
+if TYPE_CHECKING:
+    from ._flight import Flight
+
+__all__ = [
+    "AirborneRun",
+    "airborne_runs",
+    "airborne_segments",
+    "threshold_runs",
+    "touchdown_times",
+]
 
 _LANDING_EVENTS = ("LAND_COMPLETE_MAYBE", "LAND_COMPLETE", "DISARMED")
 # Returns above the threshold shorter than this during a landing flare belong to the flare.
@@ -151,3 +164,74 @@ def airborne_runs(
             break
         i = j + int(low[0])
     return runs
+
+
+def _fmt_list(names: Sequence[str]) -> str:
+    return "[" + ", ".join(repr(n) for n in sorted(names)) + "]"
+
+
+def _longest_run(mask: np.ndarray) -> int:
+    if not mask.any():
+        return 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return int(np.max(edges[1::2] - edges[0::2]))
+
+
+def airborne_segments(
+    flight: Flight,
+    *,
+    threshold: float | None,
+    channels: Sequence[str] | None,
+    trim_s: tuple[float, float] | None,
+    min_duration_s: float,
+    method: str,
+) -> list[Flight]:
+    """:meth:`Flight.airborne_segments` (see there)."""
+    if flight.n == 0:
+        raise FlightDataError(
+            f"flight {flight.name!r} has no inputs, so its airborne part cannot be found "
+            "from motor outputs; slice it with slice_time() instead"
+        )
+    if channels is None:
+        channels = flight.meta.get("motor_channels") or flight.u_names
+    missing = [c for c in channels if c not in flight.u_names]
+    if missing:
+        raise FlightDataError(
+            f"flight {flight.name!r}: the motor channels {missing} used to find the airborne "
+            f"part are not among its inputs {_fmt_list(flight.u_names)} (dropped by "
+            "select()?); call airborne() before select(), or pass channels=[...]"
+        )
+    idx = [flight.u_names.index(c) for c in channels]
+    if threshold is None:
+        threshold = float(flight.meta.get("airborne_threshold", 0.0))
+    lead, tail = trim_s if trim_s is not None else flight.meta.get("airborne_trim_s", (0, 0))
+    motors = flight.u[:, idx]
+    on = motors.mean(axis=1) > threshold
+    if method == "touchdown":
+        runs = airborne_runs(flight.t, motors, threshold, flight._events.frame)
+    elif method == "threshold":
+        runs = threshold_runs(flight.t, on)
+    else:
+        raise FlightDataError(
+            "parameter 'method' of Flight.airborne_segments must be one of "
+            f"['threshold', 'touchdown'], got {method!r}"
+        )
+    segments = []
+    for r in runs:
+        cut = 0.0 if r.end_by == "ground_contact" else tail
+        t0, t1 = flight.t[r.start] + lead, flight.t[r.end] - cut
+        if t1 - t0 >= min_duration_s:
+            seg = flight.slice_time(t0, t1)
+            seg.meta["airborne"] = [float(flight.t[r.start]), float(flight.t[r.end])]
+            seg.meta["airborne_end_by"] = r.end_by
+            seg.meta["airborne_touchdown_s"] = r.touchdown_s
+            segments.append(seg)
+    if not segments:
+        chan = ", ".join(channels)
+        raise FlightDataError(
+            f"flight {flight.name!r} never stays airborne for {min_duration_s} s: the mean of "
+            f"[{chan}] exceeds {threshold} for at most "
+            f"{_longest_run(on) / flight.fs:.3g} s (after trimming {lead} s + {tail} s); "
+            "pass a lower threshold or check that this log contains a flight"
+        )
+    return segments

@@ -3,8 +3,13 @@
 A flight holds the model outputs ``y`` (body angular rates, ``N x m``) and the model
 inputs ``u`` (motor or rotor commands, ``N x n``) sampled at the same time stamps ``t``.
 Readers pair the log messages onto one time base; :meth:`Flight.resample` puts them on a
-uniform grid; :meth:`Flight.airborne` trims the ground and transition phases;
+uniform grid; :meth:`Flight.airborne` trims the ground and transition phases (lift-off
+to touch-down, :mod:`flightdata._airborne`); :meth:`Flight.between` cuts a time range;
 :meth:`Flight.windows` and :meth:`Flight.window_array` cut fixed-length windows.
+:attr:`Flight.events` holds what the log says happened (:mod:`flightdata._events`),
+:meth:`Flight.with_onset` sets the fault onset and label from a rule
+(:mod:`flightdata._onset`), :meth:`Flight.normalised` puts the inputs on 0..1
+(:mod:`flightdata._normalise`).
 """
 
 from __future__ import annotations
@@ -12,18 +17,19 @@ from __future__ import annotations
 import copy
 import json
 from collections.abc import Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 import pandas as pd
 from numpy.lib.stride_tricks import sliding_window_view
 
-from ._airborne import airborne_runs, threshold_runs
+from ._airborne import airborne_segments
 from ._errors import FlightDataError
 from ._events import as_events, empty_events, events_to_records
-from ._onset import find_onset, label_from_filename, rotors_from_filename
+from ._normalise import normalise_inputs
+from ._onset import with_onset
 from ._validation import check_2d, check_names, check_positive
+from ._windows import Windows
 
 __all__ = ["FAULT", "Flight", "Windows", "HEALTHY"]
 
@@ -340,28 +346,35 @@ class Flight:
         FlightDataError
             See :func:`flightdata.find_onset`.
         """
-        onset = find_onset(self, rule)
-        meta = copy.deepcopy(self.meta)
-        meta["fault_onset_s"] = onset.time_s
-        meta["fault_onset_rule"] = str(rule)
-        meta["fault_onset_event"] = onset.text
-        rotors = list(onset.rotors)
-        if rotors:
-            meta["fault_rotors"] = rotors
-            meta["fault_rotor_onsets_s"] = list(onset.rotor_times_s)
-        elif self.meta.get("source"):
-            rotors = rotors_from_filename(self.meta["source"])
-            if rotors:
-                meta["fault_rotors"] = rotors
-        new_label = self.label
-        if label == "auto":
-            if onset.rotors:
-                new_label = f"rotor{onset.rotors[0]}"
-            elif self.meta.get("source") and label_from_filename(self.meta["source"]):
-                new_label = label_from_filename(self.meta["source"])
-        elif label is not None:
-            new_label = str(label)
-        return self.replace(meta=meta, label=new_label)
+        return with_onset(self, rule, label)
+
+    def normalised(self, ranges: Mapping[str, Any] | None = None) -> Flight:
+        """The flight with inputs on 0..1 (signed commands on -1..1), from their actuator
+        ranges: ``u' = (u - offset) / scale``.
+
+        Parameters
+        ----------
+        ranges : mapping, optional
+            ``{channel: (min, max)}`` (or dicts with ``min``, ``max``, ``signed``) that
+            override or complete the reader's ``meta["input_range"]`` (ArduPilot
+            ``MOT_PWM_MIN/MAX``, else ``RC3_MIN/MAX``, else 1000..2000 us assumed; PX4
+            ``PWM_MAIN_MINn/MAXn`` or ``PWM_MIN/MAX``; Crazyflie thrust 0..65535 and
+            int16 commands +-32767).
+
+        Returns
+        -------
+        Flight
+            ``meta["input_normalisation"]`` records the map per channel (structure in
+            :mod:`flightdata._normalise`, ``schema`` 1), so a model fitted on it can refuse
+            raw inputs; ``u_units`` become ``"1"``; ``meta["airborne_threshold"]`` is mapped
+            too. Already normalised: returned unchanged.
+
+        Raises
+        ------
+        FlightDataError
+            An input without a known range (the message lists them).
+        """
+        return normalise_inputs(self, ranges)
 
     def _take(self, idx: slice) -> Flight:
         return self.replace(t=self.t[idx], y=self.y[idx], u=self.u[idx])
@@ -514,54 +527,14 @@ class Flight:
         FlightDataError
             If no segment remains (the flight never leaves the ground).
         """
-        if self.n == 0:
-            raise FlightDataError(
-                f"flight {self.name!r} has no inputs, so its airborne part cannot be found "
-                "from motor outputs; slice it with slice_time() instead"
-            )
-        if channels is None:
-            channels = self.meta.get("motor_channels") or self.u_names
-        missing = [c for c in channels if c not in self.u_names]
-        if missing:
-            raise FlightDataError(
-                f"flight {self.name!r}: the motor channels {missing} used to find the airborne "
-                f"part are not among its inputs {_fmt_list(self.u_names)} (dropped by "
-                "select()?); call airborne() before select(), or pass channels=[...]"
-            )
-        idx = [self.u_names.index(c) for c in channels]
-        if threshold is None:
-            threshold = float(self.meta.get("airborne_threshold", 0.0))
-        lead, tail = trim_s if trim_s is not None else self.meta.get("airborne_trim_s", (0, 0))
-        motors = self.u[:, idx]
-        on = motors.mean(axis=1) > threshold
-        if method == "touchdown":
-            runs = airborne_runs(self.t, motors, threshold, self._events.frame)
-        elif method == "threshold":
-            runs = threshold_runs(self.t, on)
-        else:
-            raise FlightDataError(
-                "parameter 'method' of Flight.airborne_segments must be one of "
-                f"['threshold', 'touchdown'], got {method!r}"
-            )
-        segments = []
-        for r in runs:
-            cut = 0.0 if r.end_by == "ground_contact" else tail
-            t0, t1 = self.t[r.start] + lead, self.t[r.end] - cut
-            if t1 - t0 >= min_duration_s:
-                seg = self.slice_time(t0, t1)
-                seg.meta["airborne"] = [float(self.t[r.start]), float(self.t[r.end])]
-                seg.meta["airborne_end_by"] = r.end_by
-                seg.meta["airborne_touchdown_s"] = r.touchdown_s
-                segments.append(seg)
-        if not segments:
-            chan = ", ".join(channels)
-            raise FlightDataError(
-                f"flight {self.name!r} never stays airborne for {min_duration_s} s: the mean of "
-                f"[{chan}] exceeds {threshold} for at most "
-                f"{_longest_run(on) / self.fs:.3g} s (after trimming {lead} s + {tail} s); "
-                "pass a lower threshold or check that this log contains a flight"
-            )
-        return segments
+        return airborne_segments(
+            self,
+            threshold=threshold,
+            channels=channels,
+            trim_s=trim_s,
+            min_duration_s=min_duration_s,
+            method=method,
+        )
 
     def airborne(self, **kwargs: Any) -> Flight:
         """The longest airborne segment, trimmed to its steady part.
@@ -751,125 +724,6 @@ class Flight:
         )
 
 
-@dataclass(frozen=True, eq=False)
-class Windows:
-    """A batch of equal-length windows, as arrays, for vectorised feature extraction.
-
-    Attributes
-    ----------
-    y : ndarray of shape (W, L, m)
-        Outputs per window.
-    u : ndarray of shape (W, L, n)
-        Inputs per window.
-    t_start, t_end : ndarray of shape (W,)
-        First and last time stamp of each window, in seconds.
-    fs : float
-        Sample rate in Hz.
-    y_names, u_names : list of str
-        Channel names.
-    labels : list of (str or None)
-        The label of the flight each window comes from.
-    flight : Flight or None
-        The source flight, when all windows come from one.
-    """
-
-    y: np.ndarray
-    u: np.ndarray
-    t_start: np.ndarray
-    t_end: np.ndarray
-    fs: float
-    y_names: list[str]
-    u_names: list[str]
-    labels: list[str | None] = field(default_factory=list)
-    flight: Flight | None = None
-
-    def __len__(self) -> int:
-        return self.y.shape[0]
-
-    @property
-    def length(self) -> int:
-        """Samples per window, L."""
-        return self.y.shape[1]
-
-    def __iter__(self) -> Iterator[Flight]:
-        for i in range(len(self)):
-            yield self[i]
-
-    def __getitem__(self, i: int) -> Flight:
-        L = self.length
-        t = self.t_start[i] + np.arange(L) / self.fs
-        return Flight(
-            t,
-            self.y[i],
-            self.u[i],
-            y_names=self.y_names,
-            u_names=self.u_names,
-            label=self.labels[i] if self.labels else None,
-            meta={} if self.flight is None else copy.deepcopy(self.flight.meta),
-            fs=self.fs,
-            events=None if self.flight is None else self.flight._events,
-        )
-
-    @classmethod
-    def stack(cls, items: Sequence[Flight | Windows]) -> Windows:
-        """Concatenate windows given as :class:`Flight` objects or :class:`Windows` batches.
-
-        Raises
-        ------
-        FlightDataError
-            If the windows differ in length, channel names or sample rate.
-        """
-        items = list(items)
-        if not items:
-            raise FlightDataError("no windows to stack; pass at least one window")
-        batches = [it if isinstance(it, Windows) else _one_window(it) for it in items]
-        ref = batches[0]
-        for k, b in enumerate(batches[1:], start=1):
-            if b.length != ref.length:
-                raise FlightDataError(
-                    f"windows differ in length: window 0 has {ref.length} samples, "
-                    f"window {k} has {b.length}; cut all windows with the same length_s"
-                )
-            if b.y_names != ref.y_names or b.u_names != ref.u_names:
-                raise FlightDataError(
-                    f"window {k} has channels y={b.y_names}, u={b.u_names} but window 0 has "
-                    f"y={ref.y_names}, u={ref.u_names}"
-                )
-            if abs(b.fs - ref.fs) > 1e-6 * ref.fs:
-                raise FlightDataError(
-                    f"window {k} is sampled at {b.fs:.6g} Hz but window 0 at {ref.fs:.6g} Hz; "
-                    "resample the flights to one rate"
-                )
-        if len(batches) == 1:
-            return ref
-        flights = {id(b.flight) for b in batches}
-        return cls(
-            y=np.concatenate([b.y for b in batches]),
-            u=np.concatenate([b.u for b in batches]),
-            t_start=np.concatenate([b.t_start for b in batches]),
-            t_end=np.concatenate([b.t_end for b in batches]),
-            fs=ref.fs,
-            y_names=ref.y_names,
-            u_names=ref.u_names,
-            labels=[lab for b in batches for lab in b.labels],
-            flight=ref.flight if len(flights) == 1 else None,
-        )
-
-
-def _one_window(f: Flight) -> Windows:
-    return Windows(
-        y=f.y[None],
-        u=f.u[None],
-        t_start=f.t[:1],
-        t_end=f.t[-1:],
-        fs=f.fs,
-        y_names=f.y_names,
-        u_names=f.u_names,
-        labels=f._window_truth(f.t[-1:]),
-        flight=f,
-    )
-
-
 class _Events:
     """The event table, shared (not copied) by every flight cut from one log."""
 
@@ -911,13 +765,6 @@ def _units(units: Sequence[str] | None, count: int, name: str) -> list[str]:
     if len(units) != count:
         raise FlightDataError(f"{name} has {len(units)} entries for {count} channels")
     return units
-
-
-def _longest_run(mask: np.ndarray) -> int:
-    if not mask.any():
-        return 0
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
-    return int(np.max(edges[1::2] - edges[0::2]))
 
 
 def _json_default(obj: Any) -> Any:

@@ -21,6 +21,7 @@ and reports; detectors never read them.
 
 from __future__ import annotations
 
+import copy
 import fnmatch
 import re
 from dataclasses import dataclass, field
@@ -34,7 +35,7 @@ from ._errors import FlightDataError
 if TYPE_CHECKING:
     from ._flight import Flight
 
-__all__ = ["Onset", "find_onset", "label_from_filename", "rotors_from_filename"]
+__all__ = ["Onset", "find_onset", "label_from_filename", "rotors_from_filename", "with_onset"]
 
 _KINDS = {
     "param": "param", "parm": "param", "message": "message", "msg": "message",
@@ -185,3 +186,29 @@ def label_from_filename(path: str | Path) -> str | None:
     """
     rotors = rotors_from_filename(path)
     return f"rotor{rotors[0]}" if rotors else None
+
+
+def with_onset(flight: Flight, rule: Any, label: str | None = "auto") -> Flight:
+    """:meth:`Flight.with_onset` (see there)."""
+    onset = find_onset(flight, rule)
+    meta = copy.deepcopy(flight.meta)
+    meta["fault_onset_s"] = onset.time_s
+    meta["fault_onset_rule"] = str(rule)
+    meta["fault_onset_event"] = onset.text
+    rotors = list(onset.rotors)
+    if rotors:
+        meta["fault_rotors"] = rotors
+        meta["fault_rotor_onsets_s"] = list(onset.rotor_times_s)
+    elif flight.meta.get("source"):
+        rotors = rotors_from_filename(flight.meta["source"])
+        if rotors:
+            meta["fault_rotors"] = rotors
+    new_label = flight.label
+    if label == "auto":
+        if onset.rotors:
+            new_label = f"rotor{onset.rotors[0]}"
+        elif flight.meta.get("source") and label_from_filename(flight.meta["source"]):
+            new_label = label_from_filename(flight.meta["source"])
+    elif label is not None:
+        new_label = str(label)
+    return flight.replace(meta=meta, label=new_label)

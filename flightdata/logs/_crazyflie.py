@@ -36,6 +36,7 @@ import numpy as np
 
 from .._errors import CRCMismatchWarning, FDIWarning, FlightDataError
 from .._flight import Flight
+from ._ranges import crazyflie_input_range
 
 __all__ = [
     "USD_MAGIC",
@@ -472,6 +473,7 @@ def read_crazyflie(
         "rates_hz": {v: rate for v in [*y_full, *u_full]},
         "y_default": list(CRAZYFLIE_Y),
         "u_default": list(CRAZYFLIE_U),
+        "input_range": crazyflie_input_range(u_full),
     }
     if "controller.cmd_thrust" in u_full:
         meta["airborne_threshold"] = 0.0

@@ -28,6 +28,7 @@ import numpy as np
 from .._errors import FDIWarning, FlightDataError
 from .._flight import Flight
 from ._ardupilot_events import dataflash_events
+from ._ranges import dataflash_input_range
 
 __all__ = ["DATAFLASH_MAGIC", "DataFlashLog", "read_dataflash", "ARDUPILOT_Y", "ARDUPILOT_IMU_Y"]
 
@@ -465,12 +466,14 @@ def read_dataflash(
         outside the input span (linear), are dropped. ``meta`` holds
         ``airborne_threshold = 1400`` (us, mean of the motor channels) and
         ``airborne_trim_s = [5, 3]`` when the inputs are RCOU motor channels,
-        ``motor_channels``, ``rc_range = [RC3_MIN, RC3_MAX]`` (normalise PWM as
-        ``(PWM - RC3_MIN) / (RC3_MAX - RC3_MIN)``), ``params`` (frame, motor and RC
-        parameters), ``firmware``, ``frame``, ``board``, ``rates_hz`` per channel,
-        ``dropped_unpaired``, ``pair_max_offset_s`` (largest RATE-to-RCOU time, nearest
-        pairing) and ``truncated_at_byte`` (offset of a message cut by the end of the
-        file; ArduPilot logs often end so when power is removed, so this is not an error).
+        ``motor_channels``, ``rc_range = [RC3_MIN, RC3_MAX]``, ``input_range`` (the motor
+        channels' PWM range: ``MOT_PWM_MIN/MAX``, else ``RC3_MIN/MAX``, else 1000..2000
+        assumed; see :mod:`flightdata.logs._ranges` and :meth:`Flight.normalised`),
+        ``params`` (frame, motor and RC parameters), ``firmware``, ``frame``, ``board``,
+        ``rates_hz`` per channel, ``dropped_unpaired``, ``pair_max_offset_s`` (largest
+        RATE-to-RCOU time, nearest pairing) and ``truncated_at_byte`` (offset of a message
+        cut by the end of the file; ArduPilot logs often end so when power is removed, so
+        this is not an error).
         ``events``: parameter changes after the start-up dump, ``MSG``, ``EV``, ``ERR``,
         ``MODE`` and ``ARM`` records (:func:`~flightdata.logs._ardupilot_events.dataflash_events`).
 
@@ -570,6 +573,7 @@ def read_dataflash(
         meta["airborne_trim_s"] = [5.0, 3.0]
     if "RC3_MIN" in params and "RC3_MAX" in params:
         meta["rc_range"] = [params["RC3_MIN"], params["RC3_MAX"]]
+    meta["input_range"] = dataflash_input_range(params, u_specs, motors)
     texts = log.text_messages()
     fw = [s for s in texts if s.startswith(("ArduCopter", "ArduPlane", "Rover", "ArduSub"))]
     frame = [s for s in texts if s.startswith("Frame")]

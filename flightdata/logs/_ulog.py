@@ -23,6 +23,7 @@ import numpy as np
 from .._errors import FlightDataError
 from .._events import as_events, empty_events
 from .._flight import Flight
+from ._ranges import ulog_input_range
 
 __all__ = ["NAV_STATES", "ULOG_MAGIC", "read_ulog", "ulog_events", "PX4_Y", "PX4_Y_FALLBACK"]
 
@@ -395,6 +396,7 @@ def read_ulog(
         meta["motor_channels"] = motors
         meta["airborne_threshold"] = float(threshold)
         meta["airborne_trim_s"] = [1.0, 1.0]
+    meta["input_range"] = ulog_input_range(params, u_specs)
     runs = _airborne_from_land_detector(topics)
     if runs is not None:
         meta["airborne_intervals_s"] = runs
