@@ -250,6 +250,14 @@ def _parse_header(buf: bytes, source: str) -> tuple[int, list[UsdEvent], int]:
                     f"{sorted(_TYPES)}"
                 )
             variables.append((desc[:-3], c))
+        names = [v for v, _ in variables] + ["id", "timestamp"]  # record fields too
+        twice = sorted({v for v in names if names.count(v) > 1})
+        if twice:
+            raise FlightDataError(
+                f"Crazyflie log {source!r} is corrupt: event {name!r} in its header names "
+                f"variable(s) {twice} twice (or as a record field 'id'/'timestamp'); each "
+                "variable must appear once"
+            )
         if any(e.id == eid for e in events):
             raise FlightDataError(
                 f"Crazyflie log {source!r} defines event id {eid} twice in its header"

@@ -258,7 +258,13 @@ class DataFlashLog:
                     f"letter {c!r} (field {col}); known letters are {sorted(_DF_TYPES)}"
                 )
             fields.append((col, _DF_TYPES[c][0]))
-        return np.dtype(fields)
+        try:
+            return np.dtype(fields)
+        except (TypeError, ValueError) as exc:  # e.g. a field name given twice
+            raise FlightDataError(
+                f"DataFlash log {self.source!r}: the FMT message of {name} gives fields "
+                f"{list(f.columns)} that cannot be decoded ({exc}); the FMT is corrupt"
+            ) from None
 
     def records(self, name: str) -> np.ndarray:
         """All complete messages of type ``name`` as one structured array (no scaling).

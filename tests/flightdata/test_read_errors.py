@@ -137,3 +137,28 @@ def test_ulog_that_sends_pyulog_round_in_circles(tmp_path):
                   + struct.pack("<HB", 300, 0))  # fmt: skip
     with _time_limit(20.0), pytest.raises(FlightDataError, match=r"loop\.ulg' is corrupt: pyulog"):
         read_log(p)
+
+
+def test_dataflash_fmt_naming_a_field_twice(tmp_path):
+    """Found by the fuzz test at 3000 mutants: `ValueError: field 'C1' occurs more than once`."""
+    p = tmp_path / "twice.bin"
+    data = _dataflash()
+    p.write_bytes(data.replace(b"TimeUS,C1,C2,C3,C4", b"TimeUS,C1,C1,C3,C4", 1))
+    with pytest.raises(FlightDataError, match=r"FMT message of RCOU gives fields \['TimeUS', "
+                                              r"'C1', 'C1'.*occurs more than once"):  # fmt: skip
+        read_log(p, u=["RCOU.C3"])
+
+
+@pytest.mark.parametrize("second", ["controller.r_roll", "timestamp"])
+def test_crazyflie_header_naming_a_variable_twice(tmp_path, second):
+    """Found by the fuzz test at 3000 mutants: `ValueError: field ... occurs more than once`."""
+    import zlib
+
+    out = bytearray(b"\xbc") + struct.pack("<HHH", 2, 1, 0xFFFF) + b"fixedFrequency\x00"
+    out += struct.pack("<H", 2) + b"controller.r_roll(f)\x00" + f"{second}(f)\x00".encode()
+    out += struct.pack("<HQff", 0xFFFF, 10_000, 0.1, 0.2)
+    p = tmp_path / "cf.bin"
+    p.write_bytes(bytes(out) + struct.pack("<I", zlib.crc32(bytes(out))))
+    expected = rf"cf\.bin' is corrupt: event 'fixedFrequency' .* variable\(s\) \['{second}'\]"
+    with pytest.raises(FlightDataError, match=expected):
+        read_log(p)
