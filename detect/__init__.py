@@ -15,8 +15,9 @@ from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
+from ._tsnn_improved import TSNNImprovedDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
-from ._window_stats import WindowStatsDetector
+from ._window_stats import WindowFeaturesDetector, WindowStatsDetector
 
 __all__ = [
     "BPDetector",
@@ -29,6 +30,8 @@ __all__ = [
     "MultipleModelDetector",
     "SPRTDetector",
     "TSNNDetector",
+    "TSNNImprovedDetector",
+    "WindowFeaturesDetector",
     "WindowStatsDetector",
     "Decision",
     "DetectionError",

@@ -212,8 +212,9 @@ class MotorBalanceDetector(Detector):
         without it (when there are at least two); ``"train"`` scores them in-sample.
     stuck_s : float, default=0.3
         A motor whose command stayed exactly constant for the last ``stuck_s`` seconds of
-        a window, at more than ``stuck_z`` healthy standard deviations from its trim,
-        while the others moved, is a stuck actuator; it is named before the GLR.
+        a window, while another motor moved by more than ``stuck_z`` healthy per-sample
+        standard deviations over those samples (or while it sits that far from its trim),
+        is a stuck actuator; it is named before the projection rule.
     stuck_z : float, default=5.0
         See ``stuck_s``.
     thrust_exponent : float, default=2.0
@@ -637,8 +638,13 @@ class MotorBalanceDetector(Detector):
         last = c[:, -1, :]
         trim_mu = helmert(n).T @ mu[: n - 1]
         dev = (last - last.mean(axis=1, keepdims=True)) - trim_mu
-        far = np.abs(dev) > self.stuck_z * np.maximum(self.sample_sd_, 1e-12)
-        stuck = (run >= need) & far
+        sd = np.maximum(self.sample_sd_, 1e-12)
+        far = np.abs(dev) > self.stuck_z * sd
+        # the others moved over the same trailing samples (a calm hover keeps all still)
+        tail = c[:, -need:, :]
+        moved = (tail.max(axis=1) - tail.min(axis=1)) > self.stuck_z * sd
+        others_moved = (moved.sum(axis=1, keepdims=True) - moved) > 0
+        stuck = (run >= need) & (far | others_moved)
         moving = (run < need).any(axis=1)
         mode = np.full(len(X), "weak", dtype=object)
         for i in np.flatnonzero(stuck.any(axis=1) & moving):

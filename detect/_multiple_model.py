@@ -17,6 +17,31 @@ from ._validation import check_alpha, check_model, check_option, check_windows_f
 __all__ = ["MultipleModelDetector"]
 
 
+def _varying_inputs(flights: Sequence[Flight]) -> list[int]:
+    """Input columns that vary somewhere in a class's flights (a stuck motor does not)."""
+    lo = np.min([f.u.min(axis=0) for f in flights], axis=0)
+    hi = np.max([f.u.max(axis=0) for f in flights], axis=0)
+    scale = np.maximum(np.maximum(np.abs(lo), np.abs(hi)), 1e-300)
+    return [int(j) for j in np.flatnonzero(hi - lo > 1e-12 * scale)]
+
+
+def _take_inputs(w: Windows, cols: list[int]) -> Windows:
+    """The windows with only the input columns ``cols`` (all of them: the batch itself)."""
+    if len(cols) == w.u.shape[2]:
+        return w
+    return Windows(
+        y=w.y,
+        u=w.u[:, :, cols],
+        t_start=w.t_start,
+        t_end=w.t_end,
+        fs=w.fs,
+        y_names=w.y_names,
+        u_names=[w.u_names[j] for j in cols],
+        labels=w.labels,
+        flight=w.flight,
+    )
+
+
 def _faulty_part(f: Flight) -> Flight:
     """The samples of a faulty flight from its fault onset on (all of it without one)."""
     onset = f.meta.get("fault_onset_s")
@@ -70,11 +95,18 @@ class MultipleModelDetector(ResidualDetector):
         One fitted model per class.
     gate_ : ChiSquareDetector
         The fitted healthy gate.
+    input_columns_ : dict of str to list of int
+        Input columns each class model uses (all but the constant ones).
     log_det_ : dict of str to float
         :math:`\ln\det(2\pi\Sigma_c)` per class.
 
     Notes
     -----
+    Choice: an input that is constant over a class's data (a stuck or cut motor's output)
+    is dropped from that class's model, whose regressor would otherwise be rank deficient
+    (the constant's lags are collinear); the class model explains the outputs with the
+    other inputs (``input_columns_``), and its windows are filtered with those only.
+
     Choice: each faulty flight contributes only its samples from ``meta["fault_onset_s"]``
     on; classes are the faulty flights' labels. Equal priors: ``score`` is the posterior
     probability of the decided class among those compared (fault classes after the
@@ -148,10 +180,14 @@ class MultipleModelDetector(ResidualDetector):
             step_s=self.step_s,
         ).fit(healthy_flights)
         self.models_ = {HEALTHY: self.model_}
+        self.input_columns_ = {HEALTHY: list(range(self.n_inputs_))}
         for label in sorted(by_class):
             est = type(self.model)(**self.model.get_params(deep=False))
+            cols = _varying_inputs(by_class[label])
+            self.input_columns_[label] = cols
+            names = [by_class[label][0].u_names[j] for j in cols]
             try:
-                est.fit(by_class[label])
+                est.fit([f.select(u=names) for f in by_class[label]])
             except FDIError as exc:
                 raise DetectionError(
                     f"{owner}: the VARX of class {label!r} cannot be fitted from its "
@@ -185,8 +221,9 @@ class MultipleModelDetector(ResidualDetector):
         out = np.empty((len(windows), len(self.classes_)))
         for j, label in enumerate(self.classes_):
             est = self.models_[label]
-            check_windows_for_model(windows, est, type(self).__name__)
-            E = residuals_in_chunks(est, windows)
+            w = _take_inputs(windows, self.input_columns_[label])
+            check_windows_for_model(w, est, type(self).__name__)
+            E = residuals_in_chunks(est, w)
             quad = np.einsum("wti,ij,wtj->w", E, self._inv[label], E)
             # l_c = -1/2 sum_t e' Sigma_c^-1 e - N/2 ln det(2 pi Sigma_c)
             out[:, j] = -0.5 * quad - 0.5 * E.shape[1] * self.log_det_[label]

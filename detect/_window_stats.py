@@ -1,20 +1,41 @@
-"""The honest baseline: per-window means and standard deviations into a logistic regression."""
+"""Window statistics into a classifier: the plain baseline (:class:`WindowStatsDetector`)
+and the strong learner on physical window features (:class:`WindowFeaturesDetector`)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
+from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.linear_model import LogisticRegression
+from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
+from sklearn.utils.class_weight import compute_sample_weight
 
 from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
-from ._validation import check_positive
+from ._motor_inputs import input_range, motor_commands
+from ._threshold import empirical_threshold
+from ._validation import check_alpha, check_option, check_positive
 
-__all__ = ["WindowStatsDetector", "window_stats_features"]
+__all__ = [
+    "WINDOW_FEATURES",
+    "WindowFeaturesDetector",
+    "WindowStatsDetector",
+    "window_features",
+    "window_stats_features",
+]
+
+#: Feature blocks :func:`window_features` knows.
+WINDOW_FEATURES = ("level", "mean", "spread", "std", "trim", "u_spread", "vibration")
+_CLASSIFIERS = ("gbt", "logistic", "mlp")
+_REFERENCES = ("aircraft", "pooled")
+_CALIBRATIONS = ("cross", "train")
+#: Most folds of the cross-fitted calibration.
+_MAX_FOLDS = 5
 
 
 def window_stats_features(windows: Windows) -> np.ndarray:
@@ -37,7 +58,358 @@ def window_stats_features(windows: Windows) -> np.ndarray:
     return np.concatenate([X.mean(axis=1), X.std(axis=1)], axis=1)
 
 
-class WindowStatsDetector(Detector):
+def window_features(
+    windows: Windows,
+    features: Sequence[str],
+    scale: tuple[float, float] | None = None,
+    *,
+    n_bands: int = 3,
+) -> np.ndarray:
+    r"""Physical window features, block by block in the order given.
+
+    With :math:`c` the motor commands as fractions of the actuator range
+    (:func:`detect._motor_inputs.motor_commands`: Crazyflie commands are mixed into motors
+    first) and :math:`y` the body rates:
+
+    * ``"trim"``: :math:`\bar c_{w,i} - \frac1n \sum_j \bar c_{w,j}` per motor (n values);
+    * ``"level"``: :math:`\frac1n \sum_j \bar c_{w,j}`, the collective command (1);
+    * ``"u_spread"``: :math:`\ln s_{c_i}`, the command activity per motor (n);
+    * ``"spread"``: :math:`\ln s_{y_j}` per output (m);
+    * ``"vibration"``: per output, the log mean periodogram power in ``n_bands`` equal
+      bands of :math:`(0, f_s/2]` (m ``n_bands``). At 10 Hz (ArduPilot) and 100 Hz
+      (CrazyPAD) the rotor frequency lies above Nyquist, so these bands hold aliased
+      broadband vibration, not the 1P line;
+    * ``"mean"``, ``"std"``: the baseline's means and standard deviations of every raw
+      channel (:func:`window_stats_features`).
+
+    Parameters
+    ----------
+    windows : Windows
+        W windows.
+    features : sequence of str
+        Blocks among :data:`WINDOW_FEATURES`.
+    scale : (float, float), optional
+        Actuator range of the inputs (``None``: the inputs' units).
+    n_bands : int, default=3
+        Bands of ``"vibration"``.
+
+    Returns
+    -------
+    ndarray of shape (W, p)
+    """
+    y = np.asarray(windows.y, dtype=np.float64)
+    need_c = {"trim", "level", "u_spread"} & set(features)
+    c = motor_commands(windows.u, windows.u_names, scale) if need_c else None
+    blocks = []
+    for name in features:
+        if name == "trim":
+            cbar = c.mean(axis=1)
+            blocks.append(cbar - cbar.mean(axis=1, keepdims=True))
+        elif name == "level":
+            blocks.append(c.mean(axis=(1, 2))[:, None])
+        elif name == "u_spread":
+            blocks.append(np.log(c.std(axis=1) + 1e-12))
+        elif name == "spread":
+            blocks.append(np.log(y.std(axis=1) + 1e-12))
+        elif name == "vibration":
+            P = np.abs(np.fft.rfft(y - y.mean(axis=1, keepdims=True), axis=1)) ** 2
+            P = P[:, 1:]  # no DC
+            edges = np.linspace(0, P.shape[1], n_bands + 1).round().astype(int)
+            bands = [P[:, a:b].mean(axis=1) for a, b in zip(edges[:-1], edges[1:]) if b > a]
+            blocks.append(np.log(np.concatenate(bands, axis=1) + 1e-24))
+        elif name == "mean":
+            blocks.append(window_stats_features(windows)[:, : y.shape[2] + windows.u.shape[2]])
+        elif name == "std":
+            blocks.append(window_stats_features(windows)[:, y.shape[2] + windows.u.shape[2] :])
+    return np.concatenate(blocks, axis=1)
+
+
+def _group_of(f: Flight) -> str:
+    """Calibration fold of a flight: its log file (airborne segments of one log stay
+    together), else its name."""
+    src = f.meta.get("source")
+    return str(src) if src and f.meta.get("format") != "simulated" else f.name
+
+
+class _WindowLearner(Detector):
+    """Shared fit/decide of the window-statistics learners (see the two subclasses)."""
+
+    # subclass hooks -------------------------------------------------------------
+    def _features(self) -> tuple[str, ...]:
+        raise NotImplementedError
+
+    def _classifier(self) -> Any:
+        raise NotImplementedError
+
+    def _target_alpha(self) -> float | None:
+        return None
+
+    def _reference_kind(self) -> str:
+        return "pooled"
+
+    def _calibration_kind(self) -> str:
+        return "train"
+
+    def _weights(self) -> str | None:
+        return "balanced"
+
+    def _validate(self) -> None:
+        owner = type(self).__name__
+        check_positive(self.window_s, "window_s", owner=owner)
+        if self.step_s is not None:
+            check_positive(self.step_s, "step_s", owner=owner)
+
+    # features ---------------------------------------------------------------------
+    def _raw(self, windows: Windows, scale: Any) -> np.ndarray:
+        return window_features(windows, self.features_, scale)
+
+    def _aircraft(self, meta: dict[str, Any] | None) -> str:
+        return "?" if meta is None else str(meta.get("aircraft") or "?")
+
+    def _centre(self, X: np.ndarray, key: str, refs: dict[str, np.ndarray]) -> np.ndarray:
+        if self.reference_ != "aircraft":
+            return X
+        return X - refs.get(key, refs.get("*", 0.0))
+
+    def _references(self, blocks: list[tuple[np.ndarray, list, str]]) -> dict[str, np.ndarray]:
+        """Healthy feature mean per aircraft, and over all (key ``"*"``)."""
+        refs: dict[str, list[np.ndarray]] = {}
+        for X, labels, key in blocks:
+            h = np.array([lab == HEALTHY for lab in labels], dtype=bool)
+            if h.any():
+                refs.setdefault(key, []).append(X[h])
+                refs.setdefault("*", []).append(X[h])
+        return {k: np.vstack(v).mean(axis=0) for k, v in refs.items()}
+
+    # fit -------------------------------------------------------------------------
+    def fit(
+        self,
+        healthy_flights: Sequence[Flight],
+        faulty_flights: Sequence[Flight] | None = None,
+        *,
+        window_s: float | None = None,
+    ) -> _WindowLearner:
+        """Train the classifier on labelled windows; returns ``self``.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight
+            Healthy flights.
+        faulty_flights : sequence of Flight
+            Flights labelled with their fault class.
+        window_s : float, optional
+            Overrides the constructor's window length (seconds) for this fit.
+
+        Raises
+        ------
+        DetectionError
+            If there is only one class, a flight has no label, a parameter is invalid, or
+            the channels differ.
+        """
+        owner = type(self).__name__
+        self._validate()
+        win = check_positive(
+            self.window_s if window_s is None else window_s, "window_s", owner=owner
+        )
+        self.features_ = self._features()
+        self.reference_ = self._reference_kind()
+        healthy = check_flights(healthy_flights, "healthy_flights")
+        faulty = check_flights(faulty_flights, "faulty_flights")
+        flights = healthy + faulty
+        ref = flights[0]
+        blocks, groups = [], []
+        for f in flights:
+            if f.label is None:
+                raise DetectionError(
+                    f"{owner}: flight {f.name!r} has no label; set Flight.label to 'healthy' "
+                    "or its fault class"
+                )
+            if f.y_names != ref.y_names or f.u_names != ref.u_names:
+                raise DetectionError(
+                    f"{owner}: flight {f.name!r} has channels y={f.y_names}, u={f.u_names} "
+                    f"but {ref.name!r} has y={ref.y_names}, u={ref.u_names}; select one set"
+                )
+            w = f.window_array(win, self.step_s)
+            if len(w):
+                X = self._raw(w, input_range(f.meta, f.u_names))
+                labels = [HEALTHY if lab is None else lab for lab in w.labels]
+                blocks.append((X, labels, self._aircraft(f.meta)))
+                groups.append(_group_of(f))
+        if not blocks:
+            raise DetectionError(f"{owner}: no flight holds a full window of {win} s")
+        y = [lab for _, labels, _ in blocks for lab in labels]
+        labels = sorted(set(y) - {HEALTHY})
+        if HEALTHY not in y or not labels:
+            raise DetectionError(
+                f"{owner} needs windows of at least two classes, healthy and a fault; got "
+                f"only {sorted(set(y))}"
+            )
+        self.classes_ = [HEALTHY, *labels]
+        self.references_ = self._references(blocks)
+        self.pipeline_ = self._train(blocks, self.references_)
+        self.class_counts_ = {c: y.count(c) for c in self.classes_}
+        self.window_s_ = win
+        self.window_length_ = int(round(win * ref.fs))
+        self.n_features_ = int(blocks[0][0].shape[1])
+        self.scale_ = input_range(ref.meta, ref.u_names)
+        self.y_names_, self.u_names_ = list(ref.y_names), list(ref.u_names)
+        alpha = self._target_alpha()
+        self.threshold_ = float("nan")
+        self.healthy_false_alarm_ = float("nan")
+        if alpha is not None:
+            s = self._healthy_scores(blocks, groups)
+            self.threshold_ = empirical_threshold(s, alpha, owner=owner)
+            self.calibration_statistics_ = np.sort(s)
+            self.healthy_false_alarm_ = float(np.mean(s > self.threshold_))
+        return self
+
+    def _train(self, blocks: list, refs: dict[str, np.ndarray]) -> Any:
+        X = np.vstack([self._centre(X, key, refs) for X, _, key in blocks])
+        y = np.asarray([lab for _, labels, _ in blocks for lab in labels], dtype=object)
+        pipe = make_pipeline(StandardScaler(), self._classifier())
+        weights = self._weights()
+        if weights is None or isinstance(pipe[-1], LogisticRegression):
+            pipe.fit(X, y)
+        else:
+            sw = compute_sample_weight(weights, y)
+            pipe.fit(X, y, **{f"{pipe.steps[-1][0]}__sample_weight": sw})
+        return pipe
+
+    def _healthy_scores(self, blocks: list, groups: list[str]) -> np.ndarray:
+        """P(fault) of the healthy training windows: out of fold (flights grouped by log)
+        under ``calibration="cross"``, else in-sample."""
+        keys = sorted(set(groups))
+        if self._calibration_kind() == "train" or len(keys) < 2:
+            out = [self._fault_score(b[0], b[2], self.pipeline_, self.references_) for b in blocks]
+            return np.concatenate(
+                [s[[lab == HEALTHY for lab in b[1]]] for s, b in zip(out, blocks)]
+            )
+        folds = np.arange(len(keys)) % min(_MAX_FOLDS, len(keys))
+        fold_of = dict(zip(keys, folds.tolist()))
+        scores = []
+        for k in sorted(set(fold_of.values())):
+            train = [b for b, g in zip(blocks, groups) if fold_of[g] != k]
+            test = [b for b, g in zip(blocks, groups) if fold_of[g] == k]
+            ys = {lab for b in train for lab in b[1]}
+            if HEALTHY not in ys or len(ys) < 2:
+                continue
+            refs = self._references(train)
+            for key in {b[2] for b in test} - set(refs):
+                refs[key] = self.references_[key]  # an aircraft seen only in this fold
+            pipe = self._train(train, refs)
+            for X, labels, key in test:
+                h = np.array([lab == HEALTHY for lab in labels], dtype=bool)
+                if h.any():
+                    scores.append(self._fault_score(X[h], key, pipe, refs))
+        if not scores:
+            return self._healthy_scores(blocks, [groups[0]] * len(groups))
+        return np.concatenate(scores)
+
+    def _fault_score(self, X: np.ndarray, key: str, pipe: Any, refs: dict) -> np.ndarray:
+        P = pipe.predict_proba(self._centre(X, key, refs))
+        return 1.0 - P[:, list(pipe.classes_).index(HEALTHY)]
+
+    # decide ------------------------------------------------------------------------
+    def add_reference(
+        self, healthy_flights: Sequence[Flight], *, aircraft: str | None = None
+    ) -> _WindowLearner:
+        """Reference one aircraft to its own healthy flights (``reference="aircraft"``):
+        its windows are then centred on the mean features of these flights.
+
+        Parameters
+        ----------
+        healthy_flights : sequence of Flight
+            Healthy flights of one aircraft.
+        aircraft : str, optional
+            Its name; default the flights' ``meta["aircraft"]``.
+
+        Returns
+        -------
+        self
+        """
+        check_is_fitted(self)
+        owner = type(self).__name__
+        if self.reference_ != "aircraft":
+            raise DetectionError(f"{owner}.add_reference needs reference='aircraft'")
+        flights = check_flights(healthy_flights, "healthy_flights")
+        keys = {aircraft or self._aircraft(f.meta) for f in flights}
+        if len(keys) != 1:
+            raise DetectionError(
+                f"{owner}.add_reference got flights of several aircraft {sorted(keys)}; "
+                "pass one aircraft's flights (or aircraft='name')"
+            )
+        Xs = []
+        for f in flights:
+            w = f.window_array(self.window_s_, self.step_s)
+            if len(w):
+                Xs.append(self._raw(w, input_range(f.meta, f.u_names)))
+        if not Xs:
+            raise DetectionError(f"{owner}.add_reference: no flight holds a full window")
+        self.references_[keys.pop()] = np.vstack(Xs).mean(axis=0)
+        return self
+
+    def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
+        """Class probabilities of each window.
+
+        Parameters
+        ----------
+        windows : Windows or sequence of Flight
+            Windows with the training channels.
+
+        Returns
+        -------
+        ndarray of shape (W, C)
+            Probabilities, columns in the order of ``classes_``.
+
+        Raises
+        ------
+        DetectionError
+            If the windows have other channel counts than the training flights.
+        NotFittedError
+            Before :meth:`fit`.
+        """
+        check_is_fitted(self)
+        w = as_windows(windows)
+        self._check(w)
+        meta = None if w.flight is None else w.flight.meta
+        scale = self.scale_ if meta is None else input_range(meta, w.u_names)
+        X = self._centre(self._raw(w, scale), self._aircraft(meta), self.references_)
+        P = self.pipeline_.predict_proba(X)
+        order = [list(self.pipeline_.classes_).index(c) for c in self.classes_]
+        return P[:, order]
+
+    def _check(self, windows: Windows) -> None:
+        if windows.y_names != self.y_names_ or windows.u_names != self.u_names_:
+            if windows.y.shape[2] != len(self.y_names_) or windows.u.shape[2] != len(
+                self.u_names_
+            ):
+                raise DetectionError(
+                    f"{type(self).__name__}: windows have y={windows.y_names}, "
+                    f"u={windows.u_names} but the detector was trained on y={self.y_names_}, "
+                    f"u={self.u_names_}; select the training channels first"
+                )
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        P = self.predict_proba(windows)
+        thr = self.threshold_
+        if np.isnan(thr):
+            best = np.argmax(P, axis=1)
+        else:
+            fault = (1.0 - P[:, 0]) > thr
+            best = np.where(fault, 1 + np.argmax(P[:, 1:], axis=1), 0)
+        return [
+            Decision(
+                self.classes_[b],
+                float(1.0 - p[0]),
+                float(thr),
+                score=float(p[b]),
+                extras={"proba": dict(zip(self.classes_, p.tolist()))},
+            )
+            for b, p in zip(best.tolist(), P)
+        ]
+
+
+class WindowStatsDetector(_WindowLearner):
     r"""Logistic regression on per-window means and standard deviations.
 
     The baseline every learned detector is judged against (issue 6, item 4): no healthy
@@ -78,6 +450,10 @@ class WindowStatsDetector(Detector):
     y_names_, u_names_ : list of str
         Channels of the training flights (decisions need the same).
 
+    See Also
+    --------
+    WindowFeaturesDetector : physical features (trims, spread) and non-linear classifiers.
+
     Notes
     -----
     Labels come from the per-window truth of each flight (``Flight.window_array``): a
@@ -102,124 +478,166 @@ class WindowStatsDetector(Detector):
         self.max_iter = max_iter
         self.class_weight = class_weight
 
-    def fit(
+    def _features(self) -> tuple[str, ...]:
+        return ("mean", "std")
+
+    def _classifier(self) -> Any:
+        C = check_positive(self.C, "C", owner=type(self).__name__)
+        return LogisticRegression(C=C, max_iter=int(self.max_iter), class_weight=self.class_weight)
+
+    def _weights(self) -> str | None:
+        return self.class_weight
+
+
+class WindowFeaturesDetector(_WindowLearner):
+    r"""A non-linear classifier on physical window features, thresholded for a target
+    false-alarm rate on healthy flights.
+
+    The motor-command trims (each motor's window mean minus the all-motor mean, on the
+    actuator range), the collective command, the command activity and the rate spread
+    (:func:`window_features`) are what a weak or unbalanced rotor changes; they are
+    standardised and fed to a classifier (a small MLP by default). With ``alpha`` set, a
+    window is faulty when
+
+    .. math:: s_w = 1 - P(\mathrm{healthy} \mid x_w) > T_\alpha,
+
+    :math:`T_\alpha` the ``1 - alpha`` order statistic of :math:`s` on healthy training
+    windows (out of fold under ``calibration="cross"``), and its class is the most
+    probable fault; without ``alpha`` the most probable class wins.
+
+    Parameters
+    ----------
+    window_s : float, default=1.0
+        Window length in seconds.
+    step_s : float, optional
+        Step between training windows in seconds; default ``window_s``.
+    features : sequence of str, default=("trim", "level", "u_spread")
+        Blocks among :data:`WINDOW_FEATURES` (see :func:`window_features`).
+    classifier : {"mlp", "gbt", "logistic"}, default="mlp"
+        ``"mlp"``: :class:`sklearn.neural_network.MLPClassifier` (ReLU, L-BFGS, which
+        suits the few thousand windows of a flight-test campaign); ``"gbt"``:
+        :class:`sklearn.ensemble.HistGradientBoostingClassifier`; ``"logistic"``:
+        multinomial logistic regression (balanced class weights).
+    hidden : tuple of int, default=(32,)
+        Hidden layer sizes of the MLP.
+    l2 : float, default=1e-3
+        L2 penalty (MLP ``alpha``, 1/C of the logistic regression, ``l2_regularization``
+        of the boosted trees).
+    alpha : float or None, default=None
+        Target false-alarm rate per healthy window, in (0, 1); None: the most probable
+        class wins (no threshold).
+    calibration : {"cross", "train"}, default="cross"
+        Where the healthy scores for the threshold come from: out-of-fold predictions with
+        the training flights grouped by log (at most 5 folds), or the training windows
+        themselves (optimistic: a flexible classifier fits them too well).
+    reference : {"pooled", "aircraft"}, default="pooled"
+        ``"aircraft"`` centres every window's features on the healthy mean of its aircraft
+        (``meta["aircraft"]``; :meth:`add_reference` for a new one), so that the classifier
+        sees offsets from the aircraft's own healthy trim rather than absolute trims.
+    max_iter : int, default=500
+        Iterations of the MLP / boosting rounds / solver iterations.
+    seed : int, default=0
+        Seed of the MLP and boosting initialisation.
+
+    Attributes
+    ----------
+    classes_ : list of str
+    pipeline_ : sklearn.pipeline.Pipeline
+        ``StandardScaler`` + the classifier.
+    threshold_ : float
+        :math:`T_\alpha` (NaN without ``alpha``).
+    calibration_statistics_ : ndarray
+        Sorted healthy calibration scores.
+    healthy_false_alarm_ : float
+        Share of the calibration scores above the threshold.
+    references_ : dict of str to ndarray
+        Healthy feature mean per aircraft (``"*"``: over all).
+    scale_ : (float, float) or None
+        Actuator range of the training flights.
+
+    See Also
+    --------
+    WindowStatsDetector : the plain baseline.
+    MotorBalanceDetector : a calibrated test on the same trims, from healthy flights only.
+
+    Notes
+    -----
+    Choice: balanced sample weights (protocols have few healthy flights against many
+    faulty ones). Choice: ``statistic`` is :math:`s_w` and ``threshold`` is
+    :math:`T_\alpha`; ``score`` is the probability of the decided class.
+    """
+
+    def __init__(
         self,
-        healthy_flights: Sequence[Flight],
-        faulty_flights: Sequence[Flight] | None = None,
+        window_s: float = 1.0,
+        step_s: float | None = None,
         *,
-        window_s: float | None = None,
-    ) -> WindowStatsDetector:
-        """Train the logistic regression on labelled windows; returns ``self``.
+        features: Sequence[str] = ("trim", "level", "u_spread"),
+        classifier: str = "mlp",
+        hidden: tuple[int, ...] = (32,),
+        l2: float = 1e-3,
+        alpha: float | None = None,
+        calibration: str = "cross",
+        reference: str = "pooled",
+        max_iter: int = 500,
+        seed: int = 0,
+    ) -> None:
+        self.window_s = window_s
+        self.step_s = step_s
+        self.features = features
+        self.classifier = classifier
+        self.hidden = hidden
+        self.l2 = l2
+        self.alpha = alpha
+        self.calibration = calibration
+        self.reference = reference
+        self.max_iter = max_iter
+        self.seed = seed
 
-        Parameters
-        ----------
-        healthy_flights : sequence of Flight
-            Healthy flights.
-        faulty_flights : sequence of Flight
-            Flights labelled with their fault class.
-        window_s : float, optional
-            Overrides the constructor's window length (seconds) for this fit.
-
-        Raises
-        ------
-        DetectionError
-            If there is only one class, a flight has no label, or the channels differ.
-        """
+    def _validate(self) -> None:
+        super()._validate()
         owner = type(self).__name__
-        win = check_positive(
-            self.window_s if window_s is None else window_s, "window_s", owner=owner
-        )
-        step = None if self.step_s is None else check_positive(self.step_s, "step_s", owner=owner)
-        C = check_positive(self.C, "C", owner=owner)
-        healthy = check_flights(healthy_flights, "healthy_flights")
-        faulty = check_flights(faulty_flights, "faulty_flights")
-        flights = healthy + faulty
-        ref = flights[0]
-        X, y = [], []
-        for f in flights:
-            if f.label is None:
-                raise DetectionError(
-                    f"{owner}: flight {f.name!r} has no label; set Flight.label to 'healthy' "
-                    "or its fault class"
-                )
-            if f.y_names != ref.y_names or f.u_names != ref.u_names:
-                raise DetectionError(
-                    f"{owner}: flight {f.name!r} has channels y={f.y_names}, u={f.u_names} "
-                    f"but {ref.name!r} has y={ref.y_names}, u={ref.u_names}; select one set"
-                )
-            w = f.window_array(win, step)
-            if len(w):
-                X.append(window_stats_features(w))
-                y.extend(HEALTHY if lab is None else lab for lab in w.labels)
-        if not X:
-            raise DetectionError(f"{owner}: no flight holds a full window of {win} s")
-        labels = sorted(set(y) - {HEALTHY})
-        if HEALTHY not in y or not labels:
+        check_option(self.classifier, "classifier", _CLASSIFIERS, owner=owner)
+        check_option(self.calibration, "calibration", _CALIBRATIONS, owner=owner)
+        check_option(self.reference, "reference", _REFERENCES, owner=owner)
+        check_positive(self.l2, "l2", owner=owner)
+        if self.alpha is not None:
+            check_alpha(self.alpha, owner=owner)
+
+    def _features(self) -> tuple[str, ...]:
+        feats = (self.features,) if isinstance(self.features, str) else tuple(self.features)
+        bad = [f for f in feats if f not in WINDOW_FEATURES]
+        if bad or not feats or len(set(feats)) != len(feats):
             raise DetectionError(
-                f"{owner} needs windows of at least two classes, healthy and a fault; got "
-                f"only {sorted(set(y))}"
+                f"parameter 'features' of {type(self).__name__} must be distinct names "
+                f"among {sorted(WINDOW_FEATURES)}, got {list(feats)!r}"
             )
-        self.classes_ = [HEALTHY, *labels]
-        self.pipeline_ = make_pipeline(
-            StandardScaler(),
-            LogisticRegression(C=C, max_iter=int(self.max_iter), class_weight=self.class_weight),
+        return feats
+
+    def _classifier(self) -> Any:
+        if self.classifier == "mlp":
+            return MLPClassifier(
+                hidden_layer_sizes=tuple(int(h) for h in self.hidden),
+                solver="lbfgs",
+                alpha=float(self.l2),
+                max_iter=int(self.max_iter),
+                random_state=int(self.seed),
+            )
+        if self.classifier == "gbt":
+            return HistGradientBoostingClassifier(
+                max_iter=int(self.max_iter),
+                l2_regularization=float(self.l2),
+                random_state=int(self.seed),
+            )
+        return LogisticRegression(
+            C=1.0 / float(self.l2), max_iter=int(self.max_iter) * 2, class_weight="balanced"
         )
-        self.pipeline_.fit(np.vstack(X), np.asarray(y, dtype=object))
-        self.class_counts_ = {c: y.count(c) for c in self.classes_}
-        self.window_s_ = win
-        self.window_length_ = int(round(win * ref.fs))
-        self.n_features_ = 2 * (ref.m + ref.n)
-        self.y_names_, self.u_names_ = list(ref.y_names), list(ref.u_names)
-        return self
 
-    def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
-        """Class probabilities of each window.
+    def _target_alpha(self) -> float | None:
+        return None if self.alpha is None else float(self.alpha)
 
-        Parameters
-        ----------
-        windows : Windows or sequence of Flight
-            Windows with the training channels.
+    def _reference_kind(self) -> str:
+        return str(self.reference)
 
-        Returns
-        -------
-        ndarray of shape (W, C)
-            Probabilities, columns in the order of ``classes_``.
-
-        Raises
-        ------
-        DetectionError
-            If the windows have other channel counts than the training flights.
-        NotFittedError
-            Before :meth:`fit`.
-        """
-        check_is_fitted(self)
-        w = as_windows(windows)
-        self._check(w)
-        P = self.pipeline_.predict_proba(window_stats_features(w))
-        order = [list(self.pipeline_.classes_).index(c) for c in self.classes_]
-        return P[:, order]
-
-    def _check(self, windows: Windows) -> None:
-        if windows.y_names != self.y_names_ or windows.u_names != self.u_names_:
-            if windows.y.shape[2] != len(self.y_names_) or windows.u.shape[2] != len(
-                self.u_names_
-            ):
-                raise DetectionError(
-                    f"{type(self).__name__}: windows have y={windows.y_names}, "
-                    f"u={windows.u_names} but the detector was trained on y={self.y_names_}, "
-                    f"u={self.u_names_}; select the training channels first"
-                )
-
-    def _decide_windows(self, windows: Windows) -> list[Decision]:
-        P = self.predict_proba(windows)
-        best = np.argmax(P, axis=1)
-        return [
-            Decision(
-                self.classes_[b],
-                float(1.0 - p[0]),
-                float("nan"),
-                score=float(p[b]),
-                extras={"proba": dict(zip(self.classes_, p.tolist()))},
-            )
-            for b, p in zip(best.tolist(), P)
-        ]
+    def _calibration_kind(self) -> str:
+        return str(self.calibration)

@@ -27,8 +27,9 @@ from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
+from ._tsnn_improved import TSNNImprovedDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
-from ._window_stats import WindowStatsDetector
+from ._window_stats import WindowFeaturesDetector, WindowStatsDetector
 
 __all__ = ["BASELINE", "DETECTORS", "KINDS", "DetectorType", "get"]
 
@@ -142,6 +143,19 @@ DETECTORS: dict[str, DetectorType] = {
         "ablation: the same network on cross-correlations of the measured signals",
         needs_model=True,
         fixed={"features": "signal"},
+    ),
+    "tsnn_improved": DetectorType(
+        TSNNImprovedDetector,
+        "learned",
+        "TSNN on normalised inputs, residual and input moments, no cross-fitting",
+        needs_model=True,
+        fixed={"extra": "moments_all", "cross_fit": False},
+    ),
+    "window_features": DetectorType(
+        WindowFeaturesDetector,
+        "learned",
+        "motor trims, collective and command activity into an MLP",
+        needs_model=False,
     ),
     "wavelet_lstm": DetectorType(
         WaveletLSTMDetector,

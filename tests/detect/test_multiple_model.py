@@ -145,3 +145,32 @@ def test_identifies_the_faulty_rotor_of_the_hexacopter_scenario():
     # chance among the three rotors is 1/3; stated margin: the 99 % Wilson lower bound of
     # the identification rate over the faulty test windows is at least 0.75
     assert lo >= 0.75
+
+
+def test_a_class_with_a_stuck_input_drops_that_column():
+    # class "stuck3": input u2 holds one value (a failed motor's output); its VARX would be
+    # rank deficient, so that class model uses u0, u1, u3 only; the healthy model all four
+    healthy = [simulate_flight(20.0, 100.0, seed=60 + k) for k in range(2)]
+    base = simulate_flight(20.0, 100.0, seed=62, input_gain=[1, 1, 0, 1])
+    u = np.array(base.u)
+    u[:, 2] = 0.7
+    stuck = base.replace(u=u, label="stuck3")
+    other = simulate_flight(20.0, 100.0, seed=63, mean_shift=[0.5, 0, 0], label="shift")
+    model = VARX(2, 2).fit(healthy[:1])
+    det = MultipleModelDetector(model, 0.05).fit(healthy, [stuck, other])
+    assert det.input_columns_ == {
+        "healthy": [0, 1, 2, 3],
+        "shift": [0, 1, 2, 3],
+        "stuck3": [0, 1, 3],
+    }
+    assert det.models_["stuck3"].n_inputs_ == 3
+    # its likelihood equals a VARX fitted on the three varying inputs alone (reference)
+    ref = VARX(2, 2).fit([stuck.select(u=["u0", "u1", "u3"])])
+    w = stuck.window_array(1.0)
+    E = ref.residuals_batch(w.y, w.u[:, :, [0, 1, 3]])
+    sig = np.asarray(ref.sigma_)
+    ll = (
+        -0.5 * np.einsum("wti,ij,wtj->w", E, np.linalg.inv(sig), E)
+        - 0.5 * E.shape[1] * (np.linalg.slogdet(2 * np.pi * sig)[1])
+    )
+    np.testing.assert_allclose(det.log_likelihoods(w)[:, det.classes_.index("stuck3")], ll)

@@ -10,7 +10,7 @@ from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
 from detect._window_stats import WindowStatsDetector, window_stats_features
-from flightdata import DetectionError
+from flightdata import DetectionError, Flight
 
 
 @pytest.fixture(scope="module")
@@ -90,3 +90,146 @@ def test_bad_input(flights):
     det = WindowStatsDetector().fit(healthy, faulty)
     with pytest.raises(DetectionError, match="trained on"):
         det.decide(healthy[0].select(y=["y0"]).slice_time(0, 0.99))
+
+
+# ---------------------------------------------------------------------------- learner
+def _pwm_flight(seed, *, trim=(0, 0, 0, 0), label="healthy", aircraft="a", T=30.0):
+    """Motor PWM around 1500 us with a per-motor trim offset (us), 10 Hz, ArduPilot range."""
+    rng = np.random.default_rng(seed)
+    N = int(T * 10)
+    u = 1500.0 + np.asarray(trim, float) + 8.0 * rng.standard_normal((N, 4))
+    y = rng.standard_normal((N, 3))
+    meta = {"rc_range": [1000.0, 2000.0], "aircraft": aircraft}
+    return Flight(np.arange(N) / 10.0, y, u, label=label, meta=meta)
+
+
+def test_window_features_match_a_loop():
+    from detect._window_stats import window_features
+
+    f = _pwm_flight(1, T=3.0)
+    w = f.window_array(1.0)
+    X = window_features(w, ("trim", "level", "u_spread", "spread", "vibration"), (1000, 2000))
+    assert X.shape == (3, 4 + 1 + 4 + 3 + 9)
+    for i in range(3):
+        c = (f.u[i * 10 : (i + 1) * 10] - 1000) / 1000
+        y = f.y[i * 10 : (i + 1) * 10]
+        np.testing.assert_allclose(X[i, :4], c.mean(0) - c.mean())
+        assert X[i, 4] == pytest.approx(c.mean())
+        np.testing.assert_allclose(X[i, 5:9], np.log(c.std(0)), rtol=1e-9)
+        np.testing.assert_allclose(X[i, 9:12], np.log(y.std(0)), rtol=1e-9)
+        # periodogram bands: bins 1..5 of a 10-sample window, split 2/1/2 (rounded edges)
+        P = np.abs(np.fft.rfft(y - y.mean(0), axis=0)[1:]) ** 2
+        ref = [P[a:b].mean(0) for a, b in ((0, 2), (2, 3), (3, 5))]
+        np.testing.assert_allclose(X[i, 12:], np.log(np.concatenate(ref)), rtol=1e-9)
+
+
+@pytest.fixture(scope="module")
+def trim_flights():
+    healthy = [_pwm_flight(s) for s in (10, 11, 12)]
+    faulty = [_pwm_flight(s, trim=(15, 0, 0, 0), label="rotor1") for s in (13, 14)]
+    return healthy, faulty
+
+
+def test_learner_threshold_is_the_healthy_order_statistic(trim_flights):
+    from detect import WindowFeaturesDetector
+    from detect._threshold import empirical_threshold
+
+    healthy, faulty = trim_flights
+    det = WindowFeaturesDetector(1.0, features=("trim",), alpha=0.05, calibration="train")
+    det.fit(healthy, faulty)
+    # reference: the 1 - alpha order statistic of P(fault) on the healthy training windows
+    s = np.concatenate([1 - det.predict_proba(f.window_array(1.0))[:, 0] for f in healthy])
+    assert det.threshold_ == pytest.approx(empirical_threshold(s, 0.05))
+    assert det.healthy_false_alarm_ <= 0.05
+    test = _pwm_flight(20, trim=(15, 0, 0, 0), label="rotor1").window_array(1.0)
+    ds = det.decide_batch(test)
+    P = det.predict_proba(test)
+    for d, p in zip(ds, P):
+        assert d.label == ("rotor1" if 1 - p[0] > det.threshold_ else "healthy")
+    assert np.mean([d.label == "rotor1" for d in ds]) > 0.9
+    # cross-fitted calibration scores held-out flights: a threshold at least as high here
+    cross = WindowFeaturesDetector(1.0, features=("trim",), alpha=0.05).fit(healthy, faulty)
+    assert cross.calibration_statistics_.size == sum(len(f.window_array(1.0)) for f in healthy)
+
+
+def test_mlp_matches_sklearn_on_the_same_features(trim_flights):
+    from sklearn.neural_network import MLPClassifier
+    from sklearn.utils.class_weight import compute_sample_weight
+
+    from detect import WindowFeaturesDetector
+    from detect._window_stats import window_features
+
+    healthy, faulty = trim_flights
+    det = WindowFeaturesDetector(1.0, features=("trim", "level"), hidden=(4,), seed=3)
+    det.fit(healthy, faulty)
+    X = np.vstack(
+        [
+            window_features(f.window_array(1.0), ("trim", "level"), (1000, 2000))
+            for f in healthy + faulty
+        ]
+    )
+    y = np.array(["healthy"] * 90 + ["rotor1"] * 60, dtype=object)
+    sc = StandardScaler().fit(X)
+    ref = MLPClassifier((4,), solver="lbfgs", alpha=1e-3, max_iter=500, random_state=3)
+    ref.fit(sc.transform(X), y, sample_weight=compute_sample_weight("balanced", y))
+    test = _pwm_flight(21, trim=(15, 0, 0, 0)).window_array(1.0)
+    Xt = window_features(test, ("trim", "level"), (1000, 2000))
+    np.testing.assert_allclose(
+        det.predict_proba(test), ref.predict_proba(sc.transform(Xt)), atol=1e-9
+    )
+
+
+def test_aircraft_reference_removes_an_airframe_offset():
+    from detect import WindowFeaturesDetector
+
+    # aircraft b trims 12 us higher on motor 2 when healthy: pooled features call it faulty
+    healthy = [_pwm_flight(30), _pwm_flight(31), _pwm_flight(32, trim=(0, 12, 0, 0), aircraft="b")]
+    faulty = [_pwm_flight(33, trim=(15, 0, 0, 0), label="rotor1")]
+    new_b = _pwm_flight(34, trim=(0, 12, 0, 0), aircraft="b").window_array(1.0)
+    det = WindowFeaturesDetector(
+        1.0, features=("trim",), classifier="logistic", reference="aircraft"
+    )
+    det.fit(healthy, faulty)
+    assert sorted(det.references_) == ["*", "a", "b"]
+    assert np.mean([d.label == "healthy" for d in det.decide_batch(new_b)]) > 0.9
+    # a third aircraft referenced to its own healthy flight
+    c = _pwm_flight(35, trim=(0, 0, -10, 0), aircraft="c")
+    det.add_reference([c])
+    later = _pwm_flight(36, trim=(0, 0, -10, 0), aircraft="c").window_array(1.0)
+    assert np.mean([d.label == "healthy" for d in det.decide_batch(later)]) > 0.9
+    with pytest.raises(DetectionError, match="'classifier'"):
+        WindowFeaturesDetector(classifier="svm").fit(healthy, faulty)
+    with pytest.raises(DetectionError, match="'features'"):
+        WindowFeaturesDetector(features=("fft",)).fit(healthy, faulty)
+
+
+def test_registry_names_of_the_recipes():
+    from detect import TSNNImprovedDetector, WindowFeaturesDetector
+    from detect.registry import get
+
+    assert isinstance(get("window_features").build(window_s=2.0), WindowFeaturesDetector)
+    t = get("tsnn_improved").build(None, max_lag=3)
+    assert isinstance(t, TSNNImprovedDetector)
+    assert (t.extra, t.cross_fit) == ("moments_all", False)
+
+
+def test_tsnn_improved_equals_tsnn_on_normalised_inputs():
+    from detect import TSNNDetector, TSNNImprovedDetector
+    from sysid import VARX
+
+    healthy = [_pwm_flight(40), _pwm_flight(41)]
+    faulty = [_pwm_flight(42, trim=(15, 0, 0, 0), label="rotor1")]
+    kw = dict(max_lag=2, hidden=2, window_s=2.0, step_s=2.0, n_restarts=1, max_iter=5)
+    kw.update(extra="moments_all", cross_fit=False)
+    imp = TSNNImprovedDetector(VARX(1, 1, trend="c"), **kw).fit(healthy, faulty)
+
+    def norm(f):
+        return f.replace(u=(np.asarray(f.u) - 1000.0) / 1000.0)
+
+    ref = TSNNDetector(VARX(1, 1, trend="c"), **kw).fit(
+        [norm(f) for f in healthy], [norm(f) for f in faulty]
+    )
+    test = _pwm_flight(43, trim=(15, 0, 0, 0))
+    np.testing.assert_allclose(
+        imp.predict_proba(test.window_array(2.0)), ref.predict_proba(norm(test).window_array(2.0))
+    )

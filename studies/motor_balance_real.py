@@ -1,0 +1,269 @@
+"""Evidence for issue 13: every detector side by side, leave-one-flight-out, on the real logs.
+
+Run: ``FDI_SHARED_DATA=../shared/data .venv/bin/python studies/motor_balance_real.py
+[--part all|crazypad|hover|straight|sitl] [--quick]`` (``--quick`` leaves out the TSNNs
+and the multiple-model bank, the slow ones).
+
+Sets (``../shared/data``, data README):
+  * CrazyPAD (100 Hz, both airborne segments, 1 s windows): healthy vs fault, and the six
+    conditions; per aircraft (E8, E9) too.
+  * ArduPilot quad hover and straight (10 Hz, 10 s windows stepped 1 s): healthy vs cut,
+    and the five severity classes in hover.
+  * ArduPilot SITL quad-plus / hexa-plus motor failures: the failed motor named from the
+    windows within 1 s after the onset (onset and motor from the log's PARM event, which
+    only the truth sees).
+
+Folds hold out one log (never a random split of windows). Detectors are built from
+``detect.registry`` (the names ``fdi assess`` uses) and decide with ``decide_batch``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+import _lofo as L
+
+from flightdata import HEALTHY
+
+
+def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, quick: bool):
+    """name -> (factory, healthy_only) for every detector of a table."""
+    w = {"window_s": window_s, "step_s": step_s}
+    stat = {"alpha": 0.05, "threshold": "empirical", **w}
+    tsnn = {"max_lag": L_lag, "hidden": hidden, "n_restarts": 1, **w}
+    out: dict[str, tuple[Any, bool]] = {
+        "window_stats (baseline)": (lambda: L.build("window_stats", w, None), False),
+        "chi2 (empirical)": (lambda: L.build("chi2", stat, orders), True),
+        "sprt (empirical)": (
+            lambda: L.build("sprt", {**stat, "alpha_scope": "window"}, orders),
+            True,
+        ),
+        "cusum (empirical)": (lambda: L.build("cusum", stat, orders), True),
+        "motor_balance (F)": (
+            lambda: L.build("motor_balance", {"alpha": 0.03, **w}, None),
+            True,
+        ),
+        "motor_balance (emp, acft)": (
+            lambda: L.build(
+                "motor_balance",
+                {"alpha": 0.03, "threshold": "empirical", "reference": "aircraft", **w},
+                None,
+            ),
+            True,
+        ),
+        "window_features": (lambda: L.build("window_features", w, None), False),
+        "window_features (acft)": (
+            lambda: L.build("window_features", {"reference": "aircraft", **w}, None),
+            False,
+        ),
+        "window_features (a=.03)": (
+            lambda: L.build("window_features", {"alpha": 0.03, **w}, None),
+            False,
+        ),
+    }
+    if not quick:
+        out["tsnn"] = (lambda: L.build("tsnn", tsnn, orders), False)
+        out["tsnn_improved"] = (lambda: L.build("tsnn_improved", tsnn, orders), False)
+        out["multiple_model"] = (lambda: L.build("multiple_model", stat, orders), False)
+    return out
+
+
+def _run_all(flights, makers, window_s, step_s):
+    runs = []
+    for name, (make, healthy_only) in makers.items():
+        t0 = time.perf_counter()
+        r = L.lofo(
+            flights, make, name, window_s=window_s, step_s=step_s, healthy_only=healthy_only
+        )
+        print(f"    {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+        runs.append(r)
+    return runs
+
+
+def _rotor_summary(runs, rotor: int) -> None:
+    for r in runs:
+        if not r.name.startswith("motor_balance") or r.error:
+            continue
+        named = [
+            e.get("rotor")
+            for e, t, d in zip(r.extras, r.truth, r.decision)
+            if t != HEALTHY and d != HEALTHY
+        ]
+        if named:
+            share = 100.0 * np.mean([k == rotor for k in named])
+            print(f"  {r.name}: rotor {rotor} named on {share:.1f} % of {len(named)} alarms")
+
+
+def part_crazypad(quick: bool) -> None:
+    t0 = time.perf_counter()
+    flights = L.crazypad()
+    makers = _makers(1.0, 1.0, (4, 4, 0), 10, 2, quick)
+    print("CrazyPAD detection (healthy vs any condition), leave-one-log-out:")
+    runs = _run_all(L.relabel(flights, "fault"), makers, 1.0, 1.0)
+    L.table("CrazyPAD, healthy vs fault, 24 logs (48 segments), 1 s windows", runs)
+    for a in ("cf21_E8", "cf21_E9"):
+        L.table(
+            f"  ... aircraft {a} only", runs, mask_of=lambda r, a=a: [x == a for x in r.aircraft]
+        )
+    _rotor_summary(runs, 3)
+    print("CrazyPAD condition (6 classes), leave-one-log-out:")
+    runs = _run_all(flights, makers, 1.0, 1.0)
+    L.table("CrazyPAD, six conditions (statistical tests: detection per condition)", runs)
+    for a in ("cf21_E8", "cf21_E9"):
+        L.table(
+            f"  ... aircraft {a} only", runs, mask_of=lambda r, a=a: [x == a for x in r.aircraft]
+        )
+    print(f"  [CrazyPAD {time.perf_counter() - t0:.0f} s]")
+
+
+def part_ardupilot(regime: str, quick: bool) -> None:
+    t0 = time.perf_counter()
+    flights = L.ardupilot(regime)
+    makers = _makers(10.0, 1.0, (3, 3, 0), 5, 2, quick)
+    print(f"ArduPilot {regime} detection, leave-one-flight-out:")
+    runs = _run_all(L.relabel(flights, "cut"), makers, 10.0, 1.0)
+    L.table(f"ArduPilot {regime}, healthy vs cut, 10 flights, 10 s windows stepped 1 s", runs)
+    if regime == "hover":
+        print("ArduPilot hover severity (5 classes), leave-one-flight-out:")
+        runs = _run_all(flights, makers, 10.0, 1.0)
+        L.table("ArduPilot hover, severity good/5/10/20/25 mm (statistical: detection)", runs)
+    print(f"  [ArduPilot {regime} {time.perf_counter() - t0:.0f} s]")
+
+
+# ---------------------------------------------------------------------------- SITL
+def _furthest_from_trim(f, onset: float) -> int:
+    """The issue's plain rule: the motor whose mean output over the first second after
+    the onset moves furthest from its own pre-onset mean (1-based)."""
+    pre = f.slice_time(None, onset).u.mean(axis=0)
+    post = f.slice_time(onset + 1e-6, onset + 1.0).u.mean(axis=0)
+    return int(np.argmax(np.abs(post - pre))) + 1
+
+
+def part_sitl(quick: bool) -> None:
+    from detect import monitor
+
+    t0 = time.perf_counter()
+    for frame in ("quad-plus", "hexa-plus"):
+        flights = L.sitl(frame)
+        n = 4 if frame == "quad-plus" else 6
+        rows: dict[str, list] = {}
+        for i, f in enumerate(flights):
+            onset = f.meta["fault_onset_s"]
+            motor = int(f.label[5:])
+            others = [g for j, g in enumerate(flights) if j != i]
+            healthy = [
+                g.slice_time(None, g.meta["fault_onset_s"]).replace(label=HEALTHY) for g in others
+            ]
+            dets: dict[str, Any] = {
+                "motor_balance (F)": L.build(
+                    "motor_balance", {"alpha": 0.01, "window_s": 1.0, "step_s": 0.1}, None
+                ).fit(healthy),
+            }
+            w = {"window_s": 1.0, "step_s": 0.1}
+            if not quick:
+                for name, params, orders in (
+                    ("window_stats (baseline)", w, None),
+                    ("window_features", w, None),
+                    ("tsnn", {"max_lag": 3, "hidden": 2, "n_restarts": 1, **w}, (2, 2, 0)),
+                    ("multiple_model", {"alpha": 0.01, "threshold": "empirical", **w}, (2, 2, 0)),
+                ):
+                    try:
+                        dets[name] = L.build(name.split(" ")[0], params, orders).fit(
+                            healthy, others
+                        )
+                    except Exception as exc:
+                        dets[name] = exc
+            for name, det in dets.items():
+                if isinstance(det, Exception):
+                    rows.setdefault(name, []).append((motor, None, None, None, str(det)[:80]))
+                    continue
+                tl_w = f.window_array(1.0, 0.1)
+                ds = det.decide_batch(tl_w)
+                post = [(t, d) for t, d in zip(tl_w.t_end, ds) if onset < t <= onset + 1.0 + 1e-6]
+                pre_fa = np.mean([d.is_fault for t, d in zip(tl_w.t_end, ds) if t < onset])
+
+                def named(d):
+                    if "rotor" in d.extras:
+                        return d.extras["rotor"] if d.is_fault else None
+                    return int(d.label[5:]) if d.label.startswith("rotor") else None
+
+                last = named(post[-1][1]) if post else None
+                votes = [named(d) for _, d in post if named(d) is not None]
+                vote = max(set(votes), key=votes.count) if votes else None
+                first = next((t - onset for t, d in post if d.is_fault), np.nan)
+                rows.setdefault(name, []).append((motor, last, vote, first, pre_fa))
+            rule = _furthest_from_trim(f, onset)
+            rows.setdefault("furthest from trim (rule)", []).append(
+                (motor, rule, rule, np.nan, np.nan)
+            )
+        print()
+        print(
+            f"SITL {frame}: {len(flights)} logs, failed motor named from 1 s windows (10 Hz) "
+            "ending within 1 s after the onset; leave-one-log-out"
+        )
+        print(
+            f"  {'detector':<28s}{'last window':>13s}{'majority':>10s}{'delay s':>9s}"
+            f"{'pre-onset FA %':>16s}"
+        )
+        for name, rs in rows.items():
+            errs = [r for r in rs if r[1] is None and isinstance(r[-1], str)]
+            if errs:
+                print(f"  {name:<28s}  not fitted: {errs[0][-1]}")
+                continue
+            k_last = sum(r[0] == r[1] for r in rs)
+            k_vote = sum(r[0] == r[2] for r in rs)
+            delay = (
+                np.nanmean([r[3] for r in rs]) if any(np.isfinite(r[3]) for r in rs) else np.nan
+            )
+            fa = (
+                np.nanmean([r[4] for r in rs]) * 100
+                if any(np.isfinite(r[4]) for r in rs)
+                else np.nan
+            )
+            print(
+                f"  {name:<28s}{k_last:>7d} / {len(rs):<3d}{k_vote:>6d} / {len(rs):<3d}"
+                f"{delay:9.2f}{fa:16.1f}"
+            )
+            wrong = [f"m{r[0]}->{r[1]}" for r in rs if r[0] != r[1]]
+            if wrong:
+                print(f"      misnamed (last window): {', '.join(wrong)}")
+        _ = monitor, n
+    print(f"  [SITL {time.perf_counter() - t0:.0f} s]")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument(
+        "--part", choices=["all", "crazypad", "hover", "straight", "sitl"], default="all"
+    )
+    ap.add_argument("--quick", action="store_true", help="leave out the TSNNs and the bank")
+    args = ap.parse_args()
+    if not (L.SHARED / "manifest.csv").is_file():
+        print(f"real flight logs not found at {L.SHARED}; set FDI_SHARED_DATA")
+        return 0
+    t0 = time.perf_counter()
+    if args.part in ("all", "sitl"):
+        part_sitl(args.quick)
+    if args.part in ("all", "hover"):
+        part_ardupilot("hover", args.quick)
+    if args.part in ("all", "straight"):
+        part_ardupilot("straight", args.quick)
+    if args.part in ("all", "crazypad"):
+        part_crazypad(args.quick)
+    print(f"\n[total {time.perf_counter() - t0:.0f} s on this machine]")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
