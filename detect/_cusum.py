@@ -236,6 +236,8 @@ def cusum_scan(
 ) -> tuple[list[int], float, float]:
     r"""Page's CUSUM :math:`g_t = \max(0, g_{t-1} + s_t)`, alarm and reset at ``g_t >= h``.
 
+    The one-array form: the detectors scan whole batches with
+    :func:`~detect._scan.scan_windows` (same decisions, tested against this).
     Vectorised per chunk through the Lindley identity
     :math:`g_t = S_t - \min(0, \min_{j \le t} S_j)`, :math:`S_t = g_0 + \sum_{i \le t} s_i`.
 

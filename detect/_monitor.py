@@ -29,7 +29,7 @@ TIMELINE_COLUMNS = (
 )
 
 #: Windows :func:`monitor` decides alone, by default, to measure the live latency.
-LATENCY_WINDOWS = 10
+LATENCY_WINDOWS = 5
 
 
 def _window(w: Windows, i: int) -> Windows:
@@ -67,7 +67,7 @@ def monitor(
         Window length in seconds.
     step_s : float, default=1.0
         Step between window starts in seconds (``< window_s`` overlaps windows).
-    latency_windows : int or None, default=10
+    latency_windows : int or None, default=5
         How many windows, spread evenly over the flight, are also decided alone to
         measure ``latency_s``; ``None`` measures every window, 0 none.
 
@@ -123,7 +123,7 @@ def monitor(
     ):
         raise DetectionError(
             "parameter 'latency_windows' of monitor must be a whole number >= 0 or None, "
-            f"got {latency_windows!r}; pass e.g. 10"
+            f"got {latency_windows!r}; pass e.g. 5"
         )
     check_is_fitted(detector)
     windows = flight.window_array(window_s, step_s)

@@ -14,10 +14,13 @@ left), which makes the recursion look sequential. :func:`scan_windows` runs it i
 lockstep across windows instead: one vectorised step per sample position for every
 window at once, each window starting from a guessed entry state. A window's guess is
 then replaced by the final state of the window before it and only the windows whose
-entry changed are run again, until no entry changes (a fixed point: the first wrong
-window becomes right at every pass, and runs that restart or hit 0 at the same sample
-forget their entry, so two or three passes usually settle all windows). When few
-windows are left, or for a handful of windows, a plain loop finishes the job.
+entry changed are run again, until no entry changes. This is a fixed point: the first
+wrong window becomes right at every pass, and a window whose run restarts (or, for the
+CUSUM, hits 0) at the same sample from both entries forgets the wrong one. Measured on
+2000 one-second windows of healthy variance LLRs, each pass leaves a third of the
+windows still to fix for the SPRT and almost none for the CUSUM. When fewer than
+:data:`LOCKSTEP_MIN` windows are left, or after :data:`MAX_PASSES` passes, a plain loop
+finishes in flight order.
 
 Every state is computed by the same floating-point operations, in the same order, as a
 sample-by-sample loop, so the result does not depend on the path taken.

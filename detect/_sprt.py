@@ -433,6 +433,9 @@ def scan_crossings(
 ) -> tuple[list[tuple[int, float, float]], float, float]:
     """Run a cumulative sum over ``s`` from ``start``, restarting at 0 at every crossing.
 
+    The one-array form: the detectors scan whole batches with
+    :func:`~detect._scan.scan_windows` (same decisions, tested against this).
+
     Parameters
     ----------
     s : ndarray of shape (N,)
