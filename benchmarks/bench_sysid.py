@@ -21,10 +21,14 @@ as a named baseline up to ``--baseline-max`` rows, the previous method: one
 ``numpy.linalg.qr(mode="r")`` of the whole regressor ``[Phi | Y]`` of the sweep.
 Targets: exponents <= 1.05, memory <= 5x the input.
 
+Part 3 (issue 18), leave-one-flight-out: ``VARX(12, 12, 0).fit_folds`` over ``--folds``
+flights of 20,000 samples (one fold per flight) against (d) a fresh ``VARX.fit`` per fold
+on the other flights; the largest coefficient difference is printed too.
+
 BLAS is limited to one thread (the machine is shared).
 
 Usage: ``.venv/bin/python benchmarks/bench_sysid.py [--repeat 3] [--sm-every 1]
-[--sizes 1e4,3e4,1e5,3e5,1e6] [--baseline-max 1e5] [--no-scaling]``
+[--sizes 1e4,3e4,1e5,3e5,1e6] [--baseline-max 1e5] [--no-scaling] [--folds 10]``
 (``--sm-every k`` times statsmodels on every k-th order and scales up, printed as such).
 """
 
@@ -184,6 +188,25 @@ def scaling(sizes: list[int], repeat: int, baseline_max: int) -> None:
               f"{peak / inp:.2f} x the input ({inp / 2**20:.1f} MiB)   (target <= 5)")  # fmt: skip
 
 
+def folds(n_flights: int, repeat: int) -> None:
+    fl = [scaling_data(20_000, seed=s) for s in range(n_flights)]
+    ys, us = [y for y, _ in fl], [u for _, u in fl]
+
+    def fresh():
+        return [
+            VARX(12, 12, 0).fit(ys[:i] + ys[i + 1 :], us[:i] + us[i + 1 :])
+            for i in range(n_flights)
+        ]
+
+    t_folds, got = best_of(lambda: VARX(12, 12, 0).fit_folds(ys, u=us), repeat)
+    t_fresh, ref = best_of(fresh, 1)
+    diff = max(float(np.max(np.abs(a._theta() - b._theta()))) for a, b in zip(got, ref))
+    print(f"\nleave-one-flight-out, {n_flights} flights x 20,000 samples, VARX(12, 12, 0)")
+    print(f"ours  fit_folds             {t_folds * 1e3:9.1f} ms")
+    print(f"(d)   fresh fit per fold    {t_fresh * 1e3:9.1f} ms")
+    print(f"ratio (d) / ours     = {t_fresh / t_folds:7.2f}; max |coef. difference| {diff:.1e}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=3)
@@ -191,6 +214,7 @@ def main() -> None:
     ap.add_argument("--sizes", default="1e4,3e4,1e5,3e5,1e6")
     ap.add_argument("--baseline-max", type=float, default=1e5)
     ap.add_argument("--no-scaling", action="store_true")
+    ap.add_argument("--folds", type=int, default=10)
     args = ap.parse_args()
     y, u = make_data()
     t_ours, sel = best_of(
@@ -222,6 +246,8 @@ def main() -> None:
     if not args.no_scaling:
         sizes = [int(float(x)) for x in args.sizes.split(",")]
         scaling(sizes, args.repeat, int(args.baseline_max))
+    if args.folds > 1:
+        folds(args.folds, args.repeat)
 
 
 if __name__ == "__main__":

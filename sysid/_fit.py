@@ -33,6 +33,8 @@ from ._regressors import (
     block_residuals,
     check_inputs_vary,
     column_labels,
+    input_bounds,
+    regressor_blocks,
 )
 
 __all__ = [
@@ -128,8 +130,13 @@ def _orders(model: Any) -> tuple[int, int, int]:
     return int(model.na), int(model.nb), int(model.nk)
 
 
-def check_data(model: Any, segs: Segments) -> None:
-    """Inputs present and varying when nb > 0, and enough samples for the order."""
+def check_data(
+    model: Any, segs: Segments, bounds: tuple[np.ndarray, np.ndarray] | None = None
+) -> None:
+    """Inputs present and varying when nb > 0, and enough samples for the order.
+
+    ``bounds``: the segments' input bounds (:func:`~sysid._regressors.input_bounds`).
+    """
     na, nb, nk = _orders(model)
     if nb > 0 and segs.n == 0:
         raise IdentificationError(
@@ -137,7 +144,7 @@ def check_data(model: Any, segs: Segments) -> None:
             "flights with inputs, or set nb=0 for a plain VAR"
         )
     if nb > 0:
-        check_inputs_vary(segs)
+        check_inputs_vary(segs, bounds=bounds)
     _, _, p = model._lags
     k = segs.m * na + segs.n * nb + int(model.trend == "c")
     short = [(nm, y.shape[0]) for nm, y in zip(segs.names, segs.y) if y.shape[0] <= p]
@@ -251,6 +258,31 @@ def residuals(
     )
 
 
+def _finish(
+    model: Any,
+    segs: Segments,
+    R: np.ndarray,
+    Theta: np.ndarray,
+    E: np.ndarray,
+    w: np.ndarray | None,
+    method: str,
+    YtY: np.ndarray | None = None,
+) -> None:
+    _, _, p = model._lags
+    N_eff, k = E.shape[0], Theta.shape[0]
+    if w is None:
+        w = np.ones(N_eff)
+        S = E.T @ E
+    else:
+        Ew = np.sqrt(w)[:, None] * E
+        S = Ew.T @ Ew
+    if YtY is None:
+        YtY = np.sum(_sum_squares(segs, p), axis=0)
+    # (Phi' W Phi)^{-1} = R^{-1} R^{-T}; its diagonal gives the standard errors
+    gram_inv_diag = gram_inverse_diagonal(R[:k, :k])
+    model._set_fitted(Theta, S, E, w, gram_inv_diag, segs, YtY, N_eff, k, method)
+
+
 def fit_factor(
     model: Any,
     segs: Segments,
@@ -266,23 +298,14 @@ def fit_factor(
     residuals, then the factor of the weighted rows (one more pass over the data).
     """
     _, _, p = model._lags
-    m = segs.m
-    N_eff = segs.n_samples - p * len(segs)
     Theta = _solve(model, segs, R)
-    k = Theta.shape[0]
     if huber:
-        w = huber_weights(residuals(model, segs, Theta), N_eff - k, m, model.huber_c)
+        N_eff = segs.n_samples - p * len(segs)
+        E = residuals(model, segs, Theta)
+        w = huber_weights(E, N_eff - Theta.shape[0], segs.m, model.huber_c)
         R = _factor(model, segs, _split(w, segs, p))
         Theta = _solve(model, segs, R)
-    if w is None:
-        w = np.ones(N_eff)
-    E = residuals(model, segs, Theta)
-    Ew = np.sqrt(w)[:, None] * E
-    S = Ew.T @ Ew
-    YtY = np.sum([np.einsum("ti,ti->i", y[p:], y[p:]) for y in segs.y], axis=0)
-    # (Phi' W Phi)^{-1} = R^{-1} R^{-T}; its diagonal gives the standard errors
-    gram_inv_diag = gram_inverse_diagonal(R[:k, :k])
-    model._set_fitted(Theta, S, E, w, gram_inv_diag, segs, YtY, N_eff, k, method)
+    _finish(model, segs, R, Theta, residuals(model, segs, Theta), w, method)
 
 
 def fit_data(model: Any, segs: Segments, method: str, weights: Any) -> None:
@@ -333,6 +356,42 @@ def _fold_sets(
     return [tuple(i for i, g in enumerate(labels) if g != held) for held in order]
 
 
+def _sum_squares(segs: Segments, p: int) -> np.ndarray:
+    """``sum_t y_i[t]^2`` over the regression rows, per segment: (S, m)."""
+    return np.array([np.einsum("ti,ti->i", y[p:], y[p:]) for y in segs.y])
+
+
+def _fold_residuals(
+    template: Any, segs: Segments, sets: list[tuple[int, ...]], thetas: list[np.ndarray]
+) -> list[np.ndarray]:
+    """Residuals of every fold, in one pass over the flights' regressor blocks.
+
+    Each block is multiplied by the coefficients of every fold holding its flight at
+    once (one matrix product), so each flight's regressor is built once for all folds.
+    """
+    y_lags, u_lags, p = template._lags
+    m, k = segs.m, thetas[0].shape[0]
+    rows = [y.shape[0] - p for y in segs.y]
+    E = [np.empty((sum(rows[i] for i in idx), m)) for idx in sets]
+    start = [dict(zip(idx, np.cumsum([0] + [rows[i] for i in idx])[:-1])) for idx in sets]
+    holders = [[j for j, idx in enumerate(sets) if f in idx] for f in range(len(segs))]
+    Tcat = [np.hstack([thetas[j] for j in h]) if h else None for h in holders]
+    pos = [0] * len(segs)
+    blocks = regressor_blocks(
+        segs, y_lags, u_lags, p, template.trend == "c", rows=block_rows(k + m)
+    )
+    for f, Z in blocks:
+        r, a = Z.shape[0], pos[f]
+        pos[f] += r
+        if Tcat[f] is None:
+            continue
+        P = Z[:, :k] @ Tcat[f]
+        for q, j in enumerate(holders[f]):
+            b = start[j][f] + a
+            E[j][b : b + r] = Z[:, k:] - P[:, q * m : (q + 1) * m]
+    return E
+
+
 def fit_folds(
     template: Any,
     flights: Sequence[Flight] | Sequence[np.ndarray],
@@ -342,22 +401,22 @@ def fit_folds(
     weights: Any,
     u: Any = None,
 ) -> list[Any]:
-    """The body of :meth:`VARX.fit_folds`: per-flight factors once, one small QR per fold."""
+    """The body of :meth:`VARX.fit_folds`: per-flight factors once, one small QR per fold,
+    the residuals of all folds in one pass over the data."""
     segs = as_segments(list(flights), u, owner="VARX.fit_folds")
     sets = _fold_sets(len(segs), groups, train)
+    unique = list(dict.fromkeys(sets))
     _, _, p = template._lags
     huber = method == "wls" and weights is None
     ws = row_weights(weights, segs, p) if method == "wls" and weights is not None else None
     factors = None
-    done: dict[tuple[int, ...], Any] = {}
-    models = []
-    for idx in sets:
-        if idx in done:
-            models.append(copy.deepcopy(done[idx]))
-            continue
+    bounds = input_bounds(segs)
+    yty = _sum_squares(segs, p)
+    plans = []
+    for idx in unique:
         sub = segs.take(idx)
         model = clone(template)
-        check_data(model, sub)
+        check_data(model, sub, (bounds[0][list(idx)], bounds[1][list(idx)]))
         if factors is None:  # every flight's factor once, after the first fold's checks
             factors = _factor(template, segs, ws, per_segment=True)
         R = combine_factors([factors[i] for i in idx])
@@ -367,7 +426,19 @@ def fit_folds(
             mu = _mean_weight([ws[i] for i in idx])
             R = R / math.sqrt(mu)
             w = np.concatenate([ws[i] for i in idx]) / mu
-        fit_factor(model, sub, R, method, w, huber)
-        done[idx] = model
-        models.append(model)
-    return models
+        plans.append((sub, model, R, w))
+    if huber:  # the second stage depends on each fold's weights
+        for sub, model, R, w in plans:
+            fit_factor(model, sub, R, method, w, True)
+    else:
+        thetas = [_solve(model, sub, R) for sub, model, R, _ in plans]
+        E = _fold_residuals(template, segs, unique, thetas)
+        for (sub, model, R, w), Theta, Ej, idx in zip(plans, thetas, E, unique):
+            _finish(model, sub, R, Theta, Ej, w, method, yty[list(idx)].sum(axis=0))
+    fitted = dict(zip(unique, (plan[1] for plan in plans)))
+    seen: set[tuple[int, ...]] = set()
+    out = []
+    for idx in sets:
+        out.append(copy.deepcopy(fitted[idx]) if idx in seen else fitted[idx])
+        seen.add(idx)
+    return out

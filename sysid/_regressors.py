@@ -32,6 +32,7 @@ __all__ = [
     "as_segments",
     "check_inputs_vary",
     "column_labels",
+    "input_bounds",
     "block_residuals",
     "lag_regressor",
     "max_lag",
@@ -234,12 +235,26 @@ def _from_flights(flights: list[Flight], owner: str) -> Segments:
     )
 
 
-def check_inputs_vary(segs: Segments, owner: str = "VARX.fit") -> None:
-    """Raise when an input channel is constant over all the data (its lags are collinear)."""
+def input_bounds(segs: Segments) -> tuple[np.ndarray, np.ndarray]:
+    """Smallest and largest value of every input channel per segment, (S, n) each."""
+    lo = np.array([a.min(axis=0) if a.size else np.zeros(segs.n) for a in segs.u])
+    hi = np.array([a.max(axis=0) if a.size else np.zeros(segs.n) for a in segs.u])
+    return lo.reshape(len(segs), segs.n), hi.reshape(len(segs), segs.n)
+
+
+def check_inputs_vary(
+    segs: Segments,
+    owner: str = "VARX.fit",
+    bounds: tuple[np.ndarray, np.ndarray] | None = None,
+) -> None:
+    """Raise when an input channel is constant over all the data (its lags are collinear).
+
+    ``bounds`` are the segments' :func:`input_bounds`, when already known.
+    """
     if segs.n == 0:
         return
-    lo = np.min([a.min(axis=0) for a in segs.u], axis=0)
-    hi = np.max([a.max(axis=0) for a in segs.u], axis=0)
+    lo, hi = input_bounds(segs) if bounds is None else bounds
+    lo, hi = lo.min(axis=0), hi.max(axis=0)
     scale = np.maximum(np.abs(lo), np.abs(hi))
     const = np.flatnonzero(hi - lo <= 1e-12 * np.maximum(scale, 1e-300))
     if const.size:

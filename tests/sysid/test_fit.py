@@ -162,6 +162,9 @@ def test_groups_and_explicit_training_sets(flights):
     assert_same_model(tr[1], VARX(2, 1).fit(flights[1:]))
     assert tr[2] is not tr[0]
     assert_same_model(tr[2], tr[0])
+    # flights in no fold are never needed
+    (only,) = VARX(2, 1).fit_folds(flights, train=[[3, 1]])
+    assert_same_model(only, VARX(2, 1).fit([flights[3], flights[1]]))
 
 
 def test_folds_on_arrays():
