@@ -15,7 +15,8 @@ Printed as ratios measured in this run. Targets: (a) / ours >= 30, ours / larges
 Part 2 (issue 18), scaling in N from 1e4 to 1e6 (``--sizes``): the 800-order sweep and
 one ``VARX(12, 12, 0).fit``, best of ``--repeat`` runs interleaved over the sizes (so a
 change of machine load hits every size alike). Printed: the time exponent (slope of the
-least-squares line through log time against log N), the peak traced memory
+least-squares line through log time against log N; also over the top decade of N, where
+the sweep's N-independent scoring of the 800 orders no longer counts), the peak traced memory
 (``tracemalloc``) at the largest N as a multiple of the input (y and u, float64), and,
 as a named baseline up to ``--baseline-max`` rows, the previous method: one
 ``numpy.linalg.qr(mode="r")`` of the whole regressor ``[Phi | Y]`` of the sweep.
@@ -174,7 +175,12 @@ def scaling(sizes: list[int], repeat: int, baseline_max: int) -> None:
     for name in ("sweep", "fit"):
         slope = np.polyfit(logN, np.log([best[name, N] for N in sizes]), 1)[0]
         span = f"N {sizes[0]:.0e}..{sizes[-1]:.0e}"
-        print(f"time exponent {name:<5} = {slope:.3f}   (target <= 1.05; {span})")
+        # the sweep's scoring of 800 orders costs the same at every N: the upper sizes
+        # show the factorisation's own exponent
+        upper = [N for N in sizes if N >= sizes[-1] / 10] if len(sizes) > 2 else sizes
+        hi = np.polyfit(np.log(upper), np.log([best[name, N] for N in upper]), 1)[0]
+        print(f"time exponent {name:<5} = {slope:.3f}   (target <= 1.05; {span}); "
+              f"{hi:.3f} over N {upper[0]:.0e}..{upper[-1]:.0e}")  # fmt: skip
     Nb = max((N for N in sizes if N <= baseline_max), default=None)
     if Nb is not None:
         r = best["whole QR (c)", Nb] / best["sweep", Nb]
