@@ -283,8 +283,9 @@ class VARX(BaseEstimator):
         factorisation of all the data (:math:`O(N k^2)`), a QR of :math:`F` stacked
         factors per fold (:math:`O(F k^3)`), and one pass over the data for the residuals
         of every fold (each regressor block multiplied by the coefficients of all the
-        folds holding its flight), against :math:`O(N k^2)` per fold for refitting. With weights, the factors of the weighted rows are cached and
-        rescaled by each fold's mean weight. Choice: the two-stage robust fit
+        folds holding its flight), against :math:`O(N k^2)` per fold for refitting.
+        With weights, the factors of the weighted rows are cached and rescaled by each
+        fold's mean weight. Choice: the two-stage robust fit
         (``method="wls"``, no weights) reuses the cached OLS factor for its first stage;
         its second stage depends on the fold's Huber weights and is refactorised per
         fold.
