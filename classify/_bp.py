@@ -11,8 +11,6 @@ from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.utils import check_array, column_or_1d
-from sklearn.utils.multiclass import check_classification_targets
 
 from flightdata import (
     ClassificationError,
@@ -21,7 +19,7 @@ from flightdata import (
 from flightdata._modelfile import Bool, Int, Labels, Real, Str, read_model, write_model
 from flightdata._validation import check_is_fitted
 
-from ._validation import check_int, check_option, check_positive
+from ._validation import check_int, check_option, check_positive, check_X, check_y
 
 __all__ = ["BPNet"]
 
@@ -54,72 +52,6 @@ def _softmax(z: np.ndarray) -> np.ndarray:
     z = z - z.max(axis=1, keepdims=True)
     e = np.exp(z)
     return e / e.sum(axis=1, keepdims=True)
-
-
-class _ClassificationTypeError(ClassificationError, TypeError):
-    """A ClassificationError for inputs of the wrong type (also a TypeError)."""
-
-
-def _check_X(X: Any, owner: str, *, n_features: int | None = None, allow_nd: bool = False):
-    """``X`` as a finite float64 array (2-D, or 3-D when ``allow_nd``), else raise.
-
-    scikit-learn's ``check_array`` does the conversion (so sparse, complex, object and
-    empty inputs get its messages), re-raised as :class:`ClassificationError`.
-    """
-    try:
-        a = check_array(
-            X, dtype=np.float64, ensure_all_finite=False, allow_nd=allow_nd, input_name="X"
-        )
-    except TypeError as exc:
-        raise _ClassificationTypeError(f"X passed to {owner}: {exc}") from None
-    except ValueError as exc:
-        raise ClassificationError(f"X passed to {owner}: {exc}") from None
-    if allow_nd and a.ndim > 3:
-        raise ClassificationError(
-            f"X passed to {owner} must be 2-D (n_samples, n_features) or 3-D (n_samples, "
-            f"seq_len, n_features), got shape {a.shape}"
-        )
-    if n_features is not None and a.shape[-1] != n_features:
-        raise ClassificationError(
-            f"X has {a.shape[-1]} features, but {owner} is expecting {n_features} features "
-            "as input; compute the features with the same axes, wavelet and level as in fit"
-        )
-    bad = ~np.isfinite(a)
-    if bad.any():
-        pos = tuple(int(i) for i in np.argwhere(bad)[0])
-        where = f"sample {pos[0]}, feature {pos[-1]}" if a.ndim == 2 else f"index {pos}"
-        raise ClassificationError(
-            f"X passed to {owner} has a non-finite value ({a[pos]}; NaN or inf) at {where}; "
-            "drop or repair that window first"
-        )
-    return a
-
-
-def _check_y(y: Any, n_samples: int, owner: str) -> np.ndarray:
-    """``y`` as 1-D class labels of ``n_samples`` samples with two classes at least."""
-    if y is None:
-        raise ClassificationError(
-            f"{owner} requires y to be passed, but the target y is None; pass one class "
-            "label per sample"
-        )
-    try:
-        a = column_or_1d(y, warn=True)
-        check_classification_targets(a)
-    except ValueError as exc:
-        raise ClassificationError(f"y passed to {owner}: {exc}") from None
-    if a.shape[0] != n_samples:
-        raise ClassificationError(
-            f"y passed to {owner} has {a.shape[0]} labels for {n_samples} samples; pass one "
-            "label per sample"
-        )
-    classes = np.unique(a)
-    if classes.size < 2:
-        raise ClassificationError(
-            f"y passed to {owner} holds one class only ({classes.tolist()}, n_samples = "
-            f"{n_samples}); a classifier needs at least two classes (e.g. healthy and faulty "
-            "windows)"
-        )
-    return a
 
 
 class BPNet(ClassifierMixin, BaseEstimator):
@@ -274,8 +206,8 @@ class BPNet(ClassifierMixin, BaseEstimator):
         import warnings
 
         self._check_params()
-        X = _check_X(X, "BPNet")
-        y = _check_y(y, X.shape[0], "BPNet")
+        X = check_X(X, "BPNet")
+        y = check_y(y, X.shape[0], "BPNet")
         self.classes_, yi = np.unique(y, return_inverse=True)
         N, p = X.shape
         K = self.classes_.size
@@ -337,7 +269,7 @@ class BPNet(ClassifierMixin, BaseEstimator):
             Rows sum to 1.
         """
         check_is_fitted(self, "classes_")
-        X = _check_X(X, "BPNet", n_features=self.n_features_in_)
+        X = check_X(X, "BPNet", n_features=self.n_features_in_)
         return self._forward(self._scale(X))[1]
 
     def predict(self, X: Any) -> np.ndarray:

@@ -21,8 +21,7 @@ from flightdata import ClassificationError
 from flightdata._modelfile import Bool, Int, Labels, Real, read_model, write_model
 from flightdata._validation import check_is_fitted
 
-from ._bp import _check_X, _check_y
-from ._validation import check_int, check_positive
+from ._validation import check_int, check_positive, check_X, check_y
 
 __all__ = ["WaveletLSTM", "make_sequences"]
 
@@ -382,7 +381,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         self, X: Any, groups: Any, n_features: int | None, lengths: Any = None
     ) -> tuple[np.ndarray, np.ndarray]:
         """Validate ``X``; float64 sequences of shape (N, T, p) and their lengths."""
-        a = _check_X(X, type(self).__name__, n_features=n_features, allow_nd=True)
+        a = check_X(X, type(self).__name__, n_features=n_features, allow_nd=True)
         if a.ndim == 3:
             if groups is not None:
                 raise ClassificationError(
@@ -443,7 +442,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
         self._check_params()
         S, lengths = self._sequences(X, groups, None)
-        y = _check_y(y, S.shape[0], type(self).__name__)
+        y = check_y(y, S.shape[0], type(self).__name__)
         self.classes_, yi = np.unique(y, return_inverse=True)
         N, _, p = S.shape
         self.n_features_in_ = p

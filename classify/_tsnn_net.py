@@ -8,15 +8,11 @@ file (JSON + ``.npz``, :mod:`flightdata._modelfile`).
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import scipy.sparse
 from sklearn.base import BaseEstimator, ClassifierMixin
-from sklearn.exceptions import DataConversionWarning
-from sklearn.utils.multiclass import type_of_target
 
 from flightdata import ClassificationError
 from flightdata._modelfile import AnyJSON, Bool, Int, Labels, Real, Str, read_model, write_model
@@ -24,7 +20,7 @@ from flightdata._validation import check_is_fitted
 
 from ._evidence import SPACES, TrainBRResult, trainbr
 from ._mlp_jacobian import TanhMLPProblem
-from ._validation import check_int, check_option, check_positive
+from ._validation import check_int, check_option, check_positive, check_X, check_y
 
 __all__ = ["TSNN", "SCHEMA"]
 
@@ -56,49 +52,6 @@ _SPEC = {
     "space": Str(("sample", "weight")),
     "converged": Bool(),
 }
-
-
-def _check_X(X: Any, name: str, owner: str) -> np.ndarray:
-    if scipy.sparse.issparse(X):
-        raise ClassificationError(
-            f"{owner} does not accept sparse input for {name}; convert it with X.toarray()"
-        )
-    try:
-        a = np.asarray(X)
-        if a.dtype.kind in "cO" and np.iscomplexobj(a):
-            raise ClassificationError(
-                f"{name} of {owner} is complex; pass real-valued features (Complex data not "
-                "supported)"
-            )
-        a = np.asarray(a, dtype=np.float64)
-    except ClassificationError:
-        raise
-    except TypeError as exc:
-        raise TypeError(f"{name} of {owner} must be numeric: {exc}") from None
-    except ValueError as exc:
-        raise ClassificationError(f"{name} of {owner} must be numeric: {exc}") from None
-    if a.ndim != 2:
-        raise ClassificationError(
-            f"{name} of {owner} must be a 2-D array (n_samples, n_features), got shape "
-            f"{a.shape}. Reshape your data with x.reshape(-1, 1) for one feature or "
-            "x.reshape(1, -1) for one sample"
-        )
-    if a.shape[0] < 1:
-        raise ClassificationError(
-            f"{name} of {owner} has 0 sample(s) (shape={a.shape}) while a minimum of 1 is required"
-        )
-    if a.shape[1] < 1:
-        raise ClassificationError(
-            f"{name} of {owner} has 0 feature(s) (shape={a.shape}) while a minimum of 1 is "
-            "required. Pass at least one feature"
-        )
-    if not np.isfinite(a).all():
-        i, j = np.argwhere(~np.isfinite(a))[0]
-        raise ClassificationError(
-            f"{name} of {owner} contains NaN or infinity (first at sample {i}, feature {j}); "
-            "remove or impute such values"
-        )
-    return a
 
 
 class TSNN(ClassifierMixin, BaseEstimator):
@@ -246,36 +199,9 @@ class TSNN(ClassifierMixin, BaseEstimator):
             single class or a class with one sample.
         """
         self._check_params()
-        if y is None:
-            raise ClassificationError(
-                "TSNN requires y to be passed, but the target y is None; pass one label per sample"
-            )
-        X = _check_X(X, "X", "TSNN")
-        y = np.asarray(y)
-        if y.ndim == 2 and y.shape[1] == 1:
-            warnings.warn(
-                "A column-vector y was passed when a 1d array was expected; use y.ravel()",
-                DataConversionWarning,
-                stacklevel=2,
-            )
-            y = y.ravel()
-        if y.ndim != 1 or y.shape[0] != X.shape[0]:
-            raise ClassificationError(
-                f"y of TSNN must be 1-D with one label per sample ({X.shape[0]}), got shape "
-                f"{y.shape}"
-            )
-        kind = type_of_target(y)
-        if kind not in ("binary", "multiclass"):
-            raise ClassificationError(
-                f"Unknown label type: {kind!r}. TSNN is a classifier: pass class labels, "
-                "not continuous values"
-            )
+        X = check_X(X, "TSNN")
+        y = check_y(y, X.shape[0], "TSNN")
         classes, y_idx, counts = np.unique(y, return_inverse=True, return_counts=True)
-        if classes.size < 2:
-            raise ClassificationError(
-                f"TSNN got only one class {classes.tolist()} in y; a classifier needs at "
-                "least 2 classes (e.g. healthy and faulty windows)"
-            )
         few = [str(c) for c, k in zip(classes, counts) if k < 2]
         if few:
             raise ClassificationError(
@@ -351,12 +277,7 @@ class TSNN(ClassifierMixin, BaseEstimator):
     # ------------------------------------------------------------------ predict
     def _outputs(self, X: Any) -> np.ndarray:
         check_is_fitted(self, "coefs_")
-        X = _check_X(X, "X", "TSNN")
-        if X.shape[1] != self.n_features_in_:
-            raise ClassificationError(
-                f"X has {X.shape[1]} features, but TSNN is expecting {self.n_features_in_} "
-                "features as input; compute the features with the same channels and max_lag"
-            )
+        X = check_X(X, "TSNN", n_features=self.n_features_in_)
         Xs = (X - self.mean_) / self.scale_
         z = np.tanh(Xs @ self.coefs_[0] + self.intercepts_[0])
         return np.tanh(z @ self.coefs_[1] + self.intercepts_[1])

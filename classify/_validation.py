@@ -1,9 +1,10 @@
 """Argument checks of the classify package.
 
 The shared rules (:mod:`flightdata._validation`) bound to
-:class:`~flightdata.ClassificationError`, plus the checks only classify needs (window
-batches, feature matrices, class labels). Each takes the argument's name so that its
-message names the culprit, what was expected, what arrived and what to do.
+:class:`~flightdata.ClassificationError`, plus the checks only classify needs: window
+batches, and the feature matrix ``X`` and class labels ``y`` every classifier takes. Each
+takes the argument's name (or owner) so that its message names the culprit, what was
+expected, what arrived and what to do.
 """
 
 from __future__ import annotations
@@ -11,15 +12,17 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from sklearn.utils import check_array, column_or_1d
+from sklearn.utils.multiclass import check_classification_targets
 
 from flightdata import ClassificationError
 from flightdata import _validation as _v
 from flightdata._validation import bind_error
 
 __all__ = [
+    "check_X",
+    "check_y",
     "check_windows_3d",
-    "check_features_2d",
-    "check_labels",
     "check_int",
     "check_option",
     "check_positive",
@@ -75,66 +78,71 @@ def check_windows_3d(
     return a
 
 
-def check_features_2d(x: Any, name: str, *, n_features: int | None = None) -> np.ndarray:
-    """Return ``x`` as a finite float64 array of shape (N, p)."""
+class _ClassificationTypeError(ClassificationError, TypeError):
+    """A ClassificationError for inputs of the wrong type (also a TypeError)."""
+
+
+def check_X(
+    X: Any, owner: str, *, n_features: int | None = None, allow_nd: bool = False
+) -> np.ndarray:
+    """``X`` as a finite float64 array (2-D, or 3-D when ``allow_nd``), else raise.
+
+    scikit-learn's ``check_array`` does the conversion (so sparse, complex, object and
+    empty inputs get its messages), re-raised as :class:`ClassificationError`.
+    """
     try:
-        a = np.asarray(x, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ClassificationError(
-            f"{name} must be a numeric array of shape (n_samples, n_features), got "
-            f"{type(x).__name__}: {exc}"
-        ) from None
-    if a.ndim != 2:
-        raise ClassificationError(
-            f"{name} must be 2-D (n_samples, n_features), got shape {a.shape}; use "
-            "x.reshape(-1, 1) for one feature or x.reshape(1, -1) for one sample"
+        a = check_array(
+            X, dtype=np.float64, ensure_all_finite=False, allow_nd=allow_nd, input_name="X"
         )
-    if a.shape[0] < 1 or a.shape[1] < 1:
-        raise ClassificationError(f"{name} is empty (shape {a.shape}); pass at least one sample")
-    if n_features is not None and a.shape[1] != n_features:
+    except TypeError as exc:
+        raise _ClassificationTypeError(f"X passed to {owner}: {exc}") from None
+    except ValueError as exc:
+        raise ClassificationError(f"X passed to {owner}: {exc}") from None
+    if allow_nd and a.ndim > 3:
         raise ClassificationError(
-            f"{name} has {a.shape[1]} features, but the model was fitted with {n_features}; "
-            "compute features with the same channels and max_lag"
+            f"X passed to {owner} must be 2-D (n_samples, n_features) or 3-D (n_samples, "
+            f"seq_len, n_features), got shape {a.shape}"
         )
-    if not np.isfinite(a).all():
-        i, j = np.argwhere(~np.isfinite(a))[0]
+    if n_features is not None and a.shape[-1] != n_features:
         raise ClassificationError(
-            f"{name} has a non-finite value at sample {i}, feature {j}; remove it first"
+            f"X has {a.shape[-1]} features, but {owner} is expecting {n_features} features "
+            "as input; compute the features of new data exactly as for fit (same channels, "
+            "lags, axes, wavelet and level)"
+        )
+    bad = ~np.isfinite(a)
+    if bad.any():
+        pos = tuple(int(i) for i in np.argwhere(bad)[0])
+        where = f"sample {pos[0]}, feature {pos[-1]}" if a.ndim == 2 else f"index {pos}"
+        raise ClassificationError(
+            f"X passed to {owner} has a non-finite value ({a[pos]}; NaN or inf) at {where}; "
+            "drop or repair that window first"
         )
     return a
 
 
-def check_labels(
-    y: Any, name: str, *, n_samples: int | None = None, min_per_class: int = 1
-) -> np.ndarray:
-    """Return ``y`` as a 1-D array of labels, checking length and class counts.
-
-    Raises ``ClassificationError`` when ``y`` is not 1-D, its length differs from
-    ``n_samples``, it holds fewer than two classes, or a class has fewer than
-    ``min_per_class`` samples.
-    """
-    a = np.asarray(y)
-    if a.ndim == 2 and a.shape[1] == 1:
-        a = a.ravel()
-    if a.ndim != 1:
+def check_y(y: Any, n_samples: int, owner: str) -> np.ndarray:
+    """``y`` as 1-D class labels of ``n_samples`` samples with two classes at least."""
+    if y is None:
         raise ClassificationError(
-            f"{name} must be 1-D (one label per sample), got shape {a.shape}"
+            f"{owner} requires y to be passed, but the target y is None; pass one class "
+            "label per sample"
         )
-    if n_samples is not None and a.shape[0] != n_samples:
+    try:
+        a = column_or_1d(y, warn=True)
+        check_classification_targets(a)
+    except ValueError as exc:
+        raise ClassificationError(f"y passed to {owner}: {exc}") from None
+    if a.shape[0] != n_samples:
         raise ClassificationError(
-            f"{name} has {a.shape[0]} labels for {n_samples} samples; pass one label per sample"
+            f"y passed to {owner} has {a.shape[0]} labels for {n_samples} samples; pass one "
+            "label per sample"
         )
-    classes, counts = np.unique(a, return_counts=True)
+    classes = np.unique(a)
     if classes.size < 2:
         raise ClassificationError(
-            f"{name} holds a single class {classes.tolist()}; a classifier needs at least two "
-            "classes (e.g. healthy and faulty windows)"
-        )
-    few = [(str(c), int(k)) for c, k in zip(classes, counts) if k < min_per_class]
-    if few:
-        raise ClassificationError(
-            f"{name}: class(es) {sorted(few)} have fewer than {min_per_class} samples "
-            "(class, count); add windows of these classes or drop them"
+            f"y passed to {owner} holds one class only ({classes.tolist()}, n_samples = "
+            f"{n_samples}); a classifier needs at least two classes (e.g. healthy and faulty "
+            "windows)"
         )
     return a
 

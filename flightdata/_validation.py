@@ -28,7 +28,6 @@ __all__ = [
     "check_positive",
     "check_alpha",
     "check_int",
-    "check_fraction",
     "check_is_fitted",
     "check_names",
     "check_2d",
@@ -152,26 +151,6 @@ def check_int(
             f"parameter {name!r}{_where(owner)} must be an integer >= {minimum}, got {value!r}"
         )
     return int(value)
-
-
-def check_fraction(
-    value: Any,
-    name: str,
-    *,
-    owner: str = "",
-    closed: bool = False,
-    error: type[FDIError] = FlightDataError,
-) -> float:
-    """Return ``float(value)`` if it lies in (0, 1) (or [0, 1] when ``closed``)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        v = float("nan")
-    ok = (0.0 <= v <= 1.0) if closed else (0.0 < v < 1.0)
-    if isinstance(value, bool) or not ok:
-        interval = "[0, 1]" if closed else "(0, 1)"
-        raise error(f"parameter {name!r}{_where(owner)} must lie in {interval}, got {value!r}")
-    return v
 
 
 def check_is_fitted(est: Any, attributes: str | Sequence[str] | None = None) -> None:
