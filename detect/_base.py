@@ -28,8 +28,9 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -39,11 +40,13 @@ from flightdata import (
     HEALTHY,
     DetectionError,
     Flight,
+    FlightDataError,
     IdentificationError,
     NotFittedError,
     Windows,
 )
 from flightdata._validation import check_is_fitted
+from sysid import check_flight as check_model_flight
 
 __all__ = [
     "Decision",
@@ -53,6 +56,7 @@ __all__ = [
     "check_is_fitted",
     "fitted_model",
     "is_fitted_model",
+    "match_flight",
     "labels_array",
     "window_lengths_match",
 ]
@@ -129,9 +133,65 @@ class Detector(BaseEstimator, ABC):
         return self.decide_batch([window])[0]
 
     def decide_batch(self, windows: Windows | Iterable[Flight]) -> list[Decision]:
-        """Decide many equal-length windows at once (vectorised where the test allows)."""
+        """Decide many equal-length windows at once (vectorised where the test allows).
+
+        Windows are matched to the healthy model by channel name first
+        (:meth:`check_flight`): permuted channels are reordered, other ones refused.
+        """
         check_is_fitted(self)
-        return self._decide_windows(as_windows(windows))
+        return self._decide_windows(self.check_flight(as_windows(windows)))
+
+    def check_flight(
+        self, flight: Flight | Windows, channel_map: Mapping[str, str] | None = None
+    ) -> Flight | Windows:
+        """Match a flight (or windows) to the fitted healthy model by channel name.
+
+        The one check of every detector's decisions and of :func:`detect.monitor`:
+        ``model_.check_flight`` (:func:`sysid.check_flight`) for a model-based detector;
+        the same check against the training channels (``y_names_``, ``u_names_``,
+        ``fs_``) for a detector without a model that records them; the identity for the
+        others (the wavelet detectors read gyro columns 0, 1, 2 by position).
+
+        Parameters
+        ----------
+        flight : Flight or Windows
+        channel_map : mapping of str to str, optional
+            ``{flight channel name: model channel name}``.
+
+        Returns
+        -------
+        Flight or Windows
+            ``flight``, or a copy with its channels renamed and reordered to the model's.
+
+        Raises
+        ------
+        DetectionError
+            If the flight's channels, motor count, sample rate, units, airframe or input
+            normalisation differ from the model's (one line naming the difference).
+        """
+        model = getattr(self, "model_", None)
+        if model is None and hasattr(self, "y_names_") and hasattr(self, "u_names_"):
+            # a detector without a model: reorder a permutation of its training channels,
+            # leave anything else to the detector's own checks
+            y, u = list(self.y_names_), list(self.u_names_)
+            if channel_map or (
+                sorted(flight.y_names) == sorted(y) and sorted(flight.u_names) == sorted(u)
+            ):
+                model = SimpleNamespace(
+                    y_names_=y,
+                    u_names_=u,
+                    n_outputs_=len(y),
+                    n_inputs_=len(u),
+                    fs_=float(getattr(self, "fs_", flight.fs)),
+                )
+        if model is None:
+            if channel_map:
+                raise DetectionError(
+                    f"{type(self).__name__} has no healthy model to map channels to; "
+                    "pass channel_map only with a model-based detector"
+                )
+            return flight
+        return match_flight(model, flight, type(self).__name__, channel_map)
 
     def __sklearn_clone__(self) -> Detector:
         """An unfitted copy with the same parameters, sharing (not re-creating) them.
@@ -182,6 +242,24 @@ def check_flights(flights: Any, name: str, *, allow_empty: bool = False) -> list
     if not flights and not allow_empty:
         raise DetectionError(f"{name} is empty; pass at least one flight")
     return flights
+
+
+def match_flight(
+    model: Any,
+    flight: Flight | Windows,
+    owner: str,
+    channel_map: Mapping[str, str] | None = None,
+) -> Flight | Windows:
+    """``model.check_flight(flight, channel_map)`` (:func:`sysid.check_flight` for a
+    model without that method), its :class:`FlightDataError` raised as a
+    :class:`DetectionError` of ``owner``."""
+    own = getattr(model, "check_flight", None)
+    try:
+        if callable(own):
+            return own(flight, channel_map)
+        return check_model_flight(model, flight, channel_map)
+    except FlightDataError as exc:
+        raise DetectionError(f"{owner}: {exc}") from None
 
 
 def is_fitted_model(model: Any) -> bool:

@@ -227,7 +227,7 @@ class ChiSquareDetector(ResidualDetector):
         ndarray of shape (W,)
         """
         check_is_fitted(self)
-        return self._statistic(as_windows(windows))[0]
+        return self._statistic(self.check_flight(as_windows(windows)))[0]
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         q, N = self._statistic(windows)

@@ -313,16 +313,17 @@ class KalmanInnovationDetector(ChiSquareDetector):
             Innovation covariances.
         """
         check_is_fitted(self)
-        w = as_windows(window)
-        self._check(w)
+        w = self._check(as_windows(window))
         nu, S = self._filter(np.asarray(w.y[:1], float), np.asarray(w.u[:1], float))
         return nu[0], S
 
-    def _check(self, windows: Windows) -> None:
+    def _check(self, windows: Windows) -> Windows:
+        windows = self.check_flight(windows)
         check_windows_for_model(windows, self.model_, type(self).__name__)
+        return windows
 
     def _statistic(self, windows: Windows) -> tuple[np.ndarray, int]:
-        self._check(windows)
+        windows = self._check(windows)
         Y, U = np.asarray(windows.y, float), np.asarray(windows.u, float)
         _, S, S_inv = self._gains(windows.length - self.max_lag_)
         steady = bool((S == S[0]).all())

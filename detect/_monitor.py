@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Mapping
 
 import numpy as np
 import pandas as pd
@@ -54,6 +55,7 @@ def monitor(
     step_s: float = 1.0,
     *,
     latency_windows: int | None = LATENCY_WINDOWS,
+    channel_map: Mapping[str, str] | None = None,
 ) -> pd.DataFrame:
     """Run a fitted detector over a flight, one decision per window, as it would fly.
 
@@ -70,6 +72,11 @@ def monitor(
     latency_windows : int or None, default=5
         How many windows, spread evenly over the flight, are also decided alone to
         measure ``latency_s``; ``None`` measures every window, 0 none.
+    channel_map : mapping of str to str, optional
+        ``{flight channel name: model channel name}`` for a log that names the model's
+        signals differently. Channels are matched to the detector's healthy model **by
+        name** (:meth:`Detector.check_flight`): a permutation is reordered, a flight with
+        other channels, another motor count or another sample rate is refused.
 
     Returns
     -------
@@ -89,7 +96,8 @@ def monitor(
     ------
     DetectionError
         If the detector is not a :class:`Detector`, the flight is shorter than one
-        window, or the windows do not fit the detector.
+        window, the windows do not fit the detector, or the flight does not match the
+        healthy model (one line naming the difference).
     NotFittedError
         If the detector is not fitted.
 
@@ -126,6 +134,7 @@ def monitor(
             f"got {latency_windows!r}; pass e.g. 5"
         )
     check_is_fitted(detector)
+    flight = detector.check_flight(flight, channel_map)
     windows = flight.window_array(window_s, step_s)
     W = len(windows)
     if W == 0:

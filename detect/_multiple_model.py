@@ -9,7 +9,7 @@ import numpy as np
 
 from flightdata import FAULT, HEALTHY, DetectionError, FDIError, Flight, Windows
 
-from ._base import Decision, check_flights
+from ._base import Decision, as_windows, check_flights
 from ._chi2 import ChiSquareDetector
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, residuals_in_chunks
 from ._validation import check_alpha, check_model, check_option, check_windows_for_model
@@ -210,14 +210,15 @@ class MultipleModelDetector(ResidualDetector):
 
         Parameters
         ----------
-        windows : Windows
-            Equal-length windows with the model's channels.
+        windows : Windows or sequence of Flight
+            Equal-length windows with the model's channels (matched by name).
 
         Returns
         -------
         ndarray of shape (W, C)
             Columns in the order of ``classes_``.
         """
+        windows = self.check_flight(as_windows(windows))
         out = np.empty((len(windows), len(self.classes_)))
         for j, label in enumerate(self.classes_):
             est = self.models_[label]

@@ -271,6 +271,7 @@ class ResidualDetector(Detector):
         :data:`RESIDUAL_CHUNK` windows, which keeps the lag products in cache (about 1.5x
         faster than one call on 2000 one-second windows at 200 Hz).
         """
+        windows = self.check_flight(windows)
         check_windows_for_model(windows, self.model_, type(self).__name__)
         return residuals_in_chunks(self.model_, windows, self.whitener_ if whiten else None)
 

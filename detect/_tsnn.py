@@ -28,7 +28,14 @@ from flightdata import (
 )
 from flightdata._modelfile import AnyJSON, Int, Labels, Names, Real, read_model, write_model
 
-from ._base import Decision, Detector, check_flights, fitted_model, is_fitted_model
+from ._base import (
+    Decision,
+    Detector,
+    check_flights,
+    fitted_model,
+    is_fitted_model,
+    match_flight,
+)
 from ._validation import check_int, check_option, check_positive
 
 __all__ = ["TSNNDetector"]
@@ -233,7 +240,7 @@ class TSNNDetector(Detector):
         from ._base import as_windows, check_is_fitted
 
         check_is_fitted(self)
-        return self._features(as_windows(windows), self.model_)
+        return self._features(self.check_flight(as_windows(windows)), self.model_)
 
     # ------------------------------------------------------------------ fit
     def fit(
@@ -300,7 +307,7 @@ class TSNNDetector(Detector):
         for f in flights:
             self._check_channels(f.y_names, f.u_names, f.m, f.n, f"flight {f.name!r}", model)
             try:
-                w = f.window_array(self.window_s, self.step_s)
+                w = match_flight(model, f, owner).window_array(self.window_s, self.step_s)
             except FlightDataError as exc:
                 raise DetectionError(f"{owner}.fit: {exc}") from None
             if len(w) == 0:
@@ -392,7 +399,7 @@ class TSNNDetector(Detector):
 
         check_is_fitted(self)
         try:
-            w = as_windows(windows)
+            w = self.check_flight(as_windows(windows))
         except FlightDataError as exc:
             raise DetectionError(f"{type(self).__name__}: {exc}") from None
         self._check_windows(w)

@@ -5,6 +5,7 @@ It never knows about faults.
 
 from flightdata import IdentificationError, ModelFileError, NotFittedError
 
+from ._channels import check_flight
 from ._order import OrderSelection, select_order
 from ._persist import load_model, save_model
 from ._validate import ValidationResult, validate
@@ -18,6 +19,7 @@ from ._whiteness import (
 )
 
 __all__ = [
+    "check_flight",
     "IdentificationError",
     "ModelFileError",
     "NotFittedError",

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from flightdata import IdentificationError
-from flightdata._modelfile import Int, Names, Real, Str, read_model, write_model
+from flightdata._modelfile import AnyJSON, Int, Names, Real, Str, read_model, write_model
 
 from ._regressors import max_lag
 
@@ -63,8 +63,15 @@ _FITTED = {
     "method_": Str(("ols", "wls")),
     "y_names_": Names(),
     "u_names_": Names(),
+    "y_units_": Names(unique=False),
+    "u_units_": Names(unique=False),
+    "fitted_on_": AnyJSON(),
 }
 _SCALARS = tuple(_FITTED)
+
+#: What the model was fitted on (units, airframe, input normalisation): a file written
+#: before these were recorded loads with them unknown.
+_UNKNOWN_RECORD = {"y_units_": None, "u_units_": None, "fitted_on_": {}}
 
 
 def save_model(model: Any, path: str | Path) -> Path:
@@ -92,8 +99,12 @@ def save_model(model: Any, path: str | Path) -> Path:
     model._check_fitted()
     body = {
         "params": model.get_params(),
-        "fitted": {k: getattr(model, k) for k in _SCALARS},
+        "fitted": {k: getattr(model, k, _UNKNOWN_RECORD.get(k)) for k in _SCALARS},
     }
+    fitted = body["fitted"]
+    for what, count in (("y", "n_outputs_"), ("u", "n_inputs_")):
+        if fitted[f"{what}_units_"] is None:
+            fitted[f"{what}_units_"] = [""] * int(fitted[count])
     arrays = {k: np.asarray(getattr(model, k), dtype=np.float64) for k in _ARRAYS}
     return write_model(path, SCHEMA, body, arrays=arrays)
 
@@ -123,7 +134,14 @@ def load_model(path: str | Path, *, cls: type | None = None) -> Any:
     if cls is None:
         from ._varx import VARX as cls
     mf = read_model(path, SCHEMA, arrays=True)
-    doc = mf.fields({"params": _PARAMS, "fitted": _FITTED})
+    body = dict(mf.body)
+    if isinstance(body.get("fitted"), dict):
+        body["fitted"] = {**_UNKNOWN_RECORD, **body["fitted"]}
+        f = body["fitted"]
+        for what, count in (("y", "n_outputs_"), ("u", "n_inputs_")):
+            if f[f"{what}_units_"] is None and isinstance(f.get(count), int):
+                f[f"{what}_units_"] = [""] * f[count]
+    doc = mf.fields({"params": _PARAMS, "fitted": _FITTED}, body)
     params, fitted = doc["params"], doc["fitted"]
     model = cls(**params)
     try:
@@ -147,6 +165,16 @@ def load_model(path: str | Path, *, cls: type | None = None) -> Any:
                 f"field 'fitted.{key}' is {fitted[key]}, but na={na}, nb={nb}, nk={nk}, "
                 f"trend={params['trend']!r} and the channel names give {want}"
             )
+    for what, names in (("y", "y_names_"), ("u", "u_names_")):
+        if len(fitted[f"{what}_units_"]) != len(fitted[names]):
+            raise mf.error(
+                f"field 'fitted.{what}_units_' has {len(fitted[f'{what}_units_'])} entries "
+                f"for the {len(fitted[names])} channels of 'fitted.{names}'"
+            )
+    if not isinstance(fitted["fitted_on_"], dict):
+        raise mf.error(
+            f"field 'fitted.fitted_on_' must be a JSON object, got {fitted['fitted_on_']!r}"
+        )
     if N > fitted["n_samples_"]:
         raise mf.error(
             f"field 'fitted.n_obs_' ({N}) exceeds 'fitted.n_samples_' ({fitted['n_samples_']})"

@@ -9,17 +9,18 @@
 
 from __future__ import annotations
 
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from flightdata import Flight, IdentificationError
+from flightdata import Flight, IdentificationError, Windows
 from flightdata._validation import check_is_fitted
 
-from ._fit import fit_data, fit_folds, information_criteria, samples_per_parameter
+from ._channels import check_flight, fitted_on
+from ._fit import _fold_sets, fit_data, fit_folds, information_criteria, samples_per_parameter
 from ._fit import residuals as _stacked_residuals
 from ._regressors import Segments, as_segments, max_lag
 from ._validation import check_option, check_order
@@ -98,6 +99,12 @@ class VARX(BaseEstimator):
         Row weights used (ones for OLS), normalised to mean 1.
     fs_ : float
         Sample rate of the estimation flights in Hz (NaN for arrays).
+    y_units_, u_units_ : list of str
+        Units of the channels (``""`` where the flights do not say or disagree).
+    fitted_on_ : dict
+        What else the estimation flights say: ``airframe`` (``meta["airframe"]`` or
+        ``meta["frame"]``), ``input_normalisation`` (e.g. ``{"rc_range": [1000, 2000]}``)
+        and ``flights`` (names); see :meth:`check_flight`.
     method_ : str
         ``"ols"`` or ``"wls"``.
 
@@ -221,6 +228,7 @@ class VARX(BaseEstimator):
         method = check_option(method, "method", _METHODS, owner="VARX.fit")
         segs = as_segments(data, u, owner="VARX.fit")
         fit_data(self, segs, method, weights)
+        self._record_fitted_on(data)
         return self
 
     def fit_folds(
@@ -303,7 +311,11 @@ class VARX(BaseEstimator):
         """
         self._check_params()
         method = check_option(method, "method", _METHODS, owner="VARX.fit_folds")
-        return fit_folds(self, flights, groups, train, method, weights, u)
+        models = fit_folds(self, flights, groups, train, method, weights, u)
+        flights = list(flights)
+        for model, idx in zip(models, _fold_sets(len(flights), groups, train)):
+            model._record_fitted_on([flights[i] for i in idx])
+        return models
 
     def _set_fitted(
         self,
@@ -634,6 +646,66 @@ class VARX(BaseEstimator):
         from ._persist import load_model
 
         return load_model(path, cls=cls)
+
+    # ------------------------------------------------------------------ provenance
+    def _record_fitted_on(self, data: Any) -> None:
+        """Set ``y_units_``, ``u_units_`` and ``fitted_on_`` from the estimation data."""
+        if isinstance(data, Flight):
+            data = [data]
+        flights = (
+            list(data)
+            if isinstance(data, list | tuple) and all(isinstance(f, Flight) for f in data)
+            else []
+        )
+        rec = fitted_on(flights)
+        m, n = int(self.n_outputs_), int(self.n_inputs_)
+        self.y_units_ = rec.pop("y_units") or [""] * m
+        self.u_units_ = rec.pop("u_units") or [""] * n
+        self.fitted_on_ = rec
+
+    def check_flight(
+        self, flight: Flight | Windows, channel_map: Mapping[str, str] | None = None
+    ) -> Flight | Windows:
+        """Check that a flight matches what the model was fitted on; reorder it by name.
+
+        Channels are matched by name (``y_names_``, ``u_names_``): a permutation is
+        reordered to the model's order; a missing or unknown channel, another motor
+        count, a sample rate more than 0.1 % off ``fs_``, other units, another airframe
+        or another input normalisation (``fitted_on_``) is refused. Every detector's
+        decisions and :func:`detect.monitor` go through this check.
+
+        Parameters
+        ----------
+        flight : Flight or Windows
+            The flight (or window batch) to apply the model to.
+        channel_map : mapping of str to str, optional
+            ``{flight channel name: model channel name}``, applied first.
+
+        Returns
+        -------
+        Flight or Windows
+            ``flight`` itself when it already matches in order, else a reordered copy.
+
+        Raises
+        ------
+        FlightDataError
+            One line naming the difference and what to do.
+        NotFittedError
+            If the model is not fitted.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> from flightdata import Flight
+        >>> rng = np.random.default_rng(0)
+        >>> f = Flight(np.arange(500) / 10, rng.standard_normal((500, 2)),
+        ...            rng.standard_normal((500, 2)), y_names=["p", "q"], u_names=["m1", "m2"])
+        >>> model = VARX(1, 1).fit(f)
+        >>> model.check_flight(f.select(u=["m2", "m1"])).u_names
+        ['m1', 'm2']
+        """
+        self._check_fitted()
+        return check_flight(self, flight, channel_map)
 
 
 def _matrix_lines(M: np.ndarray, SE: np.ndarray) -> list[str]:

@@ -148,9 +148,9 @@ def test_bad_input(model):
     short = f.slice_time(0.0, 0.005)  # 2 samples, lag is 2
     with pytest.raises(DetectionError, match="max_lag_"):
         det.decide(short)
-    with pytest.raises(DetectionError, match="m = 3 outputs"):
+    with pytest.raises(DetectionError, match="3 outputs"):
         det.decide(f.select(y=["y0", "y1"]))
-    with pytest.raises(DetectionError, match="n = 4 inputs"):
+    with pytest.raises(DetectionError, match="another motor count"):
         det.decide(f.select(u=["u0"]))
     with pytest.raises(NotFittedError):
         ChiSquareDetector(model).decide(f)

@@ -30,6 +30,7 @@ from detect import (
     TSNNDetector,
     WaveletLSTMDetector,
     WindowStatsDetector,
+    monitor,
 )
 from flightdata import HEALTHY, NotFittedError
 from sysid import VARX
@@ -54,6 +55,9 @@ class Case:
     make: Callable[[dict[str, Any]], tuple[Detector, list, list]]
     #: known failures, {test function name: reason}; strict, so a fix makes them fail
     xfail: dict[str, str] = field(default_factory=dict)
+
+
+_BY_POSITION = "the wavelet detectors read gyro columns 0, 1, 2 by position, not by name"
 
 
 def _stat(cls, **kw):
@@ -85,10 +89,15 @@ CASES = [
             d["faulty"],
         ),
     ),
-    Case("bp", lambda d: (BPDetector(max_epochs=50), d["healthy"], d["faulty"])),
+    Case(
+        "bp",
+        lambda d: (BPDetector(max_epochs=50), d["healthy"], d["faulty"]),
+        xfail={"test_permuted_channels_decide_the_same": _BY_POSITION},
+    ),
     Case(
         "wavelet-lstm",
         lambda d: (WaveletLSTMDetector(hidden_size=4, max_epochs=5), d["healthy"], d["faulty"]),
+        xfail={"test_permuted_channels_decide_the_same": _BY_POSITION},
     ),
 ]
 
@@ -218,3 +227,15 @@ def test_detects_the_probe_fault(fitted, data):
     truth = np.array(probe.labels)
     # the last windows hold a 30 % noise increase and a mean shift; every detector flags
     assert (labels[truth != HEALTHY] != HEALTHY).any()
+
+
+def test_permuted_channels_decide_the_same(fitted, data):
+    """A flight whose y and u columns are permuted together with their names is reordered
+    to the training channels by name: the decisions equal the unpermuted flight's."""
+    det, _, _ = fitted
+    flight = data["probe"].flight
+    permuted = flight.select(y=flight.y_names[::-1], u=flight.u_names[::-1])
+    assert permuted.y_names != flight.y_names
+    ref, got = monitor(det, flight), monitor(det, permuted)
+    assert list(got.decision) == list(ref.decision)
+    np.testing.assert_allclose(got.statistic, ref.statistic, rtol=1e-9, atol=1e-12)

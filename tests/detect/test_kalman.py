@@ -132,7 +132,7 @@ def test_bad_input(flight):
     det = KalmanInnovationDetector(model).fit()
     with pytest.raises(DetectionError, match="max_lag_"):
         det.decide(flight.slice_time(0.0, 0.015))
-    with pytest.raises(DetectionError, match="n = 4 inputs"):
+    with pytest.raises(DetectionError, match="another motor count"):
         det.innovations(flight.select(u=["u0", "u1"]))
     with pytest.raises(DetectionError, match="alpha"):
         KalmanInnovationDetector(model, alpha=1).fit()

@@ -172,3 +172,99 @@ def test_cli_monitor_on_a_real_cut_propeller_log(shared_data, tmp_path, capsys):
     # the healthy flight itself, with the threshold calibrated on it, alarms less often
     assert main([*args[:2], str(hover / "good_1.bin"), *args[3:], "--out", str(out)]) == 0
     assert (pd.read_csv(out).decision != "healthy").mean() < (tl.decision != "healthy").mean()
+
+
+# ---------------------------------------------------------------------------- by name
+def _renamed(f, y, u):
+    return f.replace(y_names=y, u_names=u)
+
+
+CF_Y = ["controller.r_roll", "controller.r_pitch", "controller.r_yaw"]
+CF_U = [
+    "controller.cmd_roll",
+    "controller.cmd_pitch",
+    "controller.cmd_yaw",
+    "controller.cmd_thrust",
+]
+AP_Y = ["RATE.R", "RATE.P", "RATE.Y"]
+AP_U = ["RCOU.C1", "RCOU.C2", "RCOU.C3", "RCOU.C4"]
+
+
+def test_a_model_of_another_aircraft_is_refused_by_monitor_and_decide():
+    """A model fitted on CrazyPAD-named channels, applied to an ArduPilot-named flight of
+    the same shape: before, 'fault 68 of 68 windows'; now one line naming the channels."""
+    from sysid import VARX
+
+    crazy = [_renamed(simulate_flight(10.0, 100.0, seed=630 + k), CF_Y, CF_U) for k in range(2)]
+    ardu = _renamed(simulate_flight(10.0, 100.0, seed=640), AP_Y, AP_U)
+    det = ChiSquareDetector(VARX(2, 2)).fit(crazy)
+    for call in (lambda: monitor(det, ardu), lambda: det.decide_batch(ardu.window_array(1.0))):
+        with pytest.raises(DetectionError) as exc:
+            call()
+        msg = str(exc.value)
+        assert "\n" not in msg
+        assert "model fitted on 3 outputs y = [controller.r_roll" in msg
+        assert "flight 'sim-healthy-640' has 3 outputs y = [RATE.R, RATE.P, RATE.Y]" in msg
+        assert "channel_map=" in msg
+    # the explicit map makes the same flight acceptable, with the decisions of the
+    # flight under the model's own names
+    mapping = dict(zip(AP_Y + AP_U, CF_Y + CF_U))
+    mapped = monitor(det, ardu, channel_map=mapping)
+    same = monitor(det, _renamed(ardu, CF_Y, CF_U))
+    assert list(mapped.decision) == list(same.decision)
+    np.testing.assert_allclose(mapped.statistic, same.statistic, rtol=0, atol=0)
+
+
+def test_permuted_inputs_change_no_decision():
+    """Issue 14 case 1: u columns and u_names permuted together changed 4 of 6 decisions."""
+    from sysid import VARX
+
+    healthy = [simulate_flight(20.0, 100.0, seed=650 + k) for k in range(2)]
+    probe = simulate_flight(8.0, 100.0, seed=660, noise_scale=1.2, onset_s=4.0, label="r1")
+    det = ChiSquareDetector(VARX(2, 2), threshold="empirical").fit(healthy)
+    perm = probe.select(u=["u2", "u0", "u3", "u1"])
+    a, b = monitor(det, probe), monitor(det, perm)
+    assert list(a.decision) == list(b.decision)
+    np.testing.assert_allclose(a.statistic, b.statistic, rtol=1e-12)
+    # read by position (the old behaviour), the permuted inputs give other statistics
+    blind = perm.replace(u_names=probe.u_names)
+    assert not np.allclose(monitor(det, blind).statistic, a.statistic, rtol=0.05)
+
+
+def test_other_rate_and_motor_count_are_refused():
+    from sysid import VARX
+
+    healthy = simulate_flight(20.0, 100.0, seed=670)
+    det = ChiSquareDetector(VARX(2, 2)).fit([healthy])
+    slow = simulate_flight(20.0, 50.0, seed=671)
+    with pytest.raises(
+        DetectionError, match="model fitted at 100 Hz; flight 'sim-healthy-671' is"
+    ):
+        monitor(det, slow)
+    hexa = simulate_flight(20.0, 100.0, seed=672).replace(
+        u=np.zeros((2000, 6)) + np.arange(6),
+        u_names=[f"u{i}" for i in range(6)],
+        u_units=[""] * 6,
+    )
+    with pytest.raises(DetectionError, match="another motor count"):
+        monitor(det, hexa)
+
+
+@pytest.mark.realdata
+def test_crazypad_model_on_an_ardupilot_log_is_refused(shared_data, tmp_path, capsys):
+    from reports._cli import main
+
+    from flightdata import read_log
+    from sysid import VARX
+
+    normal = shared_data / "crazypad" / "normal"
+    crazy = [read_log(normal / f"E8_log0{i}.bin").airborne().resample(100.0) for i in (0, 1)]
+    model = VARX(2, 2).fit(crazy)
+    good_2 = shared_data / "ardupilot-quad-props" / "hover" / "good_2.bin"
+    ardu = read_log(good_2).airborne().resample(100.0)
+    with pytest.raises(DetectionError, match=r"y = \[controller.r_roll.*'good_2' has 3 outputs"):
+        monitor(ChiSquareDetector(model).fit(), ardu)
+    model.save(tmp_path / "crazy.json")
+    assert main(["monitor", str(tmp_path / "crazy.json"), str(good_2)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "RATE.R" in err and "controller.r_roll" in err
