@@ -252,9 +252,8 @@ def test_other_rate_and_motor_count_are_refused():
 
 @pytest.mark.realdata
 def test_crazypad_model_on_an_ardupilot_log_is_refused(shared_data, tmp_path, capsys):
-    from reports._cli import main
-
     from flightdata import read_log
+    from reports.cli.main import main
     from sysid import VARX
 
     normal = shared_data / "crazypad" / "normal"
