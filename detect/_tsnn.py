@@ -457,6 +457,7 @@ class TSNNDetector(Detector):
         path = Path(path)
         params = {k: v for k, v in self.get_params(deep=False).items() if k not in _NOT_SAVED}
         body = {
+            **self._extra_state(),
             "params": params,
             "classes": self.classes_,
             "class_counts": self.class_counts_,
@@ -472,7 +473,7 @@ class TSNNDetector(Detector):
             "model": (path.with_name(path.stem + ".varx.json"), self.model_),
             "classifier": (path.with_name(path.stem + ".net.json"), self.classifier_),
         }
-        return write_model(path, SCHEMA, body, parts=parts)
+        return write_model(path, self._schema, body, parts=parts)
 
     @classmethod
     def load(cls, path: str | Path) -> TSNNDetector:
@@ -488,7 +489,7 @@ class TSNNDetector(Detector):
         """
         from sysid import VARX
 
-        mf = read_model(path, SCHEMA, parts=("model", "classifier"))
+        mf = read_model(path, cls._schema, parts=("model", "classifier"))
         keys = set(cls(None).get_params(deep=False)) - set(_NOT_SAVED)
         doc = mf.fields(
             {
@@ -502,6 +503,7 @@ class TSNNDetector(Detector):
                 "window_length": Int(1),
                 "y_names": Names(),
                 "u_names": Names(),
+                **cls._extra_spec(),
             }
         )
         model = VARX.load(mf.parts["model"])
@@ -563,4 +565,21 @@ class TSNNDetector(Detector):
         det.window_length_ = doc["window_length"]
         det.y_names_ = doc["y_names"]
         det.u_names_ = doc["u_names"]
+        det._set_extra_state(doc, mf)
         return det
+
+    # subclasses with more fitted state store it beside the detector's own (and have a
+    # schema id of their own, so that the base class refuses their files)
+    _schema = SCHEMA
+
+    def _extra_state(self) -> dict[str, Any]:
+        """Fitted state of a subclass, stored in the body (JSON values)."""
+        return {}
+
+    @classmethod
+    def _extra_spec(cls) -> dict[str, Any]:
+        """Field specs of :meth:`_extra_state`'s keys, checked on load."""
+        return {}
+
+    def _set_extra_state(self, doc: dict[str, Any], mf: Any) -> None:
+        """Restore :meth:`_extra_state` from the checked body ``doc`` (``mf`` for errors)."""

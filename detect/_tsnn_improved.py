@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from flightdata import Flight, Windows
+from flightdata._modelfile import AnyJSON
 
 from ._base import as_windows, check_flights, check_is_fitted, is_fitted_model
 from ._motor_inputs import input_range
@@ -76,6 +77,31 @@ class TSNNImprovedDetector(TSNNDetector):
         first = check_flights(healthy_flights, "healthy_flights")[0]
         self.scale_ = input_range(first.meta, first.u_names) if normalise else None
         return self
+
+    # ------------------------------------------------------------------ files
+    _schema = "multirotor-fdi/tsnn-improved-detector"
+
+    def _extra_state(self) -> dict[str, Any]:
+        return {"scale": None if self.scale_ is None else [float(v) for v in self.scale_]}
+
+    @classmethod
+    def _extra_spec(cls) -> dict[str, Any]:
+        return {"scale": AnyJSON()}
+
+    def _set_extra_state(self, doc: dict[str, Any], mf: Any) -> None:
+        scale = doc["scale"]
+        ok = scale is None or (
+            isinstance(scale, list)
+            and len(scale) == 2
+            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in scale)
+            and np.isfinite(scale).all()
+            and scale[0] < scale[1]
+        )
+        if not ok:
+            raise mf.error(
+                f"field 'scale' must be null or [low, high] with low < high, got {scale!r}"
+            )
+        self.scale_ = None if scale is None else (float(scale[0]), float(scale[1]))
 
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
         """Class probabilities of windows whose inputs are normalised first (when the

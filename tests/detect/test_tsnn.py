@@ -220,3 +220,35 @@ def test_bad_input(scenario, fitted):
     unlabeled = healthy[0].replace(label=None)
     with pytest.raises(DetectionError, match="no label"):
         TSNNDetector(VARX(2, 2, 0)).fit([unlabeled], faulty)
+
+
+def _pwm_flight(seed, *, trim=(0, 0, 0, 0), label="healthy", T=30.0):
+    """Motor PWM around 1500 us with a per-motor trim (us), 10 Hz, ArduPilot range 1000-2000."""
+    rng = np.random.default_rng(seed)
+    N = int(T * 10)
+    u = 1500.0 + np.asarray(trim, float) + 8.0 * rng.standard_normal((N, 4))
+    y = rng.standard_normal((N, 3))
+    return Flight(np.arange(N) / 10.0, y, u, label=label, meta={"rc_range": [1000.0, 2000.0]})
+
+
+def test_improved_detector_keeps_its_input_range_and_schema(tmp_path):
+    """The subclass's fitted input range is saved; the base class refuses its file."""
+    from _modelfile_helpers import edit_json
+
+    from detect import TSNNImprovedDetector
+
+    healthy = [_pwm_flight(40), _pwm_flight(41)]
+    faulty = [_pwm_flight(42, trim=(15, 0, 0, 0), label="rotor1")]
+    kw = dict(max_lag=2, hidden=2, window_s=2.0, step_s=2.0, n_restarts=1, max_iter=5)
+    det = TSNNImprovedDetector(VARX(1, 1, trend="c"), cross_fit=False, **kw).fit(healthy, faulty)
+    assert det.scale_ == (1000.0, 2000.0)
+    path = det.save(tmp_path / "imp.json")
+    back = TSNNImprovedDetector.load(path)
+    assert back.scale_ == det.scale_
+    w = _pwm_flight(43, trim=(15, 0, 0, 0)).window_array(2.0)
+    np.testing.assert_array_equal(back.predict_proba(w), det.predict_proba(w))
+    with pytest.raises(ModelFileError, match="load it with detect.TSNNImprovedDetector.load"):
+        TSNNDetector.load(path)
+    edit_json(path, lambda d: d["body"].__setitem__("scale", [2000.0, 1000.0]), rehash_all=True)
+    with pytest.raises(ModelFileError, match="field 'scale' must be null or"):
+        TSNNImprovedDetector.load(path)
