@@ -9,6 +9,7 @@ from flightdata import DetectionError, NotFittedError
 from ._base import Decision, Detector
 from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
+from ._delay import FLIGHT_SUMMARY_COLUMNS, flight_summary
 from ._kalman import KalmanInnovationDetector
 from ._monitor import monitor
 from ._motor_balance import MotorBalanceDetector
@@ -26,6 +27,8 @@ __all__ = [
     "CUSUMDetector",
     "KalmanInnovationDetector",
     "monitor",
+    "FLIGHT_SUMMARY_COLUMNS",
+    "flight_summary",
     "MotorBalanceDetector",
     "MultipleModelDetector",
     "SPRTDetector",

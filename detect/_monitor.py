@@ -12,6 +12,7 @@ import pandas as pd
 from flightdata import DetectionError, Flight, Windows
 
 from ._base import Detector, check_is_fitted
+from ._delay import flight_outcome
 from ._validation import check_positive
 
 __all__ = ["monitor", "TIMELINE_COLUMNS"]
@@ -89,8 +90,11 @@ def monitor(
         flight in one call, divided by the number of windows) and ``latency_s`` (wall
         time of deciding this window alone, as a live monitor waits for it; NaN for the
         windows not measured). ``attrs`` holds ``detector``, ``flight``, ``window_s``,
-        ``step_s``, ``fault_onset_s`` (or None), ``batch_s`` (the whole batch) and
-        ``latency_s`` (median of the measured latencies, NaN when none).
+        ``step_s``, ``fault_onset_s`` (or None), ``batch_s`` (the whole batch),
+        ``latency_s`` (median of the measured latencies, NaN when none) and
+        ``flight_summary``: the flight's first alarm, alarms before the onset, delay after
+        it and whether it was missed, a dict with the columns of
+        :func:`detect.flight_summary` (which gives the same as a table).
 
     Raises
     ------
@@ -171,6 +175,8 @@ def monitor(
         batch_s=batch_s,
         latency_s=float(np.nanmedian(latency)) if np.isfinite(latency).any() else math.nan,
     )
+    outcome = flight_outcome(df["t_end"], df["decision"], df.attrs["fault_onset_s"])
+    df.attrs["flight_summary"] = {"flight": flight.name, **outcome}
     return df
 
 

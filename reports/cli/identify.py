@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .info import add_time_range
+
 if TYPE_CHECKING:
     from flightdata import Flight
 
@@ -25,7 +27,9 @@ EXAMPLE = """\
 fdi identify ../shared/data/ardupilot-quad-props/hover/good_1.bin --na 1:12 --nb 1:12 \\
     --nk 0:1 --out healthy.json
 fdi identify --scenario mambo --quick --na 1:10 --nb 1:10 --out mambo.json
-fdi identify a.bin b.bin --order 4,4,0 --fs 10 --out healthy.json"""
+fdi identify a.bin b.bin --order 4,4,0 --fs 10 --out healthy.json
+fdi identify ../shared/data/ardupilot-sitl-motor/hexa-plus/m3.bin --start 66 --end 76 \\
+    --order 1,1,0 --normalise --out sitl.json"""
 
 
 def parse_orders(text: str, name: str) -> list[int]:
@@ -61,31 +65,46 @@ def parse_orders(text: str, name: str) -> list[int]:
 
 
 def load_flights(
-    paths: list[str], *, fs: float | None = None, airborne: bool = True
+    paths: list[str],
+    *,
+    fs: float | None = None,
+    airborne: bool = True,
+    time_range: tuple[float | None, float | None] | None = None,
+    normalise: bool = False,
 ) -> list[Flight]:
     """Read logs with :func:`flightdata.read_log`, trim them and put them on one rate.
 
     Parameters
     ----------
     paths : list of str
-        Log files.
+        Log files. Flights are named by :func:`flightdata.unique_names` (the file stems,
+        or trailing paths such as ``hexa-plus/m1.bin`` when stems repeat).
     fs : float, optional
         Common sample rate in Hz; default the first log's rate when a log is not
         uniformly sampled or the rates differ.
     airborne : bool, default=True
         Keep only the longest steady airborne segment of each log.
+    time_range : (float or None, float or None), optional
+        ``--start``/``--end``: keep the samples in this range, seconds on the log clock
+        (:meth:`Flight.between`), instead of the airborne segment.
+    normalise : bool, default=False
+        Inputs on 0..1 from their actuator ranges (:meth:`Flight.normalised`).
 
     Returns
     -------
     list of Flight
     """
-    from flightdata import read_log
+    from flightdata import read_log, unique_names
 
     flights = []
-    for p in paths:
-        f = read_log(p)
-        if airborne:
+    for p, name in zip(paths, unique_names(paths)):
+        f = read_log(p, name=name)
+        if time_range is not None:
+            f = f.between(*time_range)
+        elif airborne:
             f = f.airborne()
+        if normalise:
+            f = f.normalised()
         flights.append(f)
     rate = fs
     if rate is None and (
@@ -168,6 +187,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--whole", action="store_true", help="keep the whole log (no airborne trimming)"
     )
+    add_time_range(parser)
+    parser.add_argument(
+        "--normalise",
+        action="store_true",
+        help="fit on inputs mapped to 0..1 from their actuator ranges (Flight.normalised); "
+        "the model records it and refuses raw inputs",
+    )
     parser.add_argument("--method", default="ols", choices=["ols", "wls"], help="estimator")
     parser.add_argument("--out", required=True, help="model file to write (JSON + .npz)")
     parser.add_argument("--plot", help="order-selection figure (default OUT_orders.png)")
@@ -180,6 +206,7 @@ def run(args: argparse.Namespace) -> int:
     from sysid import VARX, select_order
 
     from ..figures import plot_order_selection
+    from .info import time_range
 
     if bool(args.logs) == bool(args.scenario):
         raise ConfigError("fdi identify needs either LOG files or --scenario NAME (not both)")
@@ -187,8 +214,16 @@ def run(args: argparse.Namespace) -> int:
         flights = scenario_flights(args.scenario, args.seed, args.quick, "train")
         if args.fs:
             flights = [f.resample(args.fs) for f in flights]
+        if args.normalise:
+            flights = [f.normalised() for f in flights]
     else:
-        flights = load_flights(args.logs, fs=args.fs, airborne=not args.whole)
+        flights = load_flights(
+            args.logs,
+            fs=args.fs,
+            airborne=not args.whole,
+            time_range=time_range(args),
+            normalise=args.normalise,
+        )
     out = Path(args.out)
     if args.order:
         order = parse_orders(args.order, "--order")

@@ -10,12 +10,16 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     from flightdata import Flight
 
-__all__ = ["HELP", "EXAMPLE", "add_arguments", "run", "describe"]
+__all__ = ["HELP", "EXAMPLE", "add_arguments", "add_time_range", "run", "describe", "time_range"]
 
-HELP = "Show format, channels (units, rates), duration, airborne segments and default y/u."
+HELP = (
+    "Show format, channels (units, rates), duration, airborne segments, default y/u and "
+    "the log's events."
+)
 EXAMPLE = """\
 fdi info ../shared/data/crazypad/normal/E8_log00.bin
 fdi info ../shared/data/ardupilot-quad-props/hover/*.bin --json
+fdi info ../shared/data/ardupilot-sitl-motor/hexa-plus/m3.bin --start 70 --end 80
 fdi info flight.bin --preset ardupilot-imu"""
 
 
@@ -34,6 +38,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--preset", default=None, help="reader preset, e.g. ardupilot-imu (see read_log)"
     )
+    add_time_range(parser, what="describe")
+
+
+def add_time_range(parser: argparse.ArgumentParser, *, what: str = "use") -> None:
+    """Add ``--start`` / ``--end`` (seconds on the log clock) to ``parser``.
+
+    Parameters
+    ----------
+    parser : argparse.ArgumentParser
+        A command that reads logs.
+    what : str, default="use"
+        The verb in the help text ("use", "describe", "monitor").
+    """
+    parser.add_argument(
+        "--start",
+        type=float,
+        metavar="S",
+        help=f"{what} only samples at or after S seconds on the log clock (the times fdi "
+        "info and the events show); replaces the airborne trimming",
+    )
+    parser.add_argument(
+        "--end",
+        type=float,
+        metavar="S",
+        help=f"{what} only samples at or before S seconds on the log clock",
+    )
+
+
+def time_range(args: argparse.Namespace) -> tuple[float | None, float | None] | None:
+    """``(start_s, end_s)`` when ``--start`` or ``--end`` was given, else None."""
+    start, end = getattr(args, "start", None), getattr(args, "end", None)
+    return None if start is None and end is None else (start, end)
 
 
 def _num(x: Any) -> Any:
@@ -60,9 +96,13 @@ def describe(flight: Flight, file_format: str | None = None) -> dict[str, Any]:
         (name, role, unit, rate in Hz),
         ``airborne`` (segments ``[start_s, end_s]`` found from the motor channels without
         trimming, or ``None`` when there are none, with ``airborne_note`` saying why),
-        ``default_y``, ``default_u``, and the reader's ``meta`` extras.
+        ``default_y``, ``default_u``, the reader's ``meta`` extras, ``time_range_s`` (the
+        ``--start``/``--end`` slice, or None) and ``events`` (the rows of
+        :attr:`Flight.events` within the flight's span: ``time`` s, ``kind``, ``name``,
+        ``text``, ``value``, ``previous``; NaN as None).
     """
     from flightdata import FlightDataError
+    from flightdata._events import events_to_records
 
     rates = flight.meta.get("rates_hz", {})
     chans = [
@@ -97,6 +137,8 @@ def describe(flight: Flight, file_format: str | None = None) -> dict[str, Any]:
         "default_y": list(flight.meta.get("y_default", flight.y_names)),
         "default_u": list(flight.meta.get("u_default", flight.u_names)),
         "extra": {k: flight.meta[k] for k in keys if k in flight.meta},
+        "time_range_s": flight.meta.get("time_range_s"),
+        "events": events_to_records(flight.events_between()),
     }
 
 
@@ -124,6 +166,20 @@ def _text(d: dict[str, Any]) -> str:
     lines.append(f"  default u  {', '.join(d['default_u']) or '-'}")
     for k, v in d["extra"].items():
         lines.append(f"  {k:<18} {v}")
+    events = d["events"]
+    if d["time_range_s"]:
+        a, b = d["time_range_s"]
+        lines.append(f"  range      {a:.3f}..{b:.3f} s (--start/--end)")
+    lines.append(
+        f"  events     {len(events) or 'none'}" + (" (time s, kind, name, text)" * bool(events))
+    )
+    kw = max((len(e["kind"]) for e in events), default=0)
+    nw = max((len(e["name"]) for e in events), default=0)
+    for e in events:
+        text = e["text"] if e["text"] != e["name"] else ""
+        lines.append(
+            f"    {e['time']:10.3f}  {e['kind']:<{kw}}  {e['name']:<{nw}}  {text}".rstrip()
+        )
     return "\n".join(lines)
 
 
@@ -133,17 +189,22 @@ def run(args: argparse.Namespace) -> int:
     Parameters
     ----------
     args : argparse.Namespace
-        ``logs``, ``json``, ``preset``.
+        ``logs``, ``json``, ``preset``, ``start``, ``end``.
 
     Returns
     -------
     int
         0.
     """
-    from flightdata import read_log
+    from flightdata import read_log, unique_names
     from flightdata.logs._readers import sniff_format
 
-    out = [describe(read_log(p, preset=args.preset), sniff_format(p)) for p in args.logs]
+    rng = time_range(args)
+    names = unique_names(args.logs)
+    out = []
+    for p, name in zip(args.logs, names):
+        f = read_log(p, preset=args.preset, name=name)
+        out.append(describe(f if rng is None else f.between(*rng), sniff_format(p)))
     if args.json:
         print(json.dumps(out, indent=2, default=str))
     else:

@@ -1,4 +1,11 @@
-"""``fdi monitor MODEL.json LOG``: run a statistical detector window by window over a log."""
+"""``fdi monitor MODEL.json LOG...``: run a statistical detector window by window over logs.
+
+Truth comes from the command line, never from the detector: ``--label`` (or ``--label auto``
+/ ``--label-from-filename``: ``m3.bin`` -> ``rotor3``) and ``--onset`` (seconds, or a rule
+on the log's events such as ``parm:SERVO*_FUNCTION``, :func:`flightdata.find_onset`). Per
+flight it prints the first alarm, the alarms before the onset, the delay after it and
+whether the fault was missed (:func:`detect.flight_summary`).
+"""
 
 from __future__ import annotations
 
@@ -6,15 +13,30 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-__all__ = ["HELP", "EXAMPLE", "ALIASES", "add_arguments", "run", "build_detector", "choices"]
+from .info import add_time_range
+
+__all__ = [
+    "HELP",
+    "EXAMPLE",
+    "ALIASES",
+    "add_arguments",
+    "run",
+    "build_detector",
+    "choices",
+    "summary_path",
+    "with_truth",
+]
 
 HELP = (
-    "Monitor a flight log with a residual test of a saved healthy VARX, one decision per window."
+    "Monitor flight logs with a residual test of a saved healthy VARX, one decision per "
+    "window; first alarm, pre-onset alarms and delay per flight."
 )
 EXAMPLE = """\
 fdi monitor healthy.json ../shared/data/ardupilot-quad-props/hover/cut20mm_1.bin --window 2
 fdi monitor healthy.json flight.bin --detector sprt --alpha 0.01 --beta 0.05 --out timeline.csv
-fdi monitor healthy.json flight.bin --calibrate good_1.bin good_2.bin   # empirical threshold"""
+fdi monitor healthy.json flight.bin --calibrate good_1.bin good_2.bin   # empirical threshold
+fdi monitor sitl.json ../shared/data/ardupilot-sitl-motor/hexa-plus/m3.bin --whole \\
+    --onset parm:SERVO*_FUNCTION --label auto --out m3.csv   # also writes m3_flights.csv"""
 
 #: Older spellings ``--detector`` still accepts, and the registry name each stands for.
 ALIASES = {"chi2-mean": "chi2_mean"}
@@ -38,7 +60,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         The sub-command's parser.
     """
     parser.add_argument("model", metavar="MODEL", help="healthy model file (fdi identify)")
-    parser.add_argument("log", metavar="LOG", help="flight log to monitor")
+    parser.add_argument("logs", nargs="+", metavar="LOG", help="flight log(s) to monitor")
     parser.add_argument(
         "--detector",
         default="chi2",
@@ -60,11 +82,38 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--calibrate",
         nargs="+",
         metavar="HEALTHY_LOG",
-        help="healthy logs: use the empirical 1 - alpha threshold on their windows",
+        help="healthy logs: use the empirical 1 - alpha threshold on their windows (airborne "
+        "part, or whole with --whole; --start/--end apply to LOG only)",
     )
-    parser.add_argument("--label", help="ground-truth label of LOG (e.g. healthy, cut20mm)")
+    parser.add_argument(
+        "--label",
+        help="ground-truth label of every LOG (e.g. healthy, cut20mm); 'auto': the motor the "
+        "onset rule names, else the file name's (m3.bin -> rotor3)",
+    )
+    parser.add_argument(
+        "--label-from-filename",
+        action="store_true",
+        help="the same as --label auto",
+    )
+    parser.add_argument(
+        "--onset",
+        metavar="SECONDS|RULE",
+        help="fault onset: seconds on the log clock, or KIND:PATTERN matched against the "
+        "log's events (parm:SERVO*_FUNCTION, msg:Potential*, ev:..., mode:...); windows "
+        "ending before it are healthy in the truth",
+    )
     parser.add_argument("--whole", action="store_true", help="no airborne trimming")
-    parser.add_argument("--out", help="write the timeline as CSV (atomically)")
+    add_time_range(parser, what="monitor")
+    parser.add_argument(
+        "--normalise",
+        action="store_true",
+        help="inputs on 0..1 from their actuator ranges (for a model fitted with --normalise)",
+    )
+    parser.add_argument(
+        "--out",
+        help="write the timeline as CSV (atomically; with several LOGs a first column "
+        "'flight'), and the per-flight summary beside it as OUT_flights.csv",
+    )
     parser.add_argument("--rows", action="store_true", help="print every window's row")
 
 
@@ -122,50 +171,159 @@ def _match_channels(flight: Any, model: Any) -> Any:
     return flight
 
 
+def with_truth(flight: Any, path: str, label: str | None, onset: str | None) -> Any:
+    """The flight with the truth the options state (``--label``, ``--onset``).
+
+    Parameters
+    ----------
+    flight : Flight
+        As read, with its events.
+    path : str
+        Its log file (for ``--label auto``).
+    label : str or None
+        ``"auto"``: ``rotor<k>`` for the first motor the onset rule names, else the one the
+        file name names (:func:`flightdata.label_from_filename`); another string sets that
+        label; None keeps the flight's.
+    onset : str or None
+        Seconds or a ``KIND:PATTERN`` rule (:func:`flightdata.find_onset`).
+
+    Raises
+    ------
+    ConfigError
+        ``auto`` when neither the onset rule nor the file name names a motor.
+    FlightDataError
+        The rule matches no event (the message lists the log's names of that kind).
+    """
+    from flightdata import ConfigError, label_from_filename
+
+    if onset is not None:
+        flight = flight.with_onset(onset, label=None if label == "auto" else label)
+    elif label not in (None, "auto"):
+        flight = flight.replace(label=label)
+    if label == "auto":
+        by_rule = "fault_rotor_onsets_s" in flight.meta  # the rule's events named motors
+        found = f"rotor{flight.meta['fault_rotors'][0]}" if by_rule else label_from_filename(path)
+        if found is None:
+            raise ConfigError(
+                f"--label auto: the file name of {flight.name!r} names no motor (m3.bin, "
+                f"m1m2.bin) and the onset rule {onset!r} names none; pass --label LABEL"
+            )
+        flight = flight.replace(label=found)
+    return flight
+
+
+def summary_path(out: str | Path) -> Path:
+    """Where ``--out OUT`` writes the per-flight summary: ``OUT_flights.csv`` beside it."""
+    out = Path(out)
+    return out.with_name(out.stem + "_flights.csv")
+
+
+def _read(paths: list[str], args: argparse.Namespace, fs: float | None, ranged: bool) -> list:
+    """Logs as the options say; ``--start``/``--end`` apply to the monitored logs only
+    (``ranged``), calibration logs keep the airborne trimming (or ``--whole``)."""
+    from .identify import load_flights
+    from .info import time_range
+
+    return load_flights(
+        paths,
+        fs=fs,
+        airborne=not args.whole,
+        time_range=time_range(args) if ranged else None,
+        normalise=args.normalise,
+    )
+
+
+def _print_outcome(flight: Any, row: dict[str, Any]) -> None:
+    """The onset lines of one flight (nothing when its onset is unknown)."""
+    onset = flight.meta.get("fault_onset_s")
+    if onset is None:
+        return
+    event = flight.meta.get("fault_onset_event") or ""
+    said = f" ({flight.meta.get('fault_onset_rule', '')}: {event})" if event else ""
+    print(f"  onset       {onset:.3f} s{said}, truth {flight.label or 'unknown'}")
+    if not flight.t[0] <= onset <= flight.t[-1]:
+        print(
+            f"  note        the onset lies outside the monitored span "
+            f"{flight.t[0]:.3f}..{flight.t[-1]:.3f} s (use --whole or --start/--end)"
+        )
+    before = f"{row['alarms_before_onset']} alarm(s) before the onset"
+    if row["missed"]:
+        print(f"  delay       missed: no alarm after the onset; {before}")
+    else:
+        first = onset + row["delay_s"]
+        print(
+            f"  delay       {row['delay_s']:.3f} s (first alarm after the onset at "
+            f"{first:.3f} s); {before}"
+        )
+
+
 def run(args: argparse.Namespace) -> int:
-    """Run ``fdi monitor``; returns 0 when the log was monitored."""
+    """Run ``fdi monitor``; returns 0 when the logs were monitored."""
     import math
 
-    from detect import monitor
+    import pandas as pd
+
+    from detect import flight_summary, monitor
     from detect.metrics import evaluate
+    from flightdata import ConfigError
     from sysid import VARX
 
-    from .identify import load_flights
-
+    label = "auto" if args.label_from_filename else args.label
+    if args.label_from_filename and args.label not in (None, "auto"):
+        raise ConfigError(
+            f"--label-from-filename and --label {args.label!r} disagree; pass one of them"
+        )
     model = VARX.load(args.model)
     fs = None if math.isnan(model.fs_) else model.fs_
-    flight = load_flights([args.log], fs=fs, airborne=not args.whole)[0]
-    flight = _match_channels(flight, model)
-    if args.label:
-        flight = flight.replace(label=args.label)
+    flights = _read(args.logs, args, fs, True)
+    flights = [
+        with_truth(_match_channels(f, model), p, label, args.onset)
+        for f, p in zip(flights, args.logs)
+    ]
     calib = []
     if args.calibrate:
         calib = [
             _match_channels(f, model).replace(label="healthy")
-            for f in load_flights(args.calibrate, fs=fs or flight.fs, airborne=not args.whole)
+            for f in _read(args.calibrate, args, fs or flights[0].fs, False)
         ]
     det = build_detector(args.detector, model, args, empirical=bool(calib)).fit(calib)
-    tl = monitor(det, flight, window_s=args.window, step_s=args.step)
-    n = len(tl)
-    k = int((tl.decision != "healthy").sum())
-    kind = det.threshold_kind_
-    print(f"{flight.name}: {n} windows of {args.window:g} s every {args.step:g} s, {det!r}")
-    print(f"  threshold   {kind}" + (f" from {len(calib)} healthy log(s)" if calib else ""))
-    print(f"  fault       {k} of {n} windows ({100.0 * k / n:.1f} %)")
-    if k:
-        first = tl[tl.decision != "healthy"].iloc[0]
-        print(f"  first alarm window {first.t_start:.3f}..{first.t_end:.3f} s")
-    print(
-        f"  decision    {1e3 * tl.seconds.mean():.4f} ms per window in one batch, "
-        f"{1e3 * tl.attrs['latency_s']:.4f} ms for a window alone (live)"
-    )
-    if flight.label is not None:
-        print(evaluate(tl).summary())
-    if args.rows:
-        print(tl.to_string(index=False))
+    timelines = []
+    for flight in flights:
+        tl = monitor(det, flight, window_s=args.window, step_s=args.step)
+        timelines.append(tl)
+        n = len(tl)
+        k = int((tl.decision != "healthy").sum())
+        kind = det.threshold_kind_
+        print(f"{flight.name}: {n} windows of {args.window:g} s every {args.step:g} s, {det!r}")
+        print(f"  threshold   {kind}" + (f" from {len(calib)} healthy log(s)" if calib else ""))
+        print(f"  fault       {k} of {n} windows ({100.0 * k / n:.1f} %)")
+        if k:
+            first = tl[tl.decision != "healthy"].iloc[0]
+            print(f"  first alarm window {first.t_start:.3f}..{first.t_end:.3f} s")
+        _print_outcome(flight, tl.attrs["flight_summary"])
+        print(
+            f"  decision    {1e3 * tl.seconds.mean():.4f} ms per window in one batch, "
+            f"{1e3 * tl.attrs['latency_s']:.4f} ms for a window alone (live)"
+        )
+        if flight.label is not None:
+            print(evaluate(tl).summary())
+        if args.rows:
+            print(tl.to_string(index=False))
+    onsets = {f.name: f.meta.get("fault_onset_s") for f in flights}
+    if len(flights) == 1:
+        table, summary = timelines[0], flight_summary(timelines[0])
+    else:
+        table = pd.concat(
+            [tl.assign(flight=f.name) for f, tl in zip(flights, timelines)], ignore_index=True
+        )
+        table = table[["flight", *timelines[0].columns]]
+        summary = flight_summary(table, onsets)
+        print("per flight:")
+        print(summary.to_string(index=False))
     if args.out:
         from flightdata._atomic import atomic_write
 
-        out = atomic_write(Path(args.out), tl.to_csv(index=False))
-        print(f"saved {out}")
+        out = atomic_write(Path(args.out), table.to_csv(index=False))
+        side = atomic_write(summary_path(out), summary.to_csv(index=False))
+        print(f"saved {out} (timeline) and {side} (per flight)")
     return 0

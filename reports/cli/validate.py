@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from .identify import load_flights, save_figure, scenario_flights
+from .info import add_time_range, time_range
 
 __all__ = ["HELP", "EXAMPLE", "add_arguments", "run"]
 
@@ -51,6 +52,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--pool", action="store_true", help="one verdict over all flights")
     parser.add_argument("--whole", action="store_true", help="no airborne trimming")
+    add_time_range(parser)
+    parser.add_argument(
+        "--normalise",
+        action="store_true",
+        help="inputs on 0..1 from their actuator ranges (for a model fitted with --normalise)",
+    )
     parser.add_argument("--plot", help="correlation figure (default MODEL_correlation.png)")
 
 
@@ -71,8 +78,16 @@ def run(args: argparse.Namespace) -> int:
         flights = scenario_flights(args.scenario, args.seed, args.quick, "test")
         if fs is not None and any(abs(f.fs - fs) > 1e-6 * fs for f in flights):
             flights = [f.resample(fs) for f in flights]
+        if args.normalise:
+            flights = [f.normalised() for f in flights]
     else:
-        flights = load_flights(args.logs, fs=fs, airborne=not args.whole)
+        flights = load_flights(
+            args.logs,
+            fs=fs,
+            airborne=not args.whole,
+            time_range=time_range(args),
+            normalise=args.normalise,
+        )
     require = (
         ("band", "input_band")
         if args.strict

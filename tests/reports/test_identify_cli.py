@@ -125,3 +125,29 @@ def test_figures_from_results():
     fig = plot_correlation_matrix(res, which="input")
     lines = [ln for ln in fig.axes[0].get_lines() if len(set(ln.get_ydata())) == 1]
     assert {round(abs(float(ln.get_ydata()[0])), 12) for ln in lines} >= {round(res.band, 12)}
+
+
+def test_identify_and_validate_start_end(logs, tmp_path, capsys):
+    """--start/--end fit on exactly the samples Flight.between() keeps (no airborne cut)."""
+    from flightdata import read_log
+
+    out = tmp_path / "part.json"
+    args = ["identify", str(logs["train"]), "--order", "1,1,0", "--start", "2", "--end", "9.5"]
+    assert main([*args, "--out", str(out)]) == 0
+    part = read_log(logs["train"]).between(2.0, 9.5)
+    model = VARX.load(out)
+    assert model.n_samples_ == part.n_samples and part.t[0] == 2.0
+    ref = VARX(1, 1, 0).fit(part)
+    np.testing.assert_allclose(model.A_, ref.A_, rtol=1e-12)
+    capsys.readouterr()
+    assert main(["validate", str(out), str(logs["healthy"]), "--start", "1", "--end", "8"]) in (
+        0,
+        1,
+    )
+    assert "verdict" in capsys.readouterr().out
+    assert (
+        main(["identify", str(logs["train"]), "--start", "9", "--end", "2", "--out", str(out)])
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "after the end" in err

@@ -86,3 +86,48 @@ def test_info_on_real_logs(shared_data, capsys):
     assert main(["info", str(paths[1]), "--preset", "ardupilot-imu", "--json"]) == 0
     (imu,) = json.loads(capsys.readouterr().out)
     assert imu["channels"][0]["name"] == "IMU.GyrX" and imu["channels"][0]["unit"] == "rad/s"
+
+
+def test_info_lists_events_and_start_end(tmp_path, capsys):
+    fs = 10.0
+    t = np.arange(0, 30, 1 / fs)
+    u = np.column_stack([np.where((t > 2) & (t < 28), 1500.0, 1000.0)] * 4)
+    events = [
+        {"time": 5.0, "kind": "mode", "name": "LOITER", "text": "LOITER (reason 2)", "value": 5.0},
+        {"time": 12.5, "kind": "param", "name": "SERVO2_FUNCTION",
+         "text": "SERVO2_FUNCTION 34 -> 1", "value": 1.0, "previous": 34.0},
+        {"time": 20.0, "kind": "message", "text": "Potential Thrust Loss (2)"},
+    ]  # fmt: skip
+    f = Flight(t, np.zeros((t.size, 3)), u, meta={"airborne_threshold": 1400.0}, events=events)
+    p = write_parquet(f, tmp_path / "ev.parquet")
+    assert main(["info", str(p), "--json"]) == 0
+    (d,) = json.loads(capsys.readouterr().out)
+    assert [e["time"] for e in d["events"]] == [5.0, 12.5, 20.0] and d["time_range_s"] is None
+    servo = {"time": 12.5, "kind": "param", "name": "SERVO2_FUNCTION",
+             "text": "SERVO2_FUNCTION 34 -> 1", "value": 1.0, "previous": 34.0}  # fmt: skip
+    assert d["events"][1] == servo
+    assert d["events"][2]["value"] is None  # NaN as JSON null
+    assert main(["info", str(p)]) == 0
+    text = capsys.readouterr().out
+    assert "events     3 (time s, kind, name, text)" in text
+    assert "    12.500  param    SERVO2_FUNCTION  SERVO2_FUNCTION 34 -> 1" in text
+    # --start/--end: the description and the events of that slice only
+    assert main(["info", str(p), "--start", "10", "--end", "15", "--json"]) == 0
+    (d,) = json.loads(capsys.readouterr().out)
+    assert d["time_range_s"] == [10.0, 15.0] and d["samples"] == f.between(10, 15).n_samples
+    assert [e["name"] for e in d["events"]] == ["SERVO2_FUNCTION"]
+    assert main(["info", str(p), "--start", "40"]) == 2
+    assert "no samples between" in capsys.readouterr().err
+
+
+@pytest.mark.realdata
+def test_info_events_of_a_sitl_log(shared_data, capsys):
+    from flightdata import find_onset
+
+    log = shared_data / "ardupilot-sitl-motor/hexa-plus/m3.bin"
+    assert main(["info", str(log), "--json"]) == 0
+    (d,) = json.loads(capsys.readouterr().out)
+    servo = [e for e in d["events"] if e["name"] == "SERVO3_FUNCTION"]
+    assert len(servo) == 1 and (servo[0]["value"], servo[0]["previous"]) == (1.0, 35.0)
+    assert servo[0]["time"] == find_onset(read_log(log), "parm:SERVO*_FUNCTION").time_s
+    assert any(e["text"].startswith("SIM Hit ground") for e in d["events"])
