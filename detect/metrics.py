@@ -1,10 +1,15 @@
-"""Decision metrics as the TSNN paper defines them, with Wilson confidence intervals.
+"""Decision metrics as the TSNN paper defines them, with confidence intervals.
 
 * false alarms: % of decisions on healthy windows that say fault;
 * missed faults: % of decisions on faulty windows that say healthy;
 * identification confusion matrix over the faulty windows (rows decisions, columns
   truth, in % of each true class);
 * overall accuracy; detection delay after a known fault onset; decision time per window.
+
+The rates of an assessment (:func:`timeline_metrics`) carry intervals that treat the
+flight as the unit of replication (:func:`clustered_rate`), per-flight rates beside the
+window rates, and two detectors are compared by a paired test over the same flights
+(:func:`paired_comparison`). :func:`detection_metrics` keeps Wilson intervals on windows.
 """
 
 from __future__ import annotations
@@ -20,15 +25,22 @@ from statsmodels.stats.proportion import proportion_confint
 
 from flightdata import FAULT, HEALTHY, DetectionError, Flight
 
+from ._clustered import ClusteredRate, PairedTest, clustered_rate, paired_flight_test
 from ._validation import check_alpha
 
 __all__ = [
+    "ClusteredRate",
     "DetectionMetrics",
+    "PairedTest",
+    "clustered_rate",
     "confusion_matrix",
     "detection_delay",
     "detection_metrics",
     "evaluate",
+    "paired_comparison",
+    "paired_flight_test",
     "timeline_metrics",
+    "window_correct",
     "wilson_interval",
 ]
 
@@ -213,15 +225,20 @@ class DetectionMetrics:
     def summary(self) -> str:
         """A plain-text table of the metrics (byte-identical for identical inputs)."""
         pct = f"{self.confidence:.0%}"
+
+        def rate(value: float, ci: tuple[float, float], n: int, what: str) -> str:
+            if n == 0:
+                return f"n/a (no {what} windows)"
+            return f"{value:7.2f} %  [{ci[0]:6.2f}, {ci[1]:6.2f}]"
+
         lines = [
             f"Detection metrics over {self.n_windows} windows "
             f"({self.n_healthy} healthy, {self.n_faulty} faulty); Wilson {pct} intervals",
-            f"  false alarms   {self.false_alarms:7.2f} %  [{self.false_alarms_ci[0]:6.2f}, "
-            f"{self.false_alarms_ci[1]:6.2f}]",
-            f"  missed faults  {self.missed_faults:7.2f} %  [{self.missed_faults_ci[0]:6.2f}, "
-            f"{self.missed_faults_ci[1]:6.2f}]",
-            f"  accuracy       {self.accuracy:7.2f} %  [{self.accuracy_ci[0]:6.2f}, "
-            f"{self.accuracy_ci[1]:6.2f}]",
+            "  false alarms   "
+            + rate(self.false_alarms, self.false_alarms_ci, self.n_healthy, "healthy"),
+            "  missed faults  "
+            + rate(self.missed_faults, self.missed_faults_ci, self.n_faulty, "faulty"),
+            "  accuracy       " + rate(self.accuracy, self.accuracy_ci, self.n_windows, "known"),
         ]
         for c, v in sorted(self.missed_by_class.items()):
             lines.append(f"  missed {c:<12s}{v:7.2f} %")
@@ -354,22 +371,114 @@ def evaluate(
     )
 
 
+def _known(timeline: pd.DataFrame) -> pd.DataFrame:
+    """The windows of known truth."""
+    truth = timeline["truth"].astype(object).where(timeline["truth"].notna(), None)
+    return timeline.loc[truth.notna().to_numpy()]
+
+
+def _mapped(truth: np.ndarray, dec: np.ndarray) -> tuple[np.ndarray, bool, list[str]]:
+    """Decisions with a detection-only ``"fault"`` read as the fault class when there is
+    only one; also whether the detector is detection-only, and the fault classes."""
+    faults = sorted(set(truth) - {HEALTHY})
+    # a detection-only detector decides "healthy" or "fault", never a fault class
+    detection_only = bool(faults) and FAULT not in faults and set(dec) <= {HEALTHY, FAULT}
+    mapped = dec.copy()
+    if detection_only and len(faults) == 1:
+        mapped = np.where(dec == FAULT, faults[0], dec)
+    return mapped, detection_only, faults
+
+
+def window_correct(timeline: pd.DataFrame, score: str = "accuracy") -> pd.DataFrame:
+    """Per window of known truth, whether the decision was right, as the rates count it.
+
+    Parameters
+    ----------
+    timeline : DataFrame
+        Test windows with ``flight``, ``t_end``, ``decision`` and ``truth`` columns.
+    score : {"accuracy", "detection"}, default="accuracy"
+        ``"accuracy"``: the exact class (a detection-only ``"fault"`` is the fault class
+        when there is only one); ``"detection"``: healthy vs any fault.
+
+    Returns
+    -------
+    DataFrame
+        Columns ``flight``, ``t_end`` and ``correct`` (bool), one row per known window.
+    """
+    tl = _known(timeline)
+    truth = tl["truth"].astype(str).to_numpy()
+    dec = tl["decision"].astype(str).to_numpy()
+    if score == "detection":
+        ok = (truth == HEALTHY) == (dec == HEALTHY)
+    else:
+        mapped, _, _ = _mapped(truth, dec)
+        ok = mapped == truth
+    return pd.DataFrame(
+        {"flight": tl["flight"].to_numpy(), "t_end": tl["t_end"].to_numpy(), "correct": ok}
+    )
+
+
+def paired_comparison(
+    timeline_a: pd.DataFrame,
+    timeline_b: pd.DataFrame,
+    *,
+    score: str = "accuracy",
+    alpha: float = 0.05,
+) -> PairedTest:
+    """Two detectors' assessment timelines compared over their common windows.
+
+    Windows are matched by flight and window end; the rate difference (``a`` minus ``b``)
+    is tested by :func:`paired_flight_test`, the flights as the unit.
+
+    Parameters
+    ----------
+    timeline_a, timeline_b : DataFrame
+        Test windows of the two detectors (``flight``, ``t_end``, ``decision``, ``truth``).
+    score : {"accuracy", "detection"}, default="accuracy"
+        Which correctness is compared (see :func:`window_correct`).
+    alpha : float, default=0.05
+        Level of the test.
+
+    Returns
+    -------
+    PairedTest
+
+    Raises
+    ------
+    DetectionError
+        If the two timelines share no window.
+    """
+    a = window_correct(timeline_a, score)
+    b = window_correct(timeline_b, score)
+    both = a.merge(b, on=["flight", "t_end"], suffixes=("_a", "_b"))
+    if both.empty:
+        raise DetectionError(
+            "paired_comparison: the two timelines share no window (flight, t_end); compare "
+            "detectors run on the same flights and windows"
+        )
+    return paired_flight_test(
+        both["correct_a"].to_numpy(), both["correct_b"].to_numpy(), both["flight"], alpha=alpha
+    )
+
+
 def timeline_metrics(
     timeline: pd.DataFrame, flights: Sequence[Flight], *, confidence: float = 0.95
 ) -> tuple[dict[str, Any], pd.DataFrame]:
-    """Rates with Wilson intervals from the test windows of an assessment, per class.
+    """Rates with flight-aware intervals from the test windows of an assessment, per class.
 
     Unlike :func:`detection_metrics` it also reports healthy-vs-fault detection,
-    identification among detected windows, per-class recall and per-flight delays.
+    identification among detected windows, per-class recall, per-flight rates and
+    per-flight delays, and its intervals treat the flight, not the window, as the unit
+    (:func:`clustered_rate`: overlapping windows of one flight are not independent).
 
     Parameters
     ----------
     timeline : DataFrame
         Test windows with ``flight``, ``t_end``, ``decision`` and ``truth`` columns.
     flights : sequence of Flight
-        The flights (for fault onsets, by name).
+        The flights (for fault onsets and labels, by name).
     confidence : float, default=0.95
-        Coverage of the Wilson intervals.
+        Coverage of the intervals.
 
     Returns
     -------
@@ -379,59 +488,64 @@ def timeline_metrics(
         (healthy vs any fault); ``false_alarm`` (share of healthy windows decided
         faulty); ``missed`` (share of faulty windows decided healthy);
         ``identification`` (share of detected faulty windows given the right fault
-        label; NaN for detection-only detectors); each with ``*_lo``/``*_hi`` Wilson
-        bounds, in percent; ``delay_s`` (mean time from fault onset to the end of the
-        first faulty-decided window, over detected faulty flights) and
-        ``flights_missed`` (faulty flights never detected).
+        label; NaN for detection-only detectors); each with ``*_lo``/``*_hi`` bounds of
+        :func:`clustered_rate`, in percent, ``*_n`` windows, ``*_flights`` flights and
+        ``*_n_eff`` effective windows. Per flight: ``flight_false_alarm`` (share of
+        healthy flights with at least one false alarm) and ``flight_detected`` (share of
+        faulty flights with a window after the onset decided faulty), with Wilson
+        bounds over flights, ``*_k`` and ``*_n`` flights. ``delay_s`` (mean time from
+        fault onset to the end of the first faulty-decided window, over detected faulty
+        flights), ``flights_missed`` (faulty flights never detected), ``faulty_flights``
+        and ``healthy_flights``.
     confusion : DataFrame
         Window counts, truth (rows) by decision (columns).
     """
     out: dict[str, Any] = {"windows": int(len(timeline))}
     if not len(timeline):
         return out, pd.DataFrame()
-    truth = timeline["truth"].astype(object).where(timeline["truth"].notna(), None)
-    keep = truth.notna().to_numpy()
-    tl = timeline.loc[keep]
+    tl = _known(timeline)
     truth = tl["truth"].astype(str).to_numpy()
     dec = tl["decision"].astype(str).to_numpy()
-    faults = sorted(set(truth) - {HEALTHY})
-    # a detection-only detector decides "healthy" or "fault", never a fault class
-    detection_only = bool(faults) and FAULT not in faults and set(dec) <= {HEALTHY, FAULT}
-    mapped = dec.copy()
-    if detection_only and len(faults) == 1:
-        mapped = np.where(dec == FAULT, faults[0], dec)
+    flight = tl["flight"].astype(str).to_numpy()
+    mapped, detection_only, faults = _mapped(truth, dec)
 
-    def rate(k: int, n: int, key: str) -> None:
-        out[key] = 100.0 * k / n if n else math.nan
-        out[f"{key}_lo"], out[f"{key}_hi"] = wilson_interval(k, n, confidence)
-        out[f"{key}_n"] = int(n)
+    def rate(ok: np.ndarray, sel: np.ndarray, key: str) -> None:
+        r = clustered_rate(ok[sel], flight[sel], confidence=confidence)
+        out[key], out[f"{key}_lo"], out[f"{key}_hi"] = r.rate, r.lo, r.hi
+        out[f"{key}_n"], out[f"{key}_flights"], out[f"{key}_n_eff"] = r.n, r.n_flights, r.n_eff
 
-    n = len(truth)
+    def blank(key: str, n: int) -> None:
+        out[key] = out[f"{key}_lo"] = out[f"{key}_hi"] = math.nan
+        out[f"{key}_n"] = n
+
+    every = np.ones(len(truth), dtype=bool)
     if detection_only and len(faults) > 1:
-        out["accuracy"] = out["accuracy_lo"] = out["accuracy_hi"] = math.nan
-        out["accuracy_n"] = n
+        blank("accuracy", len(truth))
     else:
-        rate(int(np.sum(mapped == truth)), n, "accuracy")
+        rate(mapped == truth, every, "accuracy")
     is_h, dec_h = truth == HEALTHY, dec == HEALTHY
-    rate(int(np.sum(is_h == dec_h)), n, "detection")
-    rate(int(np.sum(is_h & ~dec_h)), int(is_h.sum()), "false_alarm")
-    rate(int(np.sum(~is_h & dec_h)), int((~is_h).sum()), "missed")
+    rate(is_h == dec_h, every, "detection")
+    rate(~dec_h, is_h, "false_alarm")
+    rate(dec_h, ~is_h, "missed")
     detected = ~is_h & ~dec_h
     if detection_only or len(faults) < 2:
-        out["identification"] = out["identification_lo"] = out["identification_hi"] = math.nan
-        out["identification_n"] = int(detected.sum())
+        blank("identification", int(detected.sum()))
     else:
-        rate(int(np.sum(dec[detected] == truth[detected])), int(detected.sum()), "identification")
+        rate(dec == truth, detected, "identification")
     for c in faults:  # per-class identification: recall of the exact label
         sel = truth == c
         known = bool(sel.sum()) and not (detection_only and len(faults) > 1)
         out[f"recall[{c}]"] = 100.0 * np.sum(mapped[sel] == c) / sel.sum() if known else math.nan
-    # detection delay per faulty flight
+    # per flight: detection delay of the faulty flights, any false alarm of the healthy ones
     by_name = {f.name: f for f in flights}
-    delays, missed_flights = [], 0
+    delays, missed_flights, alarmed, healthy_flights = [], 0, 0, 0
     for name, g in tl.groupby("flight", sort=True):
         f = by_name.get(name)
-        if f is None or f.label in (None, HEALTHY):
+        if f is None or f.label is None:
+            continue
+        if f.label == HEALTHY:
+            healthy_flights += 1
+            alarmed += int(np.any(g["decision"].astype(str) != HEALTHY))
             continue
         onset = float(f.meta.get("fault_onset_s", f.t[0]))
         hit = g[(g["t_end"] >= onset) & (g["decision"].astype(str) != HEALTHY)]
@@ -439,9 +553,18 @@ def timeline_metrics(
             delays.append(float(hit["t_end"].iloc[0]) - onset)
         else:
             missed_flights += 1
+    n_faulty = len(delays) + missed_flights
+    for key, k, n in (
+        ("flight_false_alarm", alarmed, healthy_flights),
+        ("flight_detected", len(delays), n_faulty),
+    ):
+        out[key] = 100.0 * k / n if n else math.nan
+        out[f"{key}_lo"], out[f"{key}_hi"] = wilson_interval(k, n, confidence)
+        out[f"{key}_k"], out[f"{key}_n"] = int(k), int(n)
     out["delay_s"] = float(np.mean(delays)) if delays else math.nan
     out["flights_missed"] = int(missed_flights)
-    out["faulty_flights"] = int(len(delays) + missed_flights)
+    out["faulty_flights"] = int(n_faulty)
+    out["healthy_flights"] = int(healthy_flights)
     labels = [HEALTHY, *faults]
     cols = labels + sorted(set(dec) - set(labels))
     conf = pd.crosstab(pd.Series(truth, name="truth"), pd.Series(dec, name="decision"))

@@ -31,6 +31,7 @@ a dict), and shown relative to it in reports, so reports never contain absolute 
 
 from __future__ import annotations
 
+import datetime as _dt
 import glob as _glob
 import math
 import os
@@ -56,7 +57,7 @@ __all__ = ["load_config"]
 _CRITERIA = ("aic", "bic", "bic_det")
 _SOURCES = ("flights", "logs", "scenario")
 _TOP_KEYS = ("datasets", "detectors", "model", "report", "seed", "title", "windows")
-_REPORT_KEYS = ("figures", "max_timelines")
+_REPORT_KEYS = ("figures", "max_timelines", "min_healthy_flights")
 _DATASET_KEYS = (
     "airborne",
     "detectors",
@@ -72,7 +73,7 @@ _DATASET_KEYS = (
     "windows",
     "y",
 )
-_LOG_KEYS = ("glob", "label", "split")
+_LOG_KEYS = ("glob", "label", "session", "split")
 _WINDOW_KEYS = ("length_s", "step_s")
 _MODEL_KEYS = ("alpha", "criterion", "max_lag", "method", "na", "nb", "nk")
 _GLOB_CHARS = set("*?[")
@@ -202,6 +203,20 @@ def _detectors(raw: Mapping[str, Any], key: str) -> tuple[DetectorSpec, ...]:
     return tuple(specs)
 
 
+def _session(raw: Any, key: str) -> str | None:
+    """A log group's session: a non-empty string or a TOML date/date-time (as ISO text)."""
+    if raw is None:
+        return None
+    if isinstance(raw, _dt.date | _dt.datetime | _dt.time):
+        return raw.isoformat()
+    if not isinstance(raw, str) or not raw.strip():
+        raise ConfigError(
+            f"configuration key {key!r} must be a non-empty string or a date naming the "
+            f'session the logs were flown in (e.g. "2022-03-09"), got {raw!r}'
+        )
+    return raw.strip()
+
+
 def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
     if not isinstance(raw, list | tuple) or not raw:
         raise ConfigError(
@@ -244,7 +259,10 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             lsplit = _choice(lsplit, MARKS, f"{ikey}.split")
         elif lsplit is not None:
             _choice(lsplit, MARKS, f"{ikey}.split")
-        specs.append(LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), ()))
+        session = _session(item.get("session"), f"{ikey}.session")
+        specs.append(
+            LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), (), "", session)
+        )
     everything = [p for s in specs for p in s.paths]
     return tuple(
         LogSpec(
@@ -255,6 +273,7 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             s.paths,
             tuple(_shown(p, base, everything) for p in s.paths),
             _shown(s.glob, base, everything) if Path(s.glob).is_absolute() else s.glob,
+            s.session,
         )
         for s in specs
     )
@@ -431,6 +450,7 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
             f"configuration key 'report.figures' must be true or false, got {figures!r}"
         )
     max_tl = _int(report.get("max_timelines", 3), "report.max_timelines", minimum=0)
+    min_hf = _int(report.get("min_healthy_flights", 3), "report.min_healthy_flights", minimum=1)
     return AssessConfig(
         title=title,
         seed=seed,
@@ -438,4 +458,5 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
         source=source,
         figures=figures,
         max_timelines=max_tl,
+        min_healthy_flights=min_hf,
     )

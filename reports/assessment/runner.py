@@ -140,6 +140,8 @@ def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
                 meta["source"] = shown
                 if spec.split:
                     meta["split"] = spec.split
+                if spec.session is not None:
+                    meta["session"] = spec.session
                 flights.append(f.replace(meta=meta, label=spec.label))
     out = []
     for f in flights:

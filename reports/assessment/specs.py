@@ -35,6 +35,9 @@ class LogSpec:
         to the parent of the dataset's common folder (never absolute).
     glob_shown : str
         The pattern as reports show it (an absolute pattern made relative the same way).
+    session : str or None
+        The session (day, battery, place) the logs were flown in, for the report's
+        sessions caveat; None when not given.
     """
 
     key: str
@@ -44,6 +47,7 @@ class LogSpec:
     paths: tuple[str, ...]
     shown: tuple[str, ...]
     glob_shown: str = ""
+    session: str | None = None
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,7 @@ class DatasetSpec:
         if self.logs:
             out["logs"] = [
                 {"glob": s.glob_shown, "label": s.label, "split": s.split, "files": list(s.shown)}
+                | ({"session": s.session} if s.session is not None else {})
                 for s in self.logs
             ]
         if self.flights:
@@ -177,6 +182,9 @@ class AssessConfig:
     max_timelines : int
         ``report.max_timelines``: monitoring timelines drawn per detector (one flight per
         class, at most this many; default 3).
+    min_healthy_flights : int
+        ``report.min_healthy_flights``: healthy test flights below which the report
+        flags the false-alarm rates as resting on too few flights (default 3).
     """
 
     title: str
@@ -185,6 +193,7 @@ class AssessConfig:
     source: str = "<dict>"
     figures: bool = True
     max_timelines: int = 3
+    min_healthy_flights: int = 3
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description (no absolute paths, no clock times)."""
@@ -192,6 +201,10 @@ class AssessConfig:
             "title": self.title,
             "seed": self.seed,
             "source": self.source,
-            "report": {"figures": self.figures, "max_timelines": self.max_timelines},
+            "report": {
+                "figures": self.figures,
+                "max_timelines": self.max_timelines,
+                "min_healthy_flights": self.min_healthy_flights,
+            },
             "datasets": {d.name: d.describe() for d in self.datasets},
         }

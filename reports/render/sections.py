@@ -2,11 +2,11 @@
 :class:`~reports.render.document.Document`.
 
 :func:`build_document` calls one function per section, in the report's fixed order:
-:func:`summary_section`, :func:`data_section`, :func:`model_section`,
-:func:`detectors_section`, :func:`ablation_section`, :func:`wavelet_section`,
-:func:`config_section`. Each takes the assessment and a :class:`Tables` collector (the
-tables shown, by name, for ``Assessment.tables``) and returns its :class:`Section`. The
-renderers (:mod:`.html`, :mod:`.pdf`) only walk the document.
+:func:`summary_section`, :func:`~.caveats.caveats_section`, :func:`data_section`,
+:func:`model_section`, :func:`detectors_section`, :func:`ablation_section`,
+:func:`wavelet_section`, :func:`config_section`. Each takes the assessment and a
+:class:`Tables` collector (the tables shown, by name, for ``Assessment.tables``) and
+returns its :class:`Section`. The renderers (:mod:`.html`, :mod:`.pdf`) only walk the document.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ import pandas as pd
 from detect import registry
 
 from .. import figures
+from .caveats import caveats_section
 from .document import Document, Section
 from .paper import paper_figure
 from .summary import display_headline, pct, summary_lines
@@ -79,13 +80,16 @@ def summary_section(assessment: Any, tables: Tables) -> Section:
     """The verdict, the headline table and the runs that did not finish."""
     cfg = assessment.config
     s = Section("summary", "Summary")
-    for line in summary_lines(assessment)[1:]:
+    for line in summary_lines(assessment, with_caveats=False)[1:]:
         s.text(line.strip())
     tables["headline"] = assessment.metrics
     s.table(
         display_headline(assessment.datasets),
         "Headline table: every detector on the same test windows",
-        note="Rates in % of test windows with 95 % Wilson intervals. Accuracy is the exact "
+        note="Rates in % of test windows with 95 % intervals that count flights, not "
+        "overlapping windows, as the unit (Wilson on the effective sample size). Flight "
+        "columns: healthy flights with any false alarm, faulty flights with any window "
+        "after the onset decided faulty. Accuracy is the exact "
         "class; '(det.)' marks detection accuracy (healthy vs fault) for detectors that do "
         "not identify the fault. Delay: seconds from fault onset to the end of the first "
         "window decided faulty. ms/window: wall time per decision on this machine (not "
@@ -454,6 +458,7 @@ def config_section(assessment: Any, tables: Tables) -> Section:
 #: The sections of a report, in order.
 SECTIONS: tuple[Callable[[Any, Tables], Section], ...] = (
     summary_section,
+    caveats_section,
     data_section,
     model_section,
     detectors_section,

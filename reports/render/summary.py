@@ -1,5 +1,10 @@
 """What a report says in numbers and words, also printed on the terminal: the headline
 table of every (dataset, detector) and the plain-text verdict.
+
+Rates carry flight-aware intervals (:func:`detect.metrics.clustered_rate`); the best
+detector is said to beat the baseline only when the paired test over the same flights
+(:func:`detect.metrics.paired_comparison`) rejects equal accuracy at :data:`ALPHA`; the
+caveats computed from the data (:mod:`.caveats`) close the verdict.
 """
 
 from __future__ import annotations
@@ -11,26 +16,90 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from detect.metrics import PairedTest, paired_comparison
+
+from .caveats import ALPHA, caveats, score_key
 from .paper import paper_figure
 
-__all__ = ["display_headline", "headline_table", "pct", "summary_lines"]
+__all__ = [
+    "ALPHA",
+    "baseline_verdict",
+    "display_headline",
+    "flights_rate",
+    "headline_table",
+    "pct",
+    "score_key",
+    "summary_lines",
+]
+
+#: What a rate counts, for "n/a (no ... windows)" when there were none.
+_OF = {
+    "false_alarm": "healthy",
+    "missed": "faulty",
+    "identification": "detected faulty",
+    "accuracy": "labelled",
+    "detection": "labelled",
+}
 
 
 def pct(m: Mapping[str, Any], key: str, ci: bool = True) -> str:
-    """A rate in % with its 95 % interval, e.g. ``"91.7 [83.0, 96.1]"``; NaN as an en dash.
+    """A rate in % with its 95 % interval, e.g. ``"91.7 [83.0, 96.1]"``; a rate over no
+    windows as ``"n/a (no healthy windows)"``, any other NaN as an en dash.
 
     Examples
     --------
     >>> pct({"accuracy": 91.66, "accuracy_lo": 83.0, "accuracy_hi": 96.1}, "accuracy")
     '91.7 [83.0, 96.1]'
+    >>> pct({"false_alarm": float("nan"), "false_alarm_n": 0}, "false_alarm")
+    'n/a (no healthy windows)'
     """
     v = m.get(key, math.nan)
     if v is None or (isinstance(v, float) and math.isnan(v)):
+        if m.get(f"{key}_n") == 0 and key in _OF:
+            return f"n/a (no {_OF[key]} windows)"
         return "–"
     if not ci:
         return f"{v:.1f}"
     lo, hi = m.get(f"{key}_lo", math.nan), m.get(f"{key}_hi", math.nan)
     return f"{v:.1f} [{lo:.1f}, {hi:.1f}]"
+
+
+def flights_rate(m: Mapping[str, Any], key: str) -> str:
+    """A per-flight rate as "k of n", e.g. ``"1 of 2"``; no flights as an en dash.
+
+    Examples
+    --------
+    >>> flights_rate({"flight_detected_k": 7, "flight_detected_n": 8}, "flight_detected")
+    '7 of 8'
+    """
+    n = m.get(f"{key}_n", 0)
+    return f"{m.get(f'{key}_k', 0)} of {n}" if n else "–"
+
+
+def baseline_verdict(best: Any, base: Any, *, alpha: float = ALPHA) -> tuple[str, PairedTest]:
+    """Whether ``best`` beats the baseline run, by the paired test over the same flights.
+
+    Parameters
+    ----------
+    best, base : DetectorRun
+        The best detector and the baseline, decided on the same test windows.
+    alpha : float, default=ALPHA
+        Level of the test.
+
+    Returns
+    -------
+    text : str
+        ``"clearly beaten (...)"`` when the test rejects equal scores at ``alpha`` and
+        ``best`` scores higher; otherwise ``"not distinguishable from the baseline on
+        these N flights (...)"``.
+    test : PairedTest
+    """
+    key = score_key(best.metrics)
+    t = paired_comparison(best.timeline, base.timeline, score=key, alpha=alpha)
+    how = f"paired sign-flip test over flights, p = {t.p_value:.2g}"
+    if t.significant and t.statistic > 0:
+        return f"clearly beaten ({how} <= {alpha:g})", t
+    return f"not distinguishable from the baseline on these {t.n_flights} flights ({how})", t
 
 
 def headline_table(results: Sequence[Any], *, reproducible: bool = True) -> pd.DataFrame:
@@ -48,8 +117,10 @@ def headline_table(results: Sequence[Any], *, reproducible: bool = True) -> pd.D
     DataFrame
         Columns ``dataset, detector, type, status, windows, accuracy, accuracy_lo,
         accuracy_hi, detection, false_alarm(_lo/_hi), missed(_lo/_hi), identification,
-        delay_s, flights_missed, paper`` (rates in %), plus ``ms_per_window`` when not
-        ``reproducible``.
+        flight_false_alarm(_lo/_hi), flight_detected(_lo/_hi), healthy_flights,
+        faulty_flights, delay_s, flights_missed, paper`` (rates in %; window-rate
+        intervals count flights as the unit, see :func:`detect.metrics.clustered_rate`),
+        plus ``ms_per_window`` when not ``reproducible``.
     """
     rows = []
     for ds in results:
@@ -66,6 +137,11 @@ def headline_table(results: Sequence[Any], *, reproducible: bool = True) -> pd.D
                 row[key] = float(m.get(key, math.nan))
                 row[f"{key}_lo"] = float(m.get(f"{key}_lo", math.nan))
                 row[f"{key}_hi"] = float(m.get(f"{key}_hi", math.nan))
+            for key in ("flight_false_alarm", "flight_detected"):
+                for end in ("", "_lo", "_hi"):
+                    row[f"{key}{end}"] = float(m.get(f"{key}{end}", math.nan))
+            row["healthy_flights"] = int(m.get("healthy_flights", 0))
+            row["faulty_flights"] = int(m.get("faulty_flights", 0))
             row["delay_s"] = float(m.get("delay_s", math.nan))
             row["flights_missed"] = int(m.get("flights_missed", 0))
             if not reproducible:
@@ -91,6 +167,8 @@ def display_headline(results: Sequence[Any]) -> pd.DataFrame:
                         "accuracy %": r.status,
                         "false alarms %": "–",
                         "missed %": "–",
+                        "healthy flights with a false alarm": "–",
+                        "faulty flights detected": "–",
                         "identification %": "–",
                         "delay s": "–",
                         "ms/window": "–",
@@ -108,6 +186,8 @@ def display_headline(results: Sequence[Any]) -> pd.DataFrame:
                     "accuracy %": pct(m, acc) + (" (det.)" if acc == "detection" else ""),
                     "false alarms %": pct(m, "false_alarm"),
                     "missed %": pct(m, "missed"),
+                    "healthy flights with a false alarm": flights_rate(m, "flight_false_alarm"),
+                    "faulty flights detected": flights_rate(m, "flight_detected"),
                     "identification %": pct(m, "identification"),
                     "delay s": "–" if math.isnan(delay) else f"{delay:.2f}",
                     "ms/window": f"{1000.0 * r.seconds_per_window:.3g}",
@@ -117,8 +197,17 @@ def display_headline(results: Sequence[Any]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def summary_lines(assessment: Any) -> list[str]:
-    """The verdict, one statement per line; reproducible (no times, no paths)."""
+def summary_lines(assessment: Any, *, with_caveats: bool = True) -> list[str]:
+    """The verdict, one statement per line; reproducible (no times, no paths).
+
+    Parameters
+    ----------
+    assessment : Assessment
+        The results.
+    with_caveats : bool, default=True
+        End with the caveats computed from the data (:func:`.caveats.caveats`); the
+        report's summary section leaves them to its own Caveats section.
+    """
     lines = [f"{assessment.config.title} (seed {assessment.config.seed})"]
     for ds in assessment.datasets:
         n_f = len(ds.flights)
@@ -137,31 +226,32 @@ def summary_lines(assessment: Any) -> list[str]:
         ok = [r for r in ds.runs if r.ok]
         for r in ok:
             m = r.metrics
-            key = "accuracy" if not math.isnan(m.get("accuracy", math.nan)) else "detection"
+            key = score_key(m)
             lines.append(
                 f"  {r.name}: {key} {pct(m, key)} %, false alarms {pct(m, 'false_alarm')} %, "
-                f"missed {pct(m, 'missed')} % over {m.get('windows', 0)} windows."
+                f"missed {pct(m, 'missed')} % over {m.get('windows', 0)} windows of "
+                f"{m.get(f'{key}_flights', 0)} flights; healthy flights with a false alarm "
+                f"{flights_rate(m, 'flight_false_alarm')}, faulty flights detected "
+                f"{flights_rate(m, 'flight_detected')}."
             )
         if ok:
 
             def score(r: Any) -> float:
-                v = r.metrics.get("accuracy", math.nan)
-                return r.metrics.get("detection", math.nan) if math.isnan(v) else v
+                return r.metrics.get(score_key(r.metrics), math.nan)
 
             best = max(ok, key=lambda r: (np.nan_to_num(score(r), nan=-1.0), r.name))
             base = [r for r in ok if r.type == "window_stats"]
             verdict = f"  Best: {best.name} ({score(best):.1f} %)"
             if base and base[0] is not best:
                 b = base[0]
-                lo = best.metrics.get("accuracy_lo", best.metrics.get("detection_lo"))
-                beats = lo is not None and not math.isnan(lo) and lo > score(b)
-                verdict += (
-                    f"; baseline {b.name} {score(b):.1f} %: "
-                    + ("clearly beaten" if beats else "not clearly beaten")
-                    + " (lower 95 % bound vs baseline)"
-                )
+                verdict += f"; baseline {b.name} {score(b):.1f} %: " + baseline_verdict(best, b)[0]
             lines.append(verdict + ".")
         bad = [r for r in ds.runs if not r.ok]
         for r in bad:
             lines.append(f"  {r.name}: {r.status}: {r.reason}")
+    if with_caveats:
+        found = caveats(assessment)
+        if found:
+            lines.append("Caveats:")
+            lines.extend(f"  - {c}" for c in found)
     return lines

@@ -54,7 +54,10 @@ def test_decision_metrics_against_sklearn_confusion_matrix():
     assert m["missed"] == pytest.approx(100 * np.mean(dec[~h] == "healthy"))
     det = ~h & (dec != "healthy")
     assert m["identification"] == pytest.approx(100 * np.mean(dec[det] == truth[det]))
-    lo, hi = proportion_confint(int(np.sum(truth == dec)), len(truth), method="wilson")
+    # one flight: the between-flight variance is unknown, so the interval is the
+    # worst case of Wilson's on one trial (windows of a flight are not independent)
+    p = np.mean(truth == dec)
+    lo, hi = proportion_confint(p, 1, method="wilson")
     assert (m["accuracy_lo"], m["accuracy_hi"]) == pytest.approx((100 * lo, 100 * hi))
     assert m["recall[front]"] == pytest.approx(100 * np.mean(dec[truth == "front"] == "front"))
 
@@ -197,8 +200,11 @@ def test_rates_agree_with_detect_metrics():
     ref = metrics.detection_metrics(tl["decision"].tolist(), tl["truth"].tolist())
     assert m["false_alarm"] == pytest.approx(ref.false_alarms)
     assert m["missed"] == pytest.approx(ref.missed_faults)
-    assert (m["false_alarm_lo"], m["false_alarm_hi"]) == pytest.approx(ref.false_alarms_ci)
     assert m["accuracy"] == pytest.approx(ref.accuracy)
+    # the assessment's intervals count flights (here one): wider than detect_metrics'
+    # Wilson intervals on windows, which contain the rate as well
+    lo, hi = ref.false_alarms_ci
+    assert m["false_alarm_lo"] <= lo and m["false_alarm_hi"] >= hi
 
 
 def test_a_detector_that_raises_is_reported_as_failed(monkeypatch):
