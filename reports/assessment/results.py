@@ -18,6 +18,7 @@ import pandas as pd
 from flightdata import HEALTHY, Flight
 from flightdata._atomic import atomic_write
 
+from ..render.caveats import caveats
 from ..render.document import Document
 from ..render.html import render_html
 from ..render.pdf import render_pdf
@@ -168,7 +169,8 @@ class Assessment:
         return render_pdf(self.document)[0]
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict: metrics, confusion matrices, model, config, versions, timing."""
+        """A JSON-ready dict: summary, caveats, metrics, confusion matrices, model, config,
+        versions, timing."""
         runs = {}
         for ds in self.datasets:
             for r in ds.runs:
@@ -183,6 +185,10 @@ class Assessment:
             "schema": "multirotor-fdi.assessment/1",
             "title": self.config.title,
             "summary": self.summary(),
+            "caveats": [
+                {"dataset": c.dataset, "kind": c.kind, "detector": c.detector, "text": c.text}
+                for c in caveats(self)
+            ],
             "metrics": _jsonable(self.metrics.to_dict(orient="records")),
             "runs": runs,
             "models": models,

@@ -7,7 +7,8 @@
 * ``chance``: a detector whose score is not above chance (the majority class);
 * ``ablation``: the signal-CCF network (``tsnn_signal``) not distinguishable from the
   residual TSNN by the paired test over the same flights;
-* ``order_edge``: a selected model order at the upper edge of the searched grid;
+* ``order_edge``: a selected model order on an edge of the searched grid
+  (``OrderSelection.on_edge``);
 * ``few_flights``: false-alarm rates resting on fewer than ``report.min_healthy_flights``
   healthy test flights.
 
@@ -108,7 +109,8 @@ def _sessions(ds: Any) -> list[Caveat]:
     by_session: dict[str, set[str]] = {}
     for s, label in known:
         by_session.setdefault(str(s), set()).add(str(label))
-    classes = sorted({str(label) for _, label in known})
+    seen = {str(label) for _, label in known}
+    classes = [c for c in ds.classes if c in seen] + sorted(seen - set(ds.classes))
     if len(classes) < 2:
         return []
     alone = [(s, label) for s, label in known if by_session[str(s)] == {str(label)}]
@@ -132,7 +134,9 @@ def _sessions(ds: Any) -> list[Caveat]:
 
 
 def _chance(ds: Any) -> list[Caveat]:
-    out = []
+    """At or below chance: the upper bound of the score is at most the chance rate; not
+    distinguishable from chance: the lower bound is (one caveat for all such runs)."""
+    out, unclear, level = [], [], ""
     for r in ds.runs:
         if not r.ok or not len(r.timeline):
             continue
@@ -142,15 +146,20 @@ def _chance(ds: Any) -> list[Caveat]:
         chance, label = chance_rate(r.timeline, key)
         if any(math.isnan(x) for x in (v, lo, hi, chance)):
             continue
-        shown = f"{key} {v:.1f} [{lo:.1f}, {hi:.1f}] % against {chance:.1f} % for always "
-        shown += f"deciding '{label}'"
+        shown = f"{key} {v:.1f} [{lo:.1f}, {hi:.1f}] %"
+        against = f"{chance:.1f} % for always deciding '{label}'"
         if hi <= chance:
-            text = f"{r.name} scores at or below chance: {shown}"
+            text = f"{r.name} scores at or below chance: {shown} against {against}"
+            out.append(Caveat("chance", ds.name, text, r.name))
         elif lo <= chance:
-            text = f"{r.name} is not distinguishable from chance: {shown}"
-        else:
-            continue
-        out.append(Caveat("chance", ds.name, text, r.name))
+            unclear.append(f"{r.name} {shown}")
+            level = against
+    if unclear:
+        text = (
+            "not distinguishable from chance (the interval reaches down to "
+            f"{level}): {'; '.join(unclear)}"
+        )
+        out.append(Caveat("chance", ds.name, text))
     return out
 
 
@@ -177,32 +186,25 @@ def _ablation(ds: Any, alpha: float) -> list[Caveat]:
 
 
 def _order_edge(ds: Any) -> list[Caveat]:
+    """The selection's own edge notes (``OrderSelection.edge_notes``, sysid's wording);
+    for a selection without them, the upper end of the grid of each searched order."""
     mdl = ds.model
     sel = getattr(mdl, "order_selection", None) if mdl.ok else None
     if sel is None or not len(sel):
         return []
-    table = sel.table.reset_index()
-    edges = []
-    on_edge = getattr(sel, "on_edge", None)
-    for name, chosen in zip(("na", "nb", "nk"), mdl.order):
-        if name not in table.columns:
-            continue
-        grid = sorted({int(x) for x in table[name]})
-        if len(grid) < 2:
-            continue
-        at_top = chosen == grid[-1]
-        if (on_edge is None and at_top) or (on_edge is not None and name in on_edge and at_top):
-            edges.append(f"{name} = {chosen} (grid {grid[0]}..{grid[-1]})")
-    if not edges:
-        return []
-    return [
-        Caveat(
-            "order_edge",
-            ds.name,
-            f"the selected healthy-model order sits at the upper edge of the searched grid: "
-            f"{', '.join(edges)}; a larger order may score better: widen the grid",
-        )
-    ]
+    if hasattr(sel, "edge_notes"):
+        notes = list(sel.edge_notes())
+    else:
+        table = sel.table.reset_index()
+        notes = []
+        for name, chosen in zip(("na", "nb", "nk"), mdl.order):
+            grid = sorted({int(x) for x in table[name]}) if name in table.columns else []
+            if len(grid) > 1 and chosen == grid[-1]:
+                notes.append(
+                    f"the chosen {name} = {chosen} is on the upper edge of the order grid "
+                    f"({grid[0]}..{grid[-1]}); the best order may lie outside, widen the grid"
+                )
+    return [Caveat("order_edge", ds.name, note) for note in notes]
 
 
 def _few_flights(ds: Any, minimum: int) -> list[Caveat]:

@@ -181,16 +181,6 @@ def _validation(assessment: Any, sub: Section, tables: Tables, ds: Any) -> None:
         sub.text(f"Not validated: {mdl.validation_error}.")
         return
     sub.text(f"Validated on {mdl.validation_flight}.")
-    if "portmanteau" in val.checks:
-        verdict = (
-            "residual whiteness not rejected"
-            if val.checks["portmanteau"]
-            else "residual whiteness rejected"
-        )
-        sub.text(
-            f"Portmanteau verdict: {verdict} (p = {val.portmanteau.p_value:.3g}); overall "
-            "verdict decided by: " + ", ".join(val.require or ("-",)) + "."
-        )
     for line in val.summary().splitlines():
         if line.strip():
             sub.text(line.strip())

@@ -219,6 +219,8 @@ def summary_lines(assessment: Any, *, with_caveats: bool = True) -> list[str]:
         if mdl.ok:
             na, nb, nk = mdl.order
             lines.append(f"  Healthy model VARX({na}, {nb}, {nk}), RSS/SSS {mdl.rss_sss:.3g} %.")
+            if mdl.validation is not None:  # the wording of fdi validate and the figure
+                lines.append(f"  {mdl.validation.verdict_line()} (on {mdl.validation_flight}).")
         elif mdl.status == "skipped":
             lines.append(f"  No healthy model: {mdl.reason}.")
         else:
