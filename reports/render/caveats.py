@@ -26,7 +26,7 @@ from typing import Any
 import pandas as pd
 
 from detect.metrics import paired_comparison
-from flightdata import HEALTHY
+from flightdata import HEALTHY, DetectionError
 
 from .document import Section
 
@@ -170,7 +170,10 @@ def _ablation(ds: Any, alpha: float) -> list[Caveat]:
         return []
     a, b = full[0], abl[0]
     key = score_key(a.metrics)
-    t = paired_comparison(a.timeline, b.timeline, score=key, alpha=alpha)
+    try:
+        t = paired_comparison(a.timeline, b.timeline, score=key, alpha=alpha)
+    except DetectionError:  # decided on other windows: nothing to pair
+        return []
     if t.significant and t.statistic > 0:
         return []
     va, vb = a.metrics.get(key, math.nan), b.metrics.get(key, math.nan)

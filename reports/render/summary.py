@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from detect.metrics import PairedTest, paired_comparison
+from flightdata import DetectionError
 
 from .caveats import ALPHA, caveats, score_key
 from .paper import paper_figure
@@ -76,7 +77,9 @@ def flights_rate(m: Mapping[str, Any], key: str) -> str:
     return f"{m.get(f'{key}_k', 0)} of {n}" if n else "–"
 
 
-def baseline_verdict(best: Any, base: Any, *, alpha: float = ALPHA) -> tuple[str, PairedTest]:
+def baseline_verdict(
+    best: Any, base: Any, *, alpha: float = ALPHA
+) -> tuple[str, PairedTest | None]:
     """Whether ``best`` beats the baseline run, by the paired test over the same flights.
 
     Parameters
@@ -91,11 +94,14 @@ def baseline_verdict(best: Any, base: Any, *, alpha: float = ALPHA) -> tuple[str
     text : str
         ``"clearly beaten (...)"`` when the test rejects equal scores at ``alpha`` and
         ``best`` scores higher; otherwise ``"not distinguishable from the baseline on
-        these N flights (...)"``.
-    test : PairedTest
+        these N flights (...)"``; ``"not compared (...)"`` when the two share no window.
+    test : PairedTest or None
     """
     key = score_key(best.metrics)
-    t = paired_comparison(best.timeline, base.timeline, score=key, alpha=alpha)
+    try:
+        t = paired_comparison(best.timeline, base.timeline, score=key, alpha=alpha)
+    except DetectionError as exc:  # decided on other windows: no paired comparison
+        return f"not compared ({exc})", None
     how = f"paired sign-flip test over flights, p = {t.p_value:.2g}"
     if t.significant and t.statistic > 0:
         return f"clearly beaten ({how} <= {alpha:g})", t

@@ -7,6 +7,7 @@ detector) and 1 (no flight differs); Wilson intervals from statsmodels.
 
 from __future__ import annotations
 
+import re
 from types import SimpleNamespace
 
 import numpy as np
@@ -237,3 +238,36 @@ def test_session_key_is_validated_and_reaches_the_report(logs):
     d = result.to_dict()
     assert d["summary"] == text
     assert [c["kind"] for c in d["caveats"]] == result.tables["caveats"]["kind"].tolist()
+
+
+def test_fdi_monitor_labelled_faulty_log_prints_na_not_nan(tmp_path, capsys):
+    # issue 14 case 5: `fdi monitor --label cut20mm` on a log with no healthy window
+    from flightdata import write_csv
+    from reports.cli.main import main
+    from sysid import VARX
+
+    VARX(1, 1).fit(synth_flight(0, duration_s=20.0)).save(tmp_path / "healthy.json")
+    write_csv(synth_flight(10, "cut", duration_s=20.0), tmp_path / "cut.csv")
+    args = ["monitor", str(tmp_path / "healthy.json"), str(tmp_path / "cut.csv"), "--whole"]
+    assert main([*args, "--label", "cut20mm"]) == 0
+    out = capsys.readouterr().out
+    assert "false alarms   n/a (no healthy windows)" in out
+    assert "nan" not in out
+
+
+def test_validation_verdict_has_one_wording_in_summary_and_report():
+    # issue 14 case 2 on the report side: sysid's verdict line, as fdi validate prints it
+    import html as _html
+
+    from _assess_helpers import tiny_assessment
+
+    a = tiny_assessment()
+    val = a.datasets[0].model.validation
+    line = val.verdict_line()
+    assert line.startswith("Validation: ")
+    assert line in a.summary()
+    page = a.render_html()
+    plain = " ".join(_html.unescape(re.sub(r"<[^>]+>", " ", page)).split())
+    for text in val.verdict_lines():
+        assert " ".join(text.split()) in plain
+    assert "Portmanteau verdict" not in plain
