@@ -14,6 +14,7 @@ from ._kalman import KalmanInnovationDetector
 from ._monitor import monitor
 from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
+from ._persist import load_detector, save_detector
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
 from ._tsnn_improved import TSNNImprovedDetector
@@ -29,6 +30,8 @@ __all__ = [
     "monitor",
     "FLIGHT_SUMMARY_COLUMNS",
     "flight_summary",
+    "load_detector",
+    "save_detector",
     "MotorBalanceDetector",
     "MultipleModelDetector",
     "SPRTDetector",

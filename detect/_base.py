@@ -202,6 +202,19 @@ class Detector(BaseEstimator, ABC):
         """
         return type(self)(**self.get_params(deep=False))
 
+    def save(self, path: Any) -> Any:
+        """Save the fitted detector as a model file (no pickle); read it back with
+        :func:`detect.load_detector`. See :func:`detect._persist.save_detector`.
+
+        Returns
+        -------
+        pathlib.Path
+            The JSON path.
+        """
+        from ._persist import save_detector
+
+        return save_detector(self, path)
+
     def reset(self) -> Detector:
         """Clear sequential state (start of a new flight); a no-op for memoryless tests."""
         return self

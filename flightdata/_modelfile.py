@@ -71,6 +71,7 @@ SCHEMAS: dict[str, tuple[int, str]] = {
     "multirotor-fdi/tsnn-improved-detector": (2, "detect.TSNNImprovedDetector"),
     "multirotor-fdi/wavelet-lstm-detector": (2, "detect.WaveletLSTMDetector"),
     "multirotor-fdi/bp-detector": (2, "detect.BPDetector"),
+    "multirotor-fdi/statistical-detector": (1, "detect.load_detector"),
 }
 
 _TOP_KEYS = ("body", "files", "integrity", "schema", "schema_version")

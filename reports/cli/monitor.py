@@ -36,7 +36,8 @@ fdi monitor healthy.json ../shared/data/ardupilot-quad-props/hover/cut20mm_1.bin
 fdi monitor healthy.json flight.bin --detector sprt --alpha 0.01 --beta 0.05 --out timeline.csv
 fdi monitor healthy.json flight.bin --calibrate good_1.bin good_2.bin   # empirical threshold
 fdi monitor sitl.json ../shared/data/ardupilot-sitl-motor/hexa-plus/m3.bin --whole \\
-    --onset parm:SERVO*_FUNCTION --label auto --out m3.csv   # also writes m3_flights.csv"""
+    --onset parm:SERVO*_FUNCTION --label auto --out m3.csv   # also writes m3_flights.csv
+fdi monitor healthy.json flight.bin --calibrate good_1.bin --save-detector det.json"""
 
 #: Older spellings ``--detector`` still accepts, and the registry name each stands for.
 ALIASES = {"chi2-mean": "chi2_mean"}
@@ -115,6 +116,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "'flight'), and the per-flight summary beside it as OUT_flights.csv",
     )
     parser.add_argument("--rows", action="store_true", help="print every window's row")
+    parser.add_argument(
+        "--save-detector",
+        metavar="DET.json",
+        help="save the fitted detector (its threshold and model) for fdi watch / fdi scan",
+    )
 
 
 def build_detector(name: str, model: Any, args: argparse.Namespace, empirical: bool) -> Any:
@@ -287,6 +293,8 @@ def run(args: argparse.Namespace) -> int:
             for f in _read(args.calibrate, args, fs or flights[0].fs, False)
         ]
     det = build_detector(args.detector, model, args, empirical=bool(calib)).fit(calib)
+    if args.save_detector:
+        print(f"saved detector {det.save(args.save_detector)}")
     timelines = []
     for flight in flights:
         tl = monitor(det, flight, window_s=args.window, step_s=args.step)
