@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from . import assess, demo, identify, info, monitor, simulate, validate
+from . import assess, demo, identify, info, monitor, replay, simulate, validate, watch
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -32,6 +32,8 @@ COMMANDS: dict[str, ModuleType] = {
     "validate": validate,
     "monitor": monitor,
     "assess": assess,
+    "watch": watch,
+    "replay": replay,
 }
 
 

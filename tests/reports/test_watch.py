@@ -1,0 +1,148 @@
+"""``fdi watch`` and ``fdi replay`` end to end over loopback (127.0.0.1 only, a free port).
+
+The real-log test replays ``ardupilot-sitl-motor/hexa-plus/m3.bin`` into ``fdi watch``
+with a motor-balance detector fitted on the pre-onset parts of the five other hexa logs,
+and compares the first alarm with the log's fault onset from
+``find_onset(flight, "parm:SERVO*_FUNCTION")`` (the detector never sees it): at or after
+it, within 1 s. The decisions the watch printed are compared with the decisions of
+``decide_batch`` on the offline windows at the same times (the same decision code).
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from detect import MotorBalanceDetector, load_detector
+from flightdata import HEALTHY, find_onset, read_log
+from flightdata.logs._mavlink import replay
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def start_watch(args: list[str]) -> subprocess.Popen:
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    cmd = [sys.executable, "-m", "reports.cli.main", "watch", *args]
+    return subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT
+    )
+
+
+def wait_listening(proc: subprocess.Popen, lines: list[str]) -> None:
+    """Read the watch's stdout until it listens (its socket is bound then)."""
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line.rstrip("\n"))
+        if line.startswith("watching "):
+            return
+    raise AssertionError(f"fdi watch did not start: {lines} {proc.stderr.read()}")
+
+
+@pytest.fixture(scope="module")
+def hexa_detector(shared_data, tmp_path_factory):
+    folder = shared_data / "ardupilot-sitl-motor" / "hexa-plus"
+    healthy = []
+    for p in sorted(folder.glob("m[1245-9].bin")):
+        f = read_log(p)
+        onset = find_onset(f, "parm:SERVO*_FUNCTION").time_s
+        lift = f.airborne_segments()[0].t[0]
+        healthy.append(f.slice_time(lift + 2.0, onset).replace(label=HEALTHY))
+    assert len(healthy) == 5
+    det = MotorBalanceDetector(alpha=0.01, window_s=1.0, step_s=0.1).fit(healthy)
+    return det.save(tmp_path_factory.mktemp("det") / "hexa_mb.json"), folder / "m3.bin"
+
+
+@pytest.mark.realdata
+def test_replayed_m3_alarms_within_one_second_of_the_failure(hexa_detector, tmp_path):
+    det_path, log = hexa_detector
+    port = free_udp_port()
+    out = tmp_path / "live.csv"
+    proc = start_watch(
+        [f"udpin:127.0.0.1:{port}", "--model", str(det_path), "--out", str(out), "--timeout", "3"]
+    )
+    lines: list[str] = []
+    try:
+        wait_listening(proc, lines)
+        sent = replay(log, f"udpout:127.0.0.1:{port}", speed=20.0)
+        rest, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    lines += rest.splitlines()
+    assert proc.returncode == 0, err
+    assert sent["counts"]["ATTITUDE"] == sent["counts"]["SERVO_OUTPUT_RAW"] == 347
+    flight = read_log(log)
+    onset = find_onset(flight, "parm:SERVO*_FUNCTION").time_s
+    alarms = [ln for ln in lines if ln.startswith("ALARM at ")]
+    assert alarms, lines
+    first = float(alarms[0].split()[2])
+    assert onset <= first <= onset + 1.0, (onset, alarms[:3])
+    assert any(ln.startswith("airborne at ") for ln in lines)
+    assert any(ln.startswith("RATE.R <- ATTITUDE.rollspeed x 57.2958") for ln in lines)
+    assert lines[-2].startswith("stopped: no data for 3 s")
+    # the CSV holds the printed decisions; none is a fault before the onset
+    with open(out, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    decided = [ln for ln in lines if " s  " in ln and "statistic" in ln]
+    assert len(rows) == len(decided) > 50
+    assert not [r for r in rows if r["decision"] != HEALTHY and float(r["time_s"]) < onset]
+    # the same decision code as offline: decide_batch on the log's own windows that end
+    # at the same times gives the same labels (the live grid differs from the log's
+    # sample times by the ms rounding of time_boot_ms, so statistics differ slightly)
+    det = load_detector(det_path)
+    w = flight.window_array(1.0, 0.1)
+    offline = {round(float(t), 1): d.label for t, d in zip(w.t_end, det.decide_batch(w))}
+    same = [offline.get(round(float(r["time_s"]), 1)) == r["decision"] for r in rows]
+    assert sum(same) >= 0.95 * len(rows)
+
+
+def test_watch_ends_by_itself_without_data(tmp_path):
+    """No sender: --timeout ends the watch with exit 0 and one 'stopped' line."""
+    import numpy as np
+
+    from detect import ChiSquareDetector
+    from flightdata import Flight
+    from sysid import VARX
+
+    rng = np.random.default_rng(0)
+    t = np.arange(400) / 10.0
+    y = rng.normal(size=(400, 3))
+    u = 1500 + rng.normal(size=(400, 4))
+    f = Flight(
+        t,
+        y,
+        u,
+        y_names=["RATE.R", "RATE.P", "RATE.Y"],
+        u_names=[f"RCOU.C{i}" for i in range(1, 5)],
+    )
+    det = ChiSquareDetector(VARX(1, 1, 0).fit(f)).fit([f])
+    path = det.save(tmp_path / "d.json")
+    proc = start_watch(
+        [f"udpin:127.0.0.1:{free_udp_port()}", "--model", str(path), "--timeout", "1"]
+    )
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    assert out.splitlines()[-1].startswith("stopped: no data for 1 s (--timeout); 0 windows")
+
+
+def test_replay_refuses_a_bad_speed():
+    from reports.cli.main import main
+
+    with pytest.raises(SystemExit):
+        main(["replay", "x.bin", "--to", "udpout:127.0.0.1:9", "--speed", "0"])
