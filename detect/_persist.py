@@ -45,6 +45,7 @@ from ._motor_balance import MotorBalanceDetector, _Whitener
 from ._motor_inputs import mixer, weak_rotor_patterns
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
+from ._tsnn_improved import TSNNImprovedDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
 
 __all__ = ["SCHEMA", "SAVABLE", "save_detector", "load_detector", "detector_channels"]
@@ -55,6 +56,7 @@ SCHEMA = "multirotor-fdi/statistical-detector"
 #: Schema id -> loader of the learned detectors' own files.
 _LEARNED = {
     "multirotor-fdi/tsnn-detector": TSNNDetector,
+    "multirotor-fdi/tsnn-improved-detector": TSNNImprovedDetector,
     "multirotor-fdi/wavelet-lstm-detector": WaveletLSTMDetector,
     "multirotor-fdi/bp-detector": BPDetector,
 }

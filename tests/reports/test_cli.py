@@ -29,7 +29,8 @@ def test_parser_lists_all_commands():
     sub = next(a for a in parser._actions if a.dest == "command")
     assert list(sub.choices) == list(COMMANDS)
     assert list(COMMANDS) == [
-        "demo", "info", "simulate", "identify", "validate", "monitor", "assess"
+        "demo", "info", "simulate", "identify", "validate", "monitor", "assess",
+        "watch", "replay",
     ]  # fmt: skip
 
 
