@@ -16,7 +16,7 @@ from ._base import Decision, Detector, as_windows, check_flights, check_is_fitte
 from ._motor_inputs import (
     frame_of,
     helmert,
-    input_range,
+    input_map,
     mixer,
     motor_commands,
     weak_rotor_patterns,
@@ -248,8 +248,9 @@ class MotorBalanceDetector(Detector):
         Sorted healthy calibration statistics.
     healthy_false_alarm_ : float
         Share of them above ``threshold_``.
-    scale_ : (float, float) or None
-        Actuator range of the training flights (decisions use their own when known).
+    scale_ : InputMap or None
+        Input map of the first training flight (:func:`detect._motor_inputs.input_map`);
+        decisions use their flight's own when the windows carry it.
     window_length_ : int
         Samples per window.
     sample_sd_ : ndarray of shape (n,)
@@ -397,7 +398,7 @@ class MotorBalanceDetector(Detector):
         keep = np.array([lab in (None, HEALTHY) for lab in w.labels], dtype=bool)
         if not len(w) or not keep.any():
             return np.zeros((0, 0)), np.zeros((0, 0, 0))
-        c = self._commands(w, input_range(f.meta, f.u_names))[keep]
+        c = self._commands(w, input_map(f.meta, f.u_names))[keep]
         return motor_balance_features(c, w.y[keep], self.features_), c
 
     # ------------------------------------------------------------------ fit
@@ -443,7 +444,7 @@ class MotorBalanceDetector(Detector):
         self.frame_ = self._resolve_frame(ref, n)
         self.mixer_ = mixer(self.frame_)
         self.patterns_ = weak_rotor_patterns(self.mixer_)
-        self.scale_ = input_range(ref.meta, ref.u_names)
+        self.scale_ = input_map(ref.meta, ref.u_names)
         self.classes_ = [HEALTHY, FAULT] if self.label == "fault" else [HEALTHY] + _rotor_labels(n)
         Xs, groups, names, dev = [], [], [], []
         for f in flights:
@@ -578,7 +579,7 @@ class MotorBalanceDetector(Detector):
     def _prepare(self, windows: Windows) -> tuple[np.ndarray, np.ndarray, str, Any]:
         self._check(windows)
         meta = None if windows.flight is None else windows.flight.meta
-        scale = self.scale_ if meta is None else input_range(meta, windows.u_names)
+        scale = self.scale_ if meta is None else input_map(meta, windows.u_names)
         c = self._commands(windows, scale)
         X = motor_balance_features(c, windows.y, self.features_)
         return X, c, self._group(meta), scale
@@ -654,7 +655,7 @@ class MotorBalanceDetector(Detector):
             delta[i] = dev[i, best]
         # the other motors' command before the fault: c_h = cbar - delta / n (1' P e_k = 1)
         level = c.mean(axis=(1, 2)) - delta / n
-        if scale is None:
+        if scale is None or scale.low is None:
             deficit = offset = np.full(len(X), np.nan)
         else:
             with np.errstate(divide="ignore", invalid="ignore"):

@@ -16,14 +16,16 @@ Sources of each, in the order they are tried (:func:`frame_of`, :func:`input_ran
 * Simulated flights: ``meta["frame"]`` (``"quad-x"``/``"hexa-x"``, ArduPilot numbering) and
   the airframe preset's PWM range or rotor-speed limit.
 
-Choice: this module is private and replaced by the reader metadata of the
-flight-events work (actuator ranges in ``meta``) once that lands; the detectors call only
+The readers' ``meta["input_range"]`` (flightdata/logs/_ranges.py) is read first; a flight
+already normalised by ``Flight.normalised()`` is mapped back to raw commands, so the
+Crazyflie mixer sees its native command scale. The detectors call :func:`input_map`,
 :func:`motor_commands`, :func:`frame_of` and :func:`mixer`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -36,6 +38,8 @@ __all__ = [
     "crazyflie_motors",
     "frame_of",
     "helmert",
+    "InputMap",
+    "input_map",
     "input_range",
     "mixer",
     "motor_commands",
@@ -210,6 +214,37 @@ def frame_of(meta: Mapping[str, Any], u_names: Sequence[str]) -> str | None:
     return None
 
 
+@dataclass(frozen=True)
+class InputMap:
+    """How a flight's inputs become motor commands on 0..1.
+
+    Attributes
+    ----------
+    low, high : float or None
+        Raw command values of 0 and 1 (None: the commands stay in their units).
+    crazyflie : bool
+        The inputs are the four Crazyflie controller commands, mixed into motors.
+    offset, scale : tuple of float or None
+        Undo of ``Flight.normalised()`` (``u_raw = u * scale + offset`` per channel),
+        for flights whose inputs were normalised already.
+    """
+
+    low: float | None
+    high: float | None
+    crazyflie: bool = False
+    offset: tuple[float, ...] | None = None
+    scale: tuple[float, ...] | None = None
+
+
+def _reader_range(meta: Mapping[str, Any], u_names: Sequence[str]) -> tuple[float, float] | None:
+    ranges = meta.get("input_range") or {}
+    got = {(float(r["min"]), float(r["max"])) for c, r in ranges.items() if c in u_names}
+    if len(got) == 1 and all(c in ranges for c in u_names):
+        lo, hi = got.pop()
+        return (lo, hi) if hi > lo else None
+    return None
+
+
 def input_range(meta: Mapping[str, Any], u_names: Sequence[str]) -> tuple[float, float] | None:
     """The actuator range ``(low, high)`` of a flight's motor commands, when known.
 
@@ -223,10 +258,16 @@ def input_range(meta: Mapping[str, Any], u_names: Sequence[str]) -> tuple[float,
     Returns
     -------
     (float, float) or None
-        Command values that map to 0 and 1.
+        Raw command values that map to 0 and 1: the Crazyflie motor scale 0..65535; the
+        readers' ``meta["input_range"]`` when every input has the same; else ArduPilot
+        ``MOT_PWM_MIN/MAX`` or ``RC3_MIN/MAX`` from ``meta["params"]``/``rc_range``; the
+        simulator's PWM of zero rotor speed and of ``w_max`` (or ``0..w_max`` rad/s).
     """
     if _is_crazyflie(u_names):
         return (0.0, 65535.0)
+    got = _reader_range(meta, u_names)
+    if got is not None:
+        return got
     params = meta.get("params") or {}
     lo, hi = params.get("MOT_PWM_MIN", 0.0), params.get("MOT_PWM_MAX", 0.0)
     if lo > 0 and hi > lo:
@@ -248,9 +289,29 @@ def input_range(meta: Mapping[str, Any], u_names: Sequence[str]) -> tuple[float,
     return None
 
 
-def motor_commands(
-    u: np.ndarray, u_names: Sequence[str], scale: tuple[float, float] | None
-) -> np.ndarray:
+def input_map(meta: Mapping[str, Any], u_names: Sequence[str]) -> InputMap | None:
+    """The :class:`InputMap` of a flight (None when neither range nor mixing is known).
+
+    A flight normalised by ``Flight.normalised()`` (``meta["input_normalisation"]``) is
+    mapped back to its raw commands first, so raw and normalised flights give the same
+    motor commands.
+    """
+    norm = meta.get("input_normalisation")
+    offset = scale = None
+    if norm:
+        ch = norm["channels"]
+        offset = tuple(float(ch[c]["offset"]) for c in u_names)
+        scale = tuple(float(ch[c]["scale"]) for c in u_names)
+        meta = {k: v for k, v in meta.items() if k != "input_normalisation"}
+    cf = _is_crazyflie(u_names)
+    rng = input_range(meta, u_names)
+    if rng is None and not cf and offset is None:
+        return None
+    lo, hi = rng if rng is not None else (None, None)
+    return InputMap(lo, hi, cf, offset, scale)
+
+
+def motor_commands(u: np.ndarray, u_names: Sequence[str], imap: InputMap | None) -> np.ndarray:
     """Motor commands of windows as fractions of the actuator range.
 
     Parameters
@@ -260,19 +321,19 @@ def motor_commands(
         commands, which are mixed into motors first).
     u_names : sequence of str
         Input channel names.
-    scale : (float, float) or None
-        ``(low, high)`` from :func:`input_range`; None leaves the commands in their units.
+    imap : InputMap or None
+        From :func:`input_map`; None leaves per-motor commands in their units (Crazyflie
+        commands are still mixed).
 
     Returns
     -------
     ndarray of shape (W, L, n_motors)
     """
     u = np.asarray(u, dtype=np.float64)
+    if imap is not None and imap.offset is not None:
+        u = u * np.asarray(imap.scale) + np.asarray(imap.offset)
     if _is_crazyflie(u_names):
         u = crazyflie_motors(u)
-    if scale is None:
+    if imap is None or imap.low is None:
         return u
-    lo, hi = scale
-    if not hi > lo:
-        raise DetectionError(f"the actuator range must have high > low, got {scale!r}")
-    return (u - lo) / (hi - lo)
+    return (u - imap.low) / (imap.high - imap.low)

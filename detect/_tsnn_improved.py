@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import Flight, Windows
+from flightdata import Flight, FlightDataError, Windows
 from flightdata._modelfile import AnyJSON
 
 from ._base import as_windows, check_flights, check_is_fitted, is_fitted_model
@@ -18,25 +18,44 @@ from ._tsnn import TSNNDetector
 __all__ = ["TSNNImprovedDetector", "scale_inputs"]
 
 
-def scale_inputs(u: np.ndarray, scale: tuple[float, float] | None) -> np.ndarray:
-    """Inputs as fractions of the actuator range ``(low, high)``, channel by channel
-    (no mixing); unchanged when the range is unknown."""
+def scale_inputs(u: np.ndarray, scale: tuple[Any, Any] | None) -> np.ndarray:
+    """Inputs as ``(u - offset) / scale`` (per channel or one pair for all); unchanged
+    when ``scale`` is None."""
     u = np.asarray(u, dtype=np.float64)
     if scale is None:
         return u
-    lo, hi = scale
-    return (u - lo) / (hi - lo)
+    offset, width = (np.asarray(v, dtype=np.float64) for v in scale)
+    return (u - offset) / width
+
+
+def _input_scale(f: Flight) -> tuple[Any, Any] | None:
+    """``(offset, scale)`` that puts a flight's inputs on 0..1: ``Flight.normalised()``'s
+    record (readers' ``meta["input_range"]``), else the range of
+    :func:`detect._motor_inputs.input_range`; ``(0, 1)`` for a normalised flight."""
+    n = len(f.u_names)
+    if f.meta.get("input_normalisation"):
+        return ((0.0,) * n, (1.0,) * n)
+    try:
+        ch = f.normalised().meta["input_normalisation"]["channels"]
+    except FlightDataError:
+        rng = input_range(f.meta, f.u_names)
+        return None if rng is None else ((rng[0],) * n, (rng[1] - rng[0],) * n)
+    return (
+        tuple(float(ch[c]["offset"]) for c in f.u_names),
+        tuple(float(ch[c]["scale"]) for c in f.u_names),
+    )
 
 
 def _scaled_flight(f: Flight) -> Flight:
-    return f.replace(u=scale_inputs(f.u, input_range(f.meta, f.u_names)))
+    return f.replace(u=scale_inputs(f.u, _input_scale(f)))
 
 
 class TSNNImprovedDetector(TSNNDetector):
     r"""The TSNN of :class:`TSNNDetector` on inputs normalised to the actuator range.
 
-    Every input is mapped to ``(u - low) / (high - low)`` with the log's actuator range
-    (ArduPilot ``MOT_PWM_MIN/MAX`` or ``RC3_MIN/MAX``; Crazyflie 0..65535), so that
+    Every input is put on 0..1 (signed commands on -1..1) as ``Flight.normalised()`` does,
+    from the readers' actuator ranges (ArduPilot ``MOT_PWM_MIN/MAX`` or ``RC3_MIN/MAX``;
+    Crazyflie 0..65535 and +-32767), so that
     sessions logged with other ranges (the 25 mm ArduPilot flights after an RC
     recalibration) give comparable input moments. The registry entry ``tsnn_improved``
     fixes the rest of the recipe: ``extra="moments_all"`` (window mean and log-variance of
@@ -48,9 +67,9 @@ class TSNNImprovedDetector(TSNNDetector):
 
     Attributes
     ----------
-    scale_ : (float, float) or None
-        Actuator range of the first training flight (used for windows that carry no
-        flight metadata).
+    scale_ : (tuple of float, tuple of float) or None
+        Per-channel ``(offset, scale)`` of the first training flight (used for windows
+        that carry no flight); None when nothing is normalised.
 
     Notes
     -----
@@ -75,14 +94,19 @@ class TSNNImprovedDetector(TSNNDetector):
             raw, faulty = [_scaled_flight(f) for f in raw], [_scaled_flight(f) for f in faulty]
         super().fit(raw, faulty)
         first = check_flights(healthy_flights, "healthy_flights")[0]
-        self.scale_ = input_range(first.meta, first.u_names) if normalise else None
+        self.scale_ = _input_scale(first) if normalise else None
         return self
 
     # ------------------------------------------------------------------ files
     _schema = "multirotor-fdi/tsnn-improved-detector"
 
     def _extra_state(self) -> dict[str, Any]:
-        return {"scale": None if self.scale_ is None else [float(v) for v in self.scale_]}
+        if self.scale_ is None:
+            return {"scale": None}
+        offset, width = self.scale_
+        return {
+            "scale": {"offset": [float(v) for v in offset], "scale": [float(v) for v in width]}
+        }
 
     @classmethod
     def _extra_spec(cls) -> dict[str, Any]:
@@ -90,18 +114,28 @@ class TSNNImprovedDetector(TSNNDetector):
 
     def _set_extra_state(self, doc: dict[str, Any], mf: Any) -> None:
         scale = doc["scale"]
+
+        def numbers(v: Any) -> bool:
+            return (
+                isinstance(v, list)
+                and len(v) == len(self.u_names_)
+                and all(isinstance(x, int | float) and not isinstance(x, bool) for x in v)
+                and bool(np.isfinite(v).all())
+            )
+
         ok = scale is None or (
-            isinstance(scale, list)
-            and len(scale) == 2
-            and all(isinstance(v, int | float) and not isinstance(v, bool) for v in scale)
-            and np.isfinite(scale).all()
-            and scale[0] < scale[1]
+            isinstance(scale, dict)
+            and set(scale) == {"offset", "scale"}
+            and numbers(scale["offset"])
+            and numbers(scale["scale"])
+            and min(scale["scale"]) > 0
         )
         if not ok:
             raise mf.error(
-                f"field 'scale' must be null or [low, high] with low < high, got {scale!r}"
+                "field 'scale' must be null or {'offset': [...], 'scale': [...]} with one "
+                f"finite number per input and positive scales, got {scale!r}"
             )
-        self.scale_ = None if scale is None else (float(scale[0]), float(scale[1]))
+        self.scale_ = None if scale is None else (tuple(scale["offset"]), tuple(scale["scale"]))
 
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
         """Class probabilities of windows whose inputs are normalised first (when the
@@ -110,8 +144,7 @@ class TSNNImprovedDetector(TSNNDetector):
         w = as_windows(windows)
         if self.scale_ is None:  # a given model, or no known actuator range
             return super().predict_proba(w)
-        meta: Any = None if w.flight is None else w.flight.meta
-        scale = self.scale_ if meta is None else input_range(meta, w.u_names)
+        scale = self.scale_ if w.flight is None else _input_scale(w.flight)
         return super().predict_proba(
             Windows(
                 y=w.y,

@@ -17,7 +17,7 @@ from sklearn.utils.class_weight import compute_sample_weight
 from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
-from ._motor_inputs import input_range, motor_commands
+from ._motor_inputs import InputMap, input_map, motor_commands
 from ._threshold import empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
 
@@ -61,7 +61,7 @@ def window_stats_features(windows: Windows) -> np.ndarray:
 def window_features(
     windows: Windows,
     features: Sequence[str],
-    scale: tuple[float, float] | None = None,
+    scale: InputMap | None = None,
     *,
     n_bands: int = 3,
 ) -> np.ndarray:
@@ -88,8 +88,9 @@ def window_features(
         W windows.
     features : sequence of str
         Blocks among :data:`WINDOW_FEATURES`.
-    scale : (float, float), optional
-        Actuator range of the inputs (``None``: the inputs' units).
+    scale : InputMap, optional
+        How the inputs become motor commands on 0..1
+        (:func:`detect._motor_inputs.input_map`; ``None``: the inputs' units).
     n_bands : int, default=3
         Bands of ``"vibration"``.
 
@@ -231,7 +232,7 @@ class _WindowLearner(Detector):
                 )
             w = f.window_array(win, self.step_s)
             if len(w):
-                X = self._raw(w, input_range(f.meta, f.u_names))
+                X = self._raw(w, input_map(f.meta, f.u_names))
                 labels = [HEALTHY if lab is None else lab for lab in w.labels]
                 blocks.append((X, labels, self._aircraft(f.meta)))
                 groups.append(_group_of(f))
@@ -251,7 +252,7 @@ class _WindowLearner(Detector):
         self.window_s_ = win
         self.window_length_ = int(round(win * ref.fs))
         self.n_features_ = int(blocks[0][0].shape[1])
-        self.scale_ = input_range(ref.meta, ref.u_names)
+        self.scale_ = input_map(ref.meta, ref.u_names)
         self.y_names_, self.u_names_ = list(ref.y_names), list(ref.u_names)
         alpha = self._target_alpha()
         self.threshold_ = float("nan")
@@ -342,7 +343,7 @@ class _WindowLearner(Detector):
         for f in flights:
             w = f.window_array(self.window_s_, self.step_s)
             if len(w):
-                Xs.append(self._raw(w, input_range(f.meta, f.u_names)))
+                Xs.append(self._raw(w, input_map(f.meta, f.u_names)))
         if not Xs:
             raise DetectionError(f"{owner}.add_reference: no flight holds a full window")
         self.references_[keys.pop()] = np.vstack(Xs).mean(axis=0)
@@ -372,7 +373,7 @@ class _WindowLearner(Detector):
         w = as_windows(windows)
         self._check(w)
         meta = None if w.flight is None else w.flight.meta
-        scale = self.scale_ if meta is None else input_range(meta, w.u_names)
+        scale = self.scale_ if meta is None else input_map(meta, w.u_names)
         X = self._centre(self._raw(w, scale), self._aircraft(meta), self.references_)
         P = self.pipeline_.predict_proba(X)
         order = [list(self.pipeline_.classes_).index(c) for c in self.classes_]
@@ -552,8 +553,8 @@ class WindowFeaturesDetector(_WindowLearner):
         Share of the calibration scores above the threshold.
     references_ : dict of str to ndarray
         Healthy feature mean per aircraft (``"*"``: over all).
-    scale_ : (float, float) or None
-        Actuator range of the training flights.
+    scale_ : InputMap or None
+        Input map of the first training flight.
 
     See Also
     --------

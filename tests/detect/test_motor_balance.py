@@ -135,6 +135,24 @@ def test_stuck_actuator_in_training_and_decision():
     assert all(d.extras["mode"] == "stuck" for d in late)
 
 
+def test_raw_and_normalised_flights_give_the_same_statistic():
+    def ranged(f):
+        rng = {c: {"min": 1000.0, "max": 2000.0, "signed": False} for c in f.u_names}
+        return f.replace(meta={"input_range": rng})
+
+    healthy = [ranged(_gauss_flight(s, T=100.0)) for s in (1, 2)]
+    test = ranged(_gauss_flight(3, T=20.0, mean=np.array([8.0, 0, 0, 0])))
+    raw = MotorBalanceDetector(window_s=1.0).fit(healthy)
+    norm = MotorBalanceDetector(window_s=1.0).fit([f.normalised() for f in healthy])
+    np.testing.assert_allclose(
+        raw.statistic(test.window_array(1.0)),
+        norm.statistic(test.normalised().window_array(1.0)),
+        rtol=1e-9,
+    )
+    d = raw.decide_batch(test.window_array(1.0))[0]
+    assert np.isfinite(d.extras["thrust_deficit_pct"])
+
+
 def test_bad_input():
     h = [_gauss_flight(1, T=50.0)]
     with pytest.raises(DetectionError, match="'features'"):

@@ -241,7 +241,7 @@ def test_improved_detector_keeps_its_input_range_and_schema(tmp_path):
     faulty = [_pwm_flight(42, trim=(15, 0, 0, 0), label="rotor1")]
     kw = dict(max_lag=2, hidden=2, window_s=2.0, step_s=2.0, n_restarts=1, max_iter=5)
     det = TSNNImprovedDetector(VARX(1, 1, trend="c"), cross_fit=False, **kw).fit(healthy, faulty)
-    assert det.scale_ == (1000.0, 2000.0)
+    assert det.scale_ == ((1000.0,) * 4, (1000.0,) * 4)  # per channel (offset, scale)
     path = det.save(tmp_path / "imp.json")
     back = TSNNImprovedDetector.load(path)
     assert back.scale_ == det.scale_
@@ -249,6 +249,7 @@ def test_improved_detector_keeps_its_input_range_and_schema(tmp_path):
     np.testing.assert_array_equal(back.predict_proba(w), det.predict_proba(w))
     with pytest.raises(ModelFileError, match="load it with detect.TSNNImprovedDetector.load"):
         TSNNDetector.load(path)
-    edit_json(path, lambda d: d["body"].__setitem__("scale", [2000.0, 1000.0]), rehash_all=True)
+    bad = {"offset": [1000.0] * 4, "scale": [-1000.0] * 4}
+    edit_json(path, lambda d: d["body"].__setitem__("scale", bad), rehash_all=True)
     with pytest.raises(ModelFileError, match="field 'scale' must be null or"):
         TSNNImprovedDetector.load(path)

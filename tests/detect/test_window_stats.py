@@ -104,11 +104,14 @@ def _pwm_flight(seed, *, trim=(0, 0, 0, 0), label="healthy", aircraft="a", T=30.
 
 
 def test_window_features_match_a_loop():
+    from detect._motor_inputs import InputMap
     from detect._window_stats import window_features
 
     f = _pwm_flight(1, T=3.0)
     w = f.window_array(1.0)
-    X = window_features(w, ("trim", "level", "u_spread", "spread", "vibration"), (1000, 2000))
+    X = window_features(
+        w, ("trim", "level", "u_spread", "spread", "vibration"), InputMap(1000.0, 2000.0)
+    )
     assert X.shape == (3, 4 + 1 + 4 + 3 + 9)
     for i in range(3):
         c = (f.u[i * 10 : (i + 1) * 10] - 1000) / 1000
@@ -157,6 +160,7 @@ def test_mlp_matches_sklearn_on_the_same_features(trim_flights):
     from sklearn.utils.class_weight import compute_sample_weight
 
     from detect import WindowFeaturesDetector
+    from detect._motor_inputs import InputMap
     from detect._window_stats import window_features
 
     healthy, faulty = trim_flights
@@ -164,7 +168,7 @@ def test_mlp_matches_sklearn_on_the_same_features(trim_flights):
     det.fit(healthy, faulty)
     X = np.vstack(
         [
-            window_features(f.window_array(1.0), ("trim", "level"), (1000, 2000))
+            window_features(f.window_array(1.0), ("trim", "level"), InputMap(1000.0, 2000.0))
             for f in healthy + faulty
         ]
     )
@@ -173,7 +177,7 @@ def test_mlp_matches_sklearn_on_the_same_features(trim_flights):
     ref = MLPClassifier((4,), solver="lbfgs", alpha=1e-3, max_iter=500, random_state=3)
     ref.fit(sc.transform(X), y, sample_weight=compute_sample_weight("balanced", y))
     test = _pwm_flight(21, trim=(15, 0, 0, 0)).window_array(1.0)
-    Xt = window_features(test, ("trim", "level"), (1000, 2000))
+    Xt = window_features(test, ("trim", "level"), InputMap(1000.0, 2000.0))
     np.testing.assert_allclose(
         det.predict_proba(test), ref.predict_proba(sc.transform(Xt)), atol=1e-9
     )
