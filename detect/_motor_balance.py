@@ -212,9 +212,10 @@ class MotorBalanceDetector(Detector):
         without it (when there are at least two); ``"train"`` scores them in-sample.
     stuck_s : float, default=0.3
         A motor whose command stayed exactly constant for the last ``stuck_s`` seconds of
-        a window, while another motor moved by more than ``stuck_z`` healthy per-sample
-        standard deviations over those samples (or while it sits that far from its trim),
-        is a stuck actuator; it is named before the projection rule.
+        a window (or longer), while another motor moved by more than ``stuck_z`` times
+        its healthy sample-to-sample jitter during that constant run, or while it sits
+        more than ``stuck_z`` healthy standard deviations from its trim, is a stuck
+        actuator; it is named before the projection rule.
     stuck_z : float, default=5.0
         See ``stuck_s``.
     thrust_exponent : float, default=2.0
@@ -255,6 +256,9 @@ class MotorBalanceDetector(Detector):
         Samples per window.
     sample_sd_ : ndarray of shape (n,)
         Healthy per-sample standard deviation of each motor's centred command.
+    jitter_sd_ : ndarray of shape (n,)
+        Healthy sample-to-sample jitter of each motor's command (1.4826 times the median
+        absolute step).
 
     See Also
     --------
@@ -446,7 +450,7 @@ class MotorBalanceDetector(Detector):
         self.patterns_ = weak_rotor_patterns(self.mixer_)
         self.scale_ = input_map(ref.meta, ref.u_names)
         self.classes_ = [HEALTHY, FAULT] if self.label == "fault" else [HEALTHY] + _rotor_labels(n)
-        Xs, groups, names, dev = [], [], [], []
+        Xs, groups, names, dev, cmds = [], [], [], [], []
         for f in flights:
             X, c = self._flight_features(f)
             if X.size:
@@ -454,6 +458,7 @@ class MotorBalanceDetector(Detector):
                 groups.append(self._group(f.meta))
                 names.append(f.name)
                 dev.append((c - c.mean(axis=2, keepdims=True)).reshape(-1, n))
+                cmds.append(c)
         if not Xs:
             raise DetectionError(
                 f"{owner}: none of the {len(flights)} healthy flight(s) holds a full window of "
@@ -480,6 +485,9 @@ class MotorBalanceDetector(Detector):
         self._nu = float(nu)
         allc = np.vstack(dev)
         self.sample_sd_ = allc.std(axis=0)
+        # robust sample-to-sample jitter: 1.4826 median |c_t - c_{t-1}| per motor
+        steps = np.vstack([np.abs(np.diff(x, axis=1)).reshape(-1, n) for x in cmds])
+        self.jitter_sd_ = 1.4826 * np.median(steps, axis=0)
         self.window_length_ = int(round(self.window_s * ref.fs))
         self.fs_ = float(ref.fs)
         self.u_names_, self.y_names_ = list(ref.u_names), list(ref.y_names)
@@ -641,10 +649,15 @@ class MotorBalanceDetector(Detector):
         dev = (last - last.mean(axis=1, keepdims=True)) - trim_mu
         sd = np.maximum(self.sample_sd_, 1e-12)
         far = np.abs(dev) > self.stuck_z * sd
-        # the others moved over the same trailing samples (a calm hover keeps all still)
-        tail = c[:, -need:, :]
-        moved = (tail.max(axis=1) - tail.min(axis=1)) > self.stuck_z * sd
-        others_moved = (moved.sum(axis=1, keepdims=True) - moved) > 0
+        # the others moved during the constant run, by more than stuck_z times their
+        # healthy sample-to-sample jitter (in a calm hover every motor stays near still)
+        others_moved = np.zeros_like(far)
+        jit = self.stuck_z * np.maximum(self.jitter_sd_, 1e-12)
+        for i, k in zip(*np.nonzero(run >= need)):
+            tail = c[i, -int(run[i, k]) :, :]
+            moved = (tail.max(axis=0) - tail.min(axis=0)) > jit
+            moved[k] = False
+            others_moved[i, k] = moved.any()
         stuck = (run >= need) & (far | others_moved)
         moving = (run < need).any(axis=1)
         mode = np.full(len(X), "weak", dtype=object)

@@ -124,7 +124,12 @@ class Run:
     aircraft: list[str] = field(default_factory=list)
     extras: list[dict[str, Any]] = field(default_factory=list)
     fit_s: float = 0.0
-    error: str = ""
+    failed: list[tuple[str, str]] = field(default_factory=list)
+
+    @property
+    def error(self) -> str:
+        """Why no fold could be fitted (empty when at least one was)."""
+        return self.failed[0][1] if self.failed and not self.truth else ""
 
 
 def build(name: str, params: dict[str, Any], model_orders: tuple[int, int, int] | None):
@@ -166,9 +171,9 @@ def lofo(
                 det.fit(healthy, None if healthy_only else faulty)
                 if prep is not None:
                     prep(det, train)
-        except Exception as exc:  # a detector that cannot be fitted is reported, not fatal
-            run.error = f"{type(exc).__name__}: {exc}"
-            return run
+        except Exception as exc:  # a fold that cannot be fitted is reported, not fatal
+            run.failed.append((g, f"{type(exc).__name__}: {exc}"))
+            continue
         run.fit_s += time.perf_counter() - t0
         for f in test:
             w = f.window_array(window_s, step_s)
@@ -280,6 +285,9 @@ def table(title: str, runs: Sequence[Run], *, mask_of: Callable[[Run], Any] | No
             for c in cols
         )
         print(f"  {r.name:<26s}{m['n']:6d}{vals}{r.fit_s:8.1f}")
+        if r.failed:
+            names = ", ".join(str(g).rsplit("/", 1)[-1] for g, _ in r.failed)
+            print(f"      {len(r.failed)} fold(s) not fitted ({names}): {r.failed[0][1][:110]}")
     print(
         "  (window level: det = healthy/fault correct, fa = false alarms, miss = missed, acc ="
         " exact class, then recall per class; f_* = flight level, majority of windows)"
