@@ -192,7 +192,12 @@ def plot_time_history(
 
 
 def plot_monitoring_timeline(
-    timeline: Any, ax: Any = None, *, title: str | None = None, healthy: str = "healthy"
+    timeline: Any,
+    ax: Any = None,
+    *,
+    title: str | None = None,
+    healthy: str = "healthy",
+    onset_s: float | None = None,
 ) -> Any:
     """Online monitoring of one flight with decision markers (the papers' figs. 9 and 15).
 
@@ -212,11 +217,16 @@ def plot_monitoring_timeline(
         Axes title.
     healthy : str, default="healthy"
         The healthy label.
+    onset_s : float, optional
+        Fault onset (s, the flight's clock, as ``t_end``), drawn as a dashed red line;
+        default ``timeline.attrs["fault_onset_s"]`` when set.
 
     Returns
     -------
     matplotlib.figure.Figure
     """
+    if onset_s is None:
+        onset_s = getattr(timeline, "attrs", {}).get("fault_onset_s")
     fig = _new_figure((7.0, 2.5)) if ax is None else ax.figure
     ax = fig.add_subplot(1, 1, 1) if ax is None else ax
     t = timeline["t_end"].to_numpy(dtype=float)
@@ -246,10 +256,12 @@ def plot_monitoring_timeline(
         ax.plot(t[fault], yd[fault], "x", color="C3", ms=4, label="decided faulty")
         ax.set_yticks(range(len(classes)))
         ax.set_yticklabels(classes, fontsize=7)
+    if onset_s is not None:
+        ax.axvline(float(onset_s), color="C3", ls="--", lw=0.9, label="fault onset")
     ax.set_xlabel("time, end of window (s)", fontsize=8)
     ax.tick_params(labelsize=7)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=3)
+    ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=4)
     if title:
         ax.set_title(title, fontsize=9, loc="left")
     return fig

@@ -445,6 +445,9 @@ def validate(
     IdentificationError
         Bad parameters (``strict`` together with ``require`` among them), or flights
         too short for ``max_lag``.
+    FlightDataError
+        A flight that does not match what the model was fitted on
+        (:meth:`VARX.check_flight`: channels, rate, units, raw vs normalised inputs).
 
     Notes
     -----
@@ -484,6 +487,9 @@ def validate(
             f"{sorted(CHECKS)}, got {list(require)}"
         )
     flights = list(flight) if isinstance(flight, list | tuple) else [flight]
+    # a flight the model was not fitted for (channels, rate, units, raw vs normalised
+    # inputs) is refused, as for every detector, instead of failing on nonsense residuals
+    flights = [model.check_flight(f) if isinstance(f, Flight) else f for f in flights]
     es, us = [], []
     for f in flights:
         e = model.residuals(f, u if not isinstance(f, Flight) else None)

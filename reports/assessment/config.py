@@ -25,6 +25,14 @@ reading a log or simulating a flight is checked here, and the first problem rais
     chi2 = { alpha = 0.01 }
     tsnn = { hidden = 2, max_lag = 5 }
 
+    [datasets.sitl]                     # motors failed in flight, onset from the log
+    source = "logs"
+    split = "assigned"
+    labels = "filename"                 # entries without a label: m3.bin -> rotor3
+    onset = "parm:SERVO*_FUNCTION"      # or seconds; truth only, detectors never see it
+    normalise_inputs = true             # inputs on 0..1 (Flight.normalised)
+    logs = [{ glob = "sitl/m*.bin", split = "test" }, { glob = "good*.bin", label = "healthy" }]
+
 Relative globs are resolved against the configuration file's folder (the current folder for
 a dict), and shown relative to it in reports, so reports never contain absolute paths.
 """
@@ -45,7 +53,8 @@ except ModuleNotFoundError:  # Python 3.10: the tomli backport (a declared depen
     import tomli as tomllib
 
 from detect import registry
-from flightdata import ConfigError, Flight
+from flightdata import ConfigError, Flight, label_from_filename
+from flightdata._onset import _KINDS as ONSET_KINDS
 from flightdata.sim import scenarios
 
 from .specs import AssessConfig, DatasetSpec, DetectorSpec, LogSpec, ModelSpec, WindowSpec
@@ -62,8 +71,11 @@ _DATASET_KEYS = (
     "airborne",
     "detectors",
     "flights",
+    "labels",
     "logs",
     "model",
+    "normalise_inputs",
+    "onset",
     "options",
     "resample_hz",
     "scenario",
@@ -74,6 +86,7 @@ _DATASET_KEYS = (
     "y",
 )
 _LOG_KEYS = ("glob", "label", "session", "split")
+_LABEL_RULES = ("filename", "given")
 _WINDOW_KEYS = ("length_s", "step_s")
 _MODEL_KEYS = ("alpha", "criterion", "max_lag", "method", "na", "nb", "nk")
 _GLOB_CHARS = set("*?[")
@@ -217,7 +230,53 @@ def _session(raw: Any, key: str) -> str | None:
     return raw.strip()
 
 
-def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
+def _onset(value: Any, key: str) -> float | str | None:
+    """``onset``: seconds, or ``KIND:PATTERN`` with a kind :func:`find_onset` knows."""
+    if value is None:
+        return None
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        if not math.isfinite(float(value)):
+            raise ConfigError(f"configuration key {key!r} must be finite seconds, got {value!r}")
+        return float(value)
+    kinds = sorted(ONSET_KINDS)
+    if isinstance(value, str):
+        try:
+            return _onset(float(value), key)
+        except ValueError:
+            pass
+        head, sep, pattern = value.partition(":")
+        if sep and head.strip().lower() in ONSET_KINDS and pattern.strip():
+            return value
+    raise ConfigError(
+        f"configuration key {key!r} must be seconds on the log clock or 'KIND:PATTERN' with "
+        f"KIND one of {kinds} (e.g. 'parm:SERVO*_FUNCTION'), got {value!r}"
+    )
+
+
+def _file_label(path: str, given: Any, labels: str, key: str) -> str:
+    """A log's label: the entry's; with ``labels = "filename"`` and no entry label, the one
+    the file name states (``m3.bin`` -> ``rotor3``)."""
+    if given is not None and (not given or not isinstance(given, str)):
+        raise ConfigError(
+            f"configuration key '{key}.label' must be a non-empty string, got {given!r}"
+        )
+    if given:
+        return given
+    found = label_from_filename(path) if labels == "filename" else None
+    if found is None:
+        why = (
+            f"the file name {Path(path).name!r} names no motor (m3.bin, m1m2.bin), so "
+            "labels = 'filename' cannot label it"
+            if labels == "filename"
+            else "every log entry needs a glob and a label (or set labels = 'filename')"
+        )
+        raise ConfigError(f"configuration key '{key}.label' is missing; {why}")
+    return found
+
+
+def _logs(
+    raw: Any, key: str, base: Path, split: str, labels: str = "given"
+) -> tuple[LogSpec, ...]:
     if not isinstance(raw, list | tuple) or not raw:
         raise ConfigError(
             f"configuration key {key!r} must be a non-empty list of "
@@ -228,7 +287,7 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
         ikey = f"{key}[{i}]"
         item = _table(item, ikey)
         _check_keys(item, _LOG_KEYS, ikey)
-        for need in ("glob", "label"):
+        for need in ("glob", "label") if labels == "given" else ("glob",):
             if not item.get(need) or not isinstance(item[need], str):
                 raise ConfigError(
                     f"configuration key '{ikey}.{need}' is missing or not a string; every "
@@ -260,8 +319,11 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
         elif lsplit is not None:
             _choice(lsplit, MARKS, f"{ikey}.split")
         session = _session(item.get("session"), f"{ikey}.session")
+        given = item.get("label")
+        per_file = tuple(_file_label(p, given, labels, ikey) for p in paths)
+        label = str(given) if given else per_file[0]
         specs.append(
-            LogSpec(ikey, pattern, str(item["label"]), lsplit, tuple(paths), (), "", session)
+            LogSpec(ikey, pattern, label, lsplit, tuple(paths), (), "", session, per_file)
         )
     everything = [p for s in specs for p in s.paths]
     return tuple(
@@ -274,6 +336,7 @@ def _logs(raw: Any, key: str, base: Path, split: str) -> tuple[LogSpec, ...]:
             tuple(_shown(p, base, everything) for p in s.paths),
             _shown(s.glob, base, everything) if Path(s.glob).is_absolute() else s.glob,
             s.session,
+            s.labels,
         )
         for s in specs
     )
@@ -325,8 +388,9 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
                 f"configuration key '{key}.split' must be 'loo' (leave-one-flight-out) or "
                 f"'assigned' (split = 'train'/'test' per log) for user logs, got {split!r}"
             )
-        logs = _logs(raw.get("logs"), f"{key}.logs", base, split)
-        labels = [spec.label for spec in logs for _ in spec.paths]
+        label_rule = _choice(raw.get("labels", "given"), _LABEL_RULES, f"{key}.labels")
+        logs = _logs(raw.get("logs"), f"{key}.logs", base, split, label_rule)
+        labels = [lab for spec in logs for lab in spec.file_labels]
         marks = [spec.split for spec in logs for _ in spec.paths]
         check_training(f"{key}.logs", split, labels, marks)
     else:
@@ -358,6 +422,16 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
     airborne = raw.get("airborne", True)
     if not isinstance(airborne, bool):
         raise ConfigError(f"configuration key '{key}.airborne' must be true or false")
+    normalise = raw.get("normalise_inputs", False)
+    if not isinstance(normalise, bool):
+        raise ConfigError(
+            f"configuration key '{key}.normalise_inputs' must be true or false, got {normalise!r}"
+        )
+    if "labels" in raw and source != "logs":
+        raise ConfigError(
+            f"configuration key '{key}.labels' is for source = 'logs' (labels from file "
+            f"names); dataset {name!r} has source = {source!r}"
+        )
     win_raw = {**_table(top.get("windows"), "windows"), **_table(raw.get("windows"), key)}
     model_raw = {**_table(top.get("model"), "model"), **_table(raw.get("model"), f"{key}.model")}
     det_raw = raw.get("detectors", top.get("detectors", {}))
@@ -376,6 +450,9 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
         airborne=airborne,
         y=_names(raw.get("y"), f"{key}.y"),
         u=_names(raw.get("u"), f"{key}.u"),
+        onset=_onset(raw.get("onset"), f"{key}.onset"),
+        labels=str(raw.get("labels", "given")),
+        normalise_inputs=normalise,
     )
 
 

@@ -28,7 +28,15 @@ import pandas as pd
 from detect import monitor
 from detect.metrics import timeline_metrics
 from detect.registry import DetectorType
-from flightdata import HEALTHY, ConfigError, FDIError, Flight, read_log, scenarios
+from flightdata import (
+    HEALTHY,
+    ConfigError,
+    FDIError,
+    Flight,
+    FlightDataError,
+    read_log,
+    scenarios,
+)
 
 from ..render.document import Document
 from ..render.sections import build_document
@@ -133,8 +141,8 @@ def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
     else:
         flights = []
         for spec in ds.logs:
-            for path, shown in zip(spec.paths, spec.shown):
-                f = read_log(path, label=spec.label)
+            for path, shown, label in zip(spec.paths, spec.shown, spec.file_labels):
+                f = read_log(path, label=label)
                 meta = dict(f.meta)
                 meta["name"] = shown
                 meta["source"] = shown
@@ -142,11 +150,18 @@ def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
                     meta["split"] = spec.split
                 if spec.session is not None:
                     meta["session"] = spec.session
-                flights.append(f.replace(meta=meta, label=spec.label))
+                flights.append(f.replace(meta=meta, label=label))
     out = []
     for f in flights:
+        if ds.onset is not None and f.label not in (None, HEALTHY):
+            try:  # truth only; the label stays
+                f = f.with_onset(ds.onset, label=None)
+            except FlightDataError as exc:
+                raise ConfigError(f"configuration key 'datasets.{ds.name}.onset': {exc}") from None
         if ds.y or ds.u:
             f = f.select(y=list(ds.y) if ds.y else None, u=list(ds.u) if ds.u else None)
+        if ds.normalise_inputs:
+            f = f.normalised()
         if ds.resample_hz:
             f = f.resample(ds.resample_hz)
         elif not f.is_uniform:

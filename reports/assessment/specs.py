@@ -38,6 +38,9 @@ class LogSpec:
     session : str or None
         The session (day, battery, place) the logs were flown in, for the report's
         sessions caveat; None when not given.
+    labels : tuple of str
+        The label of each file (``labels = "filename"`` gives each its own); empty means
+        ``label`` for all.
     """
 
     key: str
@@ -48,6 +51,12 @@ class LogSpec:
     shown: tuple[str, ...]
     glob_shown: str = ""
     session: str | None = None
+    labels: tuple[str, ...] = ()
+
+    @property
+    def file_labels(self) -> tuple[str, ...]:
+        """One label per file of :attr:`paths`."""
+        return self.labels or (self.label,) * len(self.paths)
 
 
 @dataclass(frozen=True)
@@ -108,7 +117,14 @@ class DetectorSpec:
 
 @dataclass(frozen=True)
 class DatasetSpec:
-    """One dataset of an assessment (see the module docstring for the keys)."""
+    """One dataset of an assessment (see :mod:`.config` for the keys).
+
+    ``onset`` (seconds or a ``KIND:PATTERN`` rule of :func:`flightdata.find_onset`) marks
+    the fault onset of every faulty flight (truth only: detectors never see events);
+    ``labels`` is ``"given"`` (each log entry's ``label``) or ``"filename"`` (entries
+    without a ``label`` take the file name's: ``m3.bin`` -> ``rotor3``);
+    ``normalise_inputs`` maps inputs to 0..1 (:meth:`flightdata.Flight.normalised`).
+    """
 
     name: str
     source: str
@@ -124,6 +140,9 @@ class DatasetSpec:
     airborne: bool = True
     y: tuple[str, ...] | None = None
     u: tuple[str, ...] | None = None
+    onset: float | str | None = None
+    labels: str = "given"
+    normalise_inputs: bool = False
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description without absolute paths (for the report)."""
@@ -144,6 +163,12 @@ class DatasetSpec:
             out["resample_hz"] = self.resample_hz
         if self.source == "logs":
             out["airborne"] = self.airborne
+            if self.labels != "given":
+                out["labels"] = self.labels
+        if self.onset is not None:
+            out["onset"] = self.onset
+        if self.normalise_inputs:
+            out["normalise_inputs"] = True
         if self.y:
             out["y"] = list(self.y)
         if self.u:

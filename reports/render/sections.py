@@ -3,10 +3,11 @@
 
 :func:`build_document` calls one function per section, in the report's fixed order:
 :func:`summary_section`, :func:`~.caveats.caveats_section`, :func:`data_section`,
-:func:`model_section`, :func:`detectors_section`, :func:`ablation_section`,
-:func:`wavelet_section`, :func:`config_section`. Each takes the assessment and a
-:class:`Tables` collector (the tables shown, by name, for ``Assessment.tables``) and
-returns its :class:`Section`. The renderers (:mod:`.html`, :mod:`.pdf`) only walk the document.
+:func:`model_section`, :func:`detectors_section`, :func:`delay_section`,
+:func:`ablation_section`, :func:`wavelet_section`, :func:`config_section`. Each takes
+the assessment and a :class:`Tables` collector (the tables shown, by name, for
+``Assessment.tables``) and returns its :class:`Section`. The renderers (:mod:`.html`,
+:mod:`.pdf`) only walk the document.
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ __all__ = [
     "build_document",
     "config_section",
     "data_section",
+    "delay_section",
     "detectors_section",
     "model_section",
     "summary_section",
@@ -291,6 +293,7 @@ def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any
         hit = next((n for n in names if n in set(tl["flight"])), None)
         if hit is not None:
             picks.append(hit)
+    onsets = {f.name: f.meta.get("fault_onset_s") for f in ds.flights if f.label != "healthy"}
     for name in picks[: assessment.config.max_timelines]:
         _figure(
             assessment,
@@ -299,6 +302,7 @@ def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any
             figures.plot_monitoring_timeline,
             tl[tl["flight"] == name],
             title=f"{r.name}: {name}",
+            onset_s=onsets.get(name),
         )
 
 
@@ -325,6 +329,32 @@ def detectors_section(assessment: Any, tables: Tables) -> Section:
             if len(r.warnings) > 5:
                 sub.text(f"... and {len(r.warnings) - 5} more distinct warnings.")
             _detector_run(assessment, sub, tables, ds, r)
+    return s
+
+
+# ---------------------------------------------------------------------- 4b. delay
+def delay_section(assessment: Any, tables: Tables) -> Section:
+    """Per faulty test flight with a known onset: first alarm, alarms before the onset,
+    delay after it and missed, for every detector (``tables["delay/<dataset>"]``)."""
+    from ..assessment.delays import delay_table
+
+    s = Section("delay", "Detection delay per flight")
+    s.text(
+        "For each faulty test flight whose fault onset is known (the simulator's, or the "
+        "dataset's onset rule on the log's events; truth only, never a detector input): "
+        "the end of the first window decided faulty, the windows decided faulty that end "
+        "before the onset (false alarms), the delay from the onset to the end of the first "
+        "faulty window ending at or after it, and whether no such window exists (missed). "
+        "Times in seconds on each flight's clock."
+    )
+    for ds in assessment.datasets:
+        table = delay_table(ds)
+        if table.empty:
+            s.text(f"{ds.name}: no faulty test flight has a known fault onset.")
+            continue
+        tables[f"delay/{ds.name}"] = table
+        shown = table.assign(missed=table["missed"].map({True: "yes", False: "no"}))
+        s.table(shown.round(3), f"Detection delay per flight on {ds.name}")
     return s
 
 
@@ -452,6 +482,7 @@ SECTIONS: tuple[Callable[[Any, Tables], Section], ...] = (
     data_section,
     model_section,
     detectors_section,
+    delay_section,
     ablation_section,
     wavelet_section,
     config_section,

@@ -202,3 +202,59 @@ def test_report_options():
         load_config({"report": {"figures": "no"}, "datasets": {"s": {"scenario": "mambo"}}})
     with pytest.raises(ConfigError, match="'report.colour'"):
         load_config({"report": {"colour": 1}, "datasets": {"s": {"scenario": "mambo"}}})
+
+
+# ----------------------------------------------------- onset, labels, normalise_inputs
+@pytest.mark.parametrize(
+    ("change", "key", "text"),
+    [
+        ({"onset": "servo"}, "datasets.hover.onset", "KIND:PATTERN"),
+        ({"onset": "nope:SERVO*"}, "datasets.hover.onset", "parm"),
+        ({"onset": float("inf")}, "datasets.hover.onset", "finite"),
+        ({"onset": True}, "datasets.hover.onset", "seconds"),
+        ({"labels": "folder"}, "datasets.hover.labels", "filename"),
+        ({"normalise_inputs": "yes"}, "datasets.hover.normalise_inputs", "true or false"),
+    ],
+)
+def test_onset_labels_normalise_bad_values_name_the_key(logs, no_heavy_work, change, key, text):
+    with pytest.raises(ConfigError, match=key.replace(".", r"\.")) as err:
+        assess(logs_config(logs, **change))
+    assert text in str(err.value) and not no_heavy_work
+
+
+def test_onset_labels_normalise_are_read(logs, tmp_path):
+    from flightdata.logs._tabular import write_csv
+
+    for sub in ("a", "b"):  # two flights per class for leave-one-flight-out
+        for k in (2, 3):
+            write_csv(synth_flight(20 + k, "x", duration_s=4.0), logs / sub / f"m{k}.csv")
+    cfg = load_config(
+        logs_config(
+            logs,
+            onset="parm:SERVO*_FUNCTION",
+            labels="filename",
+            normalise_inputs=True,
+            logs=[{"glob": str(logs / "good_*.csv"), "label": "healthy"},
+                  {"glob": str(logs / "*" / "m*.csv")}],
+        )
+    )  # fmt: skip
+    (ds,) = cfg.datasets
+    assert ds.onset == "parm:SERVO*_FUNCTION" and ds.normalise_inputs and ds.labels == "filename"
+    assert ds.logs[1].file_labels == ("rotor2", "rotor3") * 2
+    assert [s.split("/", 1)[1] for s in ds.logs[1].shown] == [
+        "a/m2.csv",
+        "a/m3.csv",
+        "b/m2.csv",
+        "b/m3.csv",
+    ]
+    assert ds.logs[0].file_labels[0] == "healthy"
+    d = ds.describe()
+    assert d["onset"] == "parm:SERVO*_FUNCTION" and d["labels"] == "filename"
+    assert d["normalise_inputs"] is True
+    assert load_config(logs_config(logs, onset="12.5")).datasets[0].onset == 12.5
+    # a file name that names no motor, in an entry without a label
+    bad = logs_config(logs, labels="filename", logs=[{"glob": str(logs / "good_*.csv")}])
+    with pytest.raises(ConfigError, match=r"datasets\.hover\.logs\[0\]\.label.*names no motor"):
+        load_config(bad)
+    with pytest.raises(ConfigError, match=r"datasets\.q\.labels"):
+        load_config({"datasets": {"q": {"scenario": "mambo", "labels": "filename"}}})

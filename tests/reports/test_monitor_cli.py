@@ -1,11 +1,15 @@
 """reports.cli.monitor: ``--detector`` names come from detect.registry (its statistical
 detectors) and build the registry's class; the old ``chi2-mean`` spelling is an alias.
-(The end-to-end runs of ``fdi monitor`` are in tests/detect/test_monitor.py.)"""
+Truth from the command line (``--onset``, ``--label auto``), ``--start/--end``, several logs
+with unique names, the per-flight summary (checked against counts from the written
+timeline), short calibration, normalised-input models, and hexa-plus/m3.bin end to end.
+(The other end-to-end runs of ``fdi monitor`` are in tests/detect/test_monitor.py.)"""
 
 from __future__ import annotations
 
 import argparse
 
+import numpy as np
 import pytest
 from _assess_helpers import synth_flight
 
@@ -225,3 +229,33 @@ def test_sitl_hexa_m3_onset_delay_and_pre_onset_alarms(shared_data, tmp_path, ca
     assert row.delay_s == pytest.approx(delay, abs=1e-9) and row.alarms_before_onset == before
     # the airborne part (touch-down test) keeps the fault: windows after the onset exist
     assert (tl.truth == "rotor3").sum() >= 5 and (tl.truth == "healthy").sum() >= 5
+
+
+def test_a_model_fitted_on_normalised_inputs_refuses_raw_pwm(tmp_path, capsys):
+    from flightdata import write_csv
+    from reports.cli.main import main
+
+    def pwm(seed):
+        f = synth_flight(seed, duration_s=20.0)
+        rng = {c: {"min": 1000.0, "max": 2000.0, "source": "test"} for c in f.u_names}
+        return f.replace(u=1500.0 + 100.0 * f.u, meta={**f.meta, "input_range": rng})
+
+    for s in (1, 2):
+        write_csv(pwm(s), tmp_path / f"good_{s}.csv")
+    model = tmp_path / "norm.json"
+    args = ["identify", str(tmp_path / "good_1.csv"), "--whole", "--order", "1,1,0"]
+    assert main([*args, "--normalise", "--out", str(model)]) == 0
+    fitted = VARX.load(model)
+    assert fitted.fitted_on_["inputs_normalised"] is True  # the file records it
+    # fitted on (u - 1000) / 1000: the same coefficients as a fit on the mapped inputs
+    ref = VARX(1, 1).fit(pwm(1).replace(u=(pwm(1).u - 1000.0) / 1000.0))
+    np.testing.assert_allclose(fitted.B_, ref.B_, rtol=1e-9)
+    capsys.readouterr()
+    for cmd in (["monitor", str(model)], ["validate", str(model)]):
+        assert main([*cmd, str(tmp_path / "good_2.csv"), "--whole"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "Traceback" not in err
+        assert "model fitted on normalised inputs" in err and "has raw inputs" in err
+    assert (
+        main(["monitor", str(model), str(tmp_path / "good_2.csv"), "--whole", "--normalise"]) == 0
+    )
