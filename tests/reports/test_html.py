@@ -15,7 +15,9 @@ from reports import assess
 from reports.render.document import Document, Section
 from reports.render.html import render_html
 
-SECTIONS = ("summary", "caveats", "data", "model", "detectors", "ablation", "wavelet", "config")
+SECTIONS = (
+    "summary", "caveats", "data", "model", "detectors", "delay", "ablation", "wavelet", "config",
+)  # fmt: skip
 EVIL_CHANNEL = '<script>alert("x")</script>'
 EVIL_FILE = "good_<script>'q\"x"
 
