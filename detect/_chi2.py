@@ -190,7 +190,9 @@ class ChiSquareDetector(ResidualDetector):
         self.df_ = self._df(self.window_length_ - self.max_lag_)
         self.calibration_statistics_ = np.sort(q)
         if kind == "empirical":
-            self.threshold_ = empirical_threshold(q, alpha, owner=owner)
+            self.threshold_ = empirical_threshold(
+                q, alpha, owner=owner, window_s=self.window_s, step_s=self.step_s
+            )
         else:
             self.threshold_ = float(stats.chi2.isf(alpha, self.df_))
         self.healthy_false_alarm_ = float(np.mean(q > self.threshold_))

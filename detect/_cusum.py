@@ -427,7 +427,13 @@ class CUSUMDetector(SequentialResidualDetector):
                 self.reset()
                 scan = self._scan(w, math.inf, clamp=True)
                 peaks.append(scan.window_stat()[scan.n_new > 0])
-            self.threshold_ = empirical_threshold(np.concatenate(peaks), alpha, owner=owner)
+            self.threshold_ = empirical_threshold(
+                np.concatenate(peaks),
+                alpha,
+                owner=owner,
+                window_s=self.window_s,
+                step_s=self.step_s,
+            )
         self.reset()
         return self
 

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from flightdata import Flight, Windows
+from flightdata import DetectionError, Flight, Windows
 
 from ._base import as_windows, check_is_fitted
 from ._chi2 import ChiSquareDetector
@@ -228,6 +228,13 @@ class KalmanInnovationDetector(ChiSquareDetector):
         Target false-alarm probability per window, in (0, 1).
     threshold : {"empirical", "theoretical"}, default="theoretical"
         As in :class:`ChiSquareDetector`.
+    R : array_like of shape (m, m), optional
+        Measurement-noise covariance of the outputs, in their units squared: the
+        measured rates are the model's outputs plus white noise of covariance ``R``.
+        Default: none (0).
+    P0 : array_like of shape (m na, m na), optional
+        Covariance of the initial state (the ``na`` outputs before each window's first
+        innovation), in the outputs' units squared. Default: 0 (the state is measured).
     window_s : float, default=1.0
         Calibration window length in seconds.
     step_s : float, optional
@@ -237,21 +244,29 @@ class KalmanInnovationDetector(ChiSquareDetector):
     ----------
     system_ : dict
         The companion-form matrices (``F``, ``G``, ``H``, ``Q``).
+    filtered_ : bool
+        True when ``R`` or ``P0`` is non-zero, so the statistic comes from the Kalman
+        recursion; False when it is the residual chi-square test (see Notes).
     threshold_, threshold_kind_, df_, window_length_, calibration_statistics_ :
         As in :class:`ChiSquareDetector`.
 
     Notes
     -----
-    Choice: the filter starts each window at sample ``p - 1`` (``p = max_lag_``) with the
-    state set to the measured outputs ``y_{p-1}, ..., y_{p-na}`` and ``P = 0``, and
-    ``R = 0``: the VARX predicts the measured outputs, whose noise is already inside
-    ``Sigma``. Then :math:`P_{t|t-1} = Q`, :math:`S_t = \Sigma`, and the innovations equal
-    the VARX one-step residuals exactly (the classical equivalence, tested), so the
-    detector decides as ``ChiSquareDetector(mode="nis")`` does, at the price of a
-    sample-by-sample recursion (about 0.6 times chi-square's rate batched, see
-    ``benchmarks/bench_detect.py``). It is the starting point for filters with
-    measurement noise or unknown initial states: :func:`kalman_gains` takes ``R`` and
-    ``P0``.
+    When it differs from :class:`ChiSquareDetector`: the filter starts each window at
+    sample ``p - 1`` (``p = max_lag_``) with the state set to the measured outputs
+    ``y_{p-1}, ..., y_{p-na}``. With the defaults ``R = 0`` and ``P0 = 0`` the state is
+    known, so :math:`P_{t|t-1} = Q`, :math:`S_t = \Sigma` and the innovations **equal the
+    VARX one-step residuals** (the classical equivalence; tested to 1e-10): the detector
+    is then ``ChiSquareDetector(mode="nis")`` with the same decisions, and computes its
+    statistic the same way (the residuals, no recursion), at the same cost. It differs
+    only with measurement noise ``R > 0`` (the filter weighs prediction against the
+    noisy measurement; :math:`S_t \to H P H^\top + R` is larger than :math:`\Sigma` and
+    the innovations are smoothed) or an uncertain start ``P0 > 0`` (the first
+    innovations of a window have larger :math:`S_t`, so the start-up samples weigh less):
+    then the innovations come from :func:`kalman_gains` and :func:`kalman_innovations`.
+    Choice: ``R`` and ``P0`` default to 0 because the VARX predicts the measured outputs,
+    whose noise is already inside :math:`\Sigma`; setting ``R`` means the VARX describes
+    the noise-free rates, a different model.
 
     References
     ----------
@@ -268,18 +283,26 @@ class KalmanInnovationDetector(ChiSquareDetector):
         alpha: float = 0.05,
         *,
         threshold: str = "theoretical",
+        R: Any = None,
+        P0: Any = None,
         window_s: float = 1.0,
         step_s: float | None = None,
     ) -> None:
         self.model = model
         self.alpha = alpha
         self.threshold = threshold
+        self.R = R
+        self.P0 = P0
         self.window_s = window_s
         self.step_s = step_s
 
     def _setup_model(self, healthy_flights: Any = None) -> None:
         super()._setup_model(healthy_flights)
         self.system_ = companion_form(self.model_)
+        dx = self.system_["F"].shape[0]
+        self._R = _covariance(self.R, "R", self.n_outputs_, type(self).__name__)
+        self._P0 = _covariance(self.P0, "P0", dx, type(self).__name__)
+        self.filtered_ = bool(self._R.any() or self._P0.any())
         self._gains_by_length: dict[int, tuple[np.ndarray, ...]] = {}
 
     def _gains(self, N: int) -> tuple[np.ndarray, ...]:
@@ -287,7 +310,7 @@ class KalmanInnovationDetector(ChiSquareDetector):
         innovations (computed once per window length)."""
         cache = self._gains_by_length
         if N not in cache:
-            K, S = kalman_gains(self.system_, N)
+            K, S = kalman_gains(self.system_, N, self._R, self._P0)
             cache[N] = (K, S, np.linalg.inv(S))
         return cache[N]
 
@@ -323,6 +346,10 @@ class KalmanInnovationDetector(ChiSquareDetector):
         return windows
 
     def _statistic(self, windows: Windows) -> tuple[np.ndarray, int]:
+        if not self.filtered_:
+            # R = 0, P0 = 0: the innovations are the VARX residuals and S_t = Sigma, so
+            # q = sum_t nu_t' S_t^{-1} nu_t is the chi-square statistic (see Notes)
+            return super()._statistic(windows)
         windows = self._check(windows)
         Y, U = np.asarray(windows.y, float), np.asarray(windows.u, float)
         _, S, S_inv = self._gains(windows.length - self.max_lag_)
@@ -335,3 +362,25 @@ class KalmanInnovationDetector(ChiSquareDetector):
             Snu = nu @ S_inv[0] if steady else np.einsum("tmk,wtk->wtm", S_inv, nu)
             q[a : a + C] = np.einsum("wtm,wtm->w", nu, Snu)
         return q, windows.length - self.max_lag_
+
+
+def _covariance(value: Any, name: str, size: int, owner: str) -> np.ndarray:
+    """``value`` as a symmetric positive semi-definite (size, size) matrix (0 for None)."""
+    if value is None:
+        return np.zeros((size, size))
+    try:
+        C = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        C = np.full((0, 0), np.nan)
+    if C.shape != (size, size) or not np.isfinite(C).all():
+        raise DetectionError(
+            f"parameter {name!r} of {owner} must be a finite ({size}, {size}) covariance "
+            f"matrix, got shape {C.shape}"
+        )
+    if not np.allclose(C, C.T, rtol=1e-10, atol=0.0) or np.linalg.eigvalsh(C).min() < -1e-12 * max(
+        1.0, float(np.abs(C).max())
+    ):
+        raise DetectionError(
+            f"parameter {name!r} of {owner} must be symmetric positive semi-definite"
+        )
+    return 0.5 * (C + C.T)

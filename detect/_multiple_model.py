@@ -102,6 +102,15 @@ class MultipleModelDetector(ResidualDetector):
 
     Notes
     -----
+    Why its detection equals chi-square's: with ``gate=True`` (the default) the
+    healthy-versus-fault decision **is** the healthy model's chi-square test
+    (``ChiSquareDetector(model, alpha, mode="nis", threshold=...)``, the attribute
+    ``gate_``, same windows, same threshold); the bank of class models only names the
+    fault of a window the gate already failed. So detection rate, false alarms and missed
+    detections equal the ``chi2`` detector's by construction, and only the identification
+    (which fault) is new. ``gate=False`` decides healthy versus fault by the likelihoods
+    as well, and then detection differs from chi-square's.
+
     Choice: an input that is constant over a class's data (a stuck or cut motor's output)
     is dropped from that class's model, whose regressor would otherwise be rank deficient
     (the constant's lags are collinear); the class model explains the outputs with the

@@ -18,6 +18,7 @@ from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, check_flights
 from ._scan import scan_windows
+from ._sprt_window import llr_cdf, window_threshold
 from ._threshold import THRESHOLD_KINDS, ResidualDetector, atomic_fit, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive, check_vector
 
@@ -272,15 +273,20 @@ class SPRTDetector(SequentialResidualDetector):
         quantile of the largest LLR reached by each test run on the healthy flights
         (runs stopped at ``ln B``), which fixes the run's false-decision rate at
         ``alpha`` without the Gaussian model.
-    alpha_scope : {"run", "window"}, default="run"
-        What ``alpha`` bounds with ``threshold="empirical"``: each SPRT test run (Wald's
-        sense), or each window's decision. A window holds several runs (a run stops at
-        ``ln B`` after a few tens of samples), so with ``"run"`` the share of healthy
-        windows decided faulty is far above ``alpha``; ``"window"`` sets ``ln A`` to
-        the ``1 - alpha`` quantile of the per-window LLR peak on the calibration
-        windows, which makes window false alarms comparable with the other detectors.
+    alpha_scope : {"run", "window"}, default="window"
+        What ``alpha`` bounds: each window's decision (the unit :func:`monitor` and the
+        reports decide on), or each SPRT test run (Wald's sense). A window holds several
+        runs (a run stops at ``ln B`` after a few tens of samples), so with ``"run"`` the
+        share of healthy windows decided faulty is far above ``alpha`` (78 % of 1 s
+        windows at ``alpha = 0.05`` on simulated hover). With ``"window"``, ``ln A`` is
+        the ``1 - alpha`` quantile of the per-window LLR peak on the calibration windows
+        (``threshold="empirical"``), or solves "probability of a fault decision among a
+        healthy window's new samples = alpha" for the Gaussian increments
+        (``"theoretical"``, :func:`~detect._sprt_window.window_threshold`), for windows
+        of ``window_s`` every ``step_s``.
     window_s : float, default=1.0
-        Window length in seconds used to cut the flights given to :meth:`fit`.
+        Window length in seconds: the windows cut from the flights given to :meth:`fit`,
+        and the windows a theoretical per-window threshold is computed for.
     step_s : float, optional
         Step between those windows in seconds; default ``window_s``.
 
@@ -301,10 +307,17 @@ class SPRTDetector(SequentialResidualDetector):
     classes_ : list of str
         ``["healthy", "fault"]``.
 
+    window_samples_ : int
+        New residual samples per window that a theoretical per-window threshold assumes
+        (0 for the other thresholds).
+
     Notes
     -----
-    Wald's inequalities bound the realised error rates by ``alpha / (1 - beta)`` and
-    ``beta / (1 - alpha)`` (overshoot makes them conservative in practice).
+    With ``alpha_scope="run"``, Wald's inequalities bound the realised error rates of a
+    run by ``alpha / (1 - beta)`` and ``beta / (1 - alpha)`` (overshoot makes them
+    conservative in practice). Choice: ``alpha_scope="window"`` by default, because every
+    consumer of this detector (``monitor``, ``fdi assess``, the false-alarm columns)
+    counts windows; ``beta`` still sets the healthy threshold ``ln B``.
 
     Choice: a window's ``statistic`` is the largest LLR reached inside it, so
     ``statistic >= threshold`` exactly when a fault decision fell in the window;
@@ -330,7 +343,7 @@ class SPRTDetector(SequentialResidualDetector):
         k: float = 2.0,
         shift: Any = None,
         threshold: str = "theoretical",
-        alpha_scope: str = "run",
+        alpha_scope: str = "window",
         window_s: float = 1.0,
         step_s: float | None = None,
     ) -> None:
@@ -370,11 +383,6 @@ class SPRTDetector(SequentialResidualDetector):
         beta = check_alpha(self.beta, "beta", owner=owner)
         kind = check_option(self.threshold, "threshold", THRESHOLD_KINDS, owner=owner)
         scope = check_option(self.alpha_scope, "alpha_scope", ("run", "window"), owner=owner)
-        if scope == "window" and kind != "empirical":
-            raise DetectionError(
-                f"{owner}(alpha_scope='window') needs threshold='empirical': Wald's "
-                "theoretical threshold bounds the error of a test run, not of a window"
-            )
         self._setup_model(healthy_flights)
         self._setup_hypotheses(faulty_flights)
         self.classes_ = [HEALTHY, FAULT]
@@ -382,6 +390,14 @@ class SPRTDetector(SequentialResidualDetector):
         # ln A = ln((1 - beta) / alpha), ln B = ln(beta / (1 - alpha))
         self.lower_threshold_ = math.log(beta / (1.0 - alpha))
         self.threshold_ = math.log((1.0 - beta) / alpha)
+        self.window_samples_ = 0
+        if kind == "theoretical" and scope == "window":
+            n = self._new_samples_per_window(healthy_flights)
+            cdf = llr_cdf(
+                self.mode, self.n_outputs_, float(self.k), float(self.delta_ @ self.delta_)
+            )
+            self.threshold_ = window_threshold(alpha, self.lower_threshold_, n, cdf, owner=owner)
+            self.window_samples_ = n
         if kind == "empirical":
             if healthy_flights is None or not list(healthy_flights):
                 raise DetectionError(
@@ -397,9 +413,35 @@ class SPRTDetector(SequentialResidualDetector):
                 maxima.append(np.maximum(peaks, 0.0))
             maxima = np.concatenate(maxima)
             unit = "windows" if scope == "window" else "test runs"
-            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit=unit)
+            span = {"window_s": self.window_s, "step_s": self.step_s} if scope == "window" else {}
+            self.threshold_ = empirical_threshold(maxima, alpha, owner=owner, unit=unit, **span)
         self.reset()
         return self
+
+    def _new_samples_per_window(self, healthy_flights: Any) -> int:
+        """New residual samples a window of ``window_s`` every ``step_s`` brings: ``L - p``
+        for windows that do not overlap, the step's samples for overlapping ones."""
+        fs = float(getattr(self.model_, "fs_", math.nan))
+        if not math.isfinite(fs):
+            flights = check_flights(healthy_flights, "healthy_flights", allow_empty=True)
+            if not flights:
+                raise DetectionError(
+                    f"{type(self).__name__}(alpha_scope='window', threshold='theoretical') "
+                    "needs the sample rate to know how many samples a window holds: the "
+                    "model has no fs_ (fitted on arrays); pass healthy flights to fit() or "
+                    "alpha_scope='run'"
+                )
+            fs = float(flights[0].fs)
+        L = int(round(float(self.window_s) * fs))
+        step = L if self.step_s is None else int(round(float(self.step_s) * fs))
+        n = min(L - self.max_lag_, step)
+        if n < 1:
+            raise DetectionError(
+                f"{type(self).__name__}: windows of {self.window_s} s at {fs:.6g} Hz hold "
+                f"{L} samples, not more than the model's lag max_lag_ = {self.max_lag_}; use "
+                "longer windows"
+            )
+        return n
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         a, b = self.threshold_, self.lower_threshold_

@@ -69,7 +69,13 @@ THRESHOLD_KINDS = ("empirical", "theoretical")
 
 
 def empirical_threshold(
-    statistics: Any, alpha: float, *, owner: str = "", unit: str = "windows"
+    statistics: Any,
+    alpha: float,
+    *,
+    owner: str = "",
+    unit: str = "windows",
+    window_s: float | None = None,
+    step_s: float | None = None,
 ) -> float:
     r"""The ``1 - alpha`` quantile of healthy calibration statistics.
 
@@ -88,6 +94,10 @@ def empirical_threshold(
         Name of the calling detector, for messages.
     unit : str, default="windows"
         What one statistic is computed on (``"windows"``, ``"test runs"``), for messages.
+    window_s, step_s : float, optional
+        Length and step of the calibration windows in seconds (``step_s`` None: the
+        length); when given, a too-short calibration also says how many seconds of
+        healthy flight the windows needed take.
 
     Returns
     -------
@@ -98,7 +108,8 @@ def empirical_threshold(
     ------
     DetectionError
         If there are fewer than ``ceil(1 / alpha) - 1`` calibration windows (the
-        quantile does not exist) or a statistic is not finite.
+        quantile does not exist; the message gives the windows needed and, with
+        ``window_s``, the seconds of flight) or a statistic is not finite.
 
     Notes
     -----
@@ -117,11 +128,22 @@ def empirical_threshold(
         )
     k = math.ceil((n + 1) * (1.0 - alpha))
     if k > n:
+        # k <= n  <=>  n >= ceil(1 / alpha) - 1
         need = math.ceil(1.0 / alpha) - 1
+        span = ""
+        if window_s is not None:
+            step = float(window_s if step_s is None else step_s)
+            # c windows of window_s every step cover (c - 1) step + window_s seconds
+            need_s = (need - 1) * step + float(window_s)
+            got_s = max((n - 1) * step + float(window_s), 0.0) if n else 0.0
+            span = (
+                f" ({need_s:.4g} s of healthy flight in {window_s:g} s windows every "
+                f"{step:g} s; the flights gave about {got_s:.4g} s)"
+            )
         raise DetectionError(
             f"{where}threshold='empirical' at alpha = {alpha} needs at least {need} healthy "
-            f"calibration {unit}, got {n}; pass more or longer healthy flights, a shorter "
-            "step_s, or a larger alpha"
+            f"calibration {unit}, got {n}{span}; pass more or longer healthy flights, a "
+            "shorter step_s, or a larger alpha"
         )
     return float(s[k - 1])
 

@@ -363,9 +363,13 @@ class WaveletLSTMDetector(_WaveletDetector):
         Seed of the network's initialisation, validation split and batch order.
     window_s, step_s : float, default=1.0
         Window length and step, in seconds.
-    seq_len : int, default=1
+    seq_len : int, default=8
         Windows per LSTM sequence; above 1 the detector is sequential (``reset()``
-        between flights).
+        between flights) and every training flight must hold ``seq_len`` windows. Choice:
+        8, the length grouped 4-fold cross-validation over the training flights picks on
+        the ``ardrone`` protocol (``studies/wavelet_axis_fusion.py``, seed 0: 98.3 % test
+        accuracy with three axes, against 94.6 % with 1); pass 1 for the paper's
+        window-by-window network.
     wavelet, level, stat, mode
         Passed to :func:`classify.wpd_features` (``"db4"``, 3, ``"std"``,
         ``"symmetric"``).
@@ -412,7 +416,8 @@ class WaveletLSTMDetector(_WaveletDetector):
     >>> from flightdata import scenarios
     >>> flights = [f.airborne() for f in scenarios.ardrone(seed=0, quick=True)]
     >>> train = [f for f in flights if f.meta["split"] == "train"]
-    >>> det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(
+    >>> # quick flights hold 7 windows, fewer than the default sequence of 8
+    >>> det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0, seq_len=1).fit(
     ...     [f for f in train if f.label == "healthy"],
     ...     [f for f in train if f.label != "healthy"])
     >>> det.classes_
@@ -432,7 +437,7 @@ class WaveletLSTMDetector(_WaveletDetector):
         *,
         window_s: float = 1.0,
         step_s: float = 1.0,
-        seq_len: int = 1,
+        seq_len: int = 8,
         wavelet: str = "db4",
         level: int = 3,
         stat: str = "std",

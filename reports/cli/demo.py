@@ -48,7 +48,9 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
         ardrone_opts: dict[str, Any] = {"quick": True}
         mambo_model = {"na": 4, "nb": 4, "nk": 0}
         hexa_model = {"na": 3, "nb": 3, "nk": 0}
-        lstm: dict[str, Any] = {"axes_study": True}
+        # quick ardrone flights hold 7 one-second windows, fewer than the LSTM's default
+        # sequence of 8: one window per decision, as before that default
+        lstm: dict[str, Any] = {"axes_study": True, "seq_len": 1}
         # one healthy training flight per quick scenario: no cross-fitting; short training
         tsnn: dict[str, Any] = {"cross_fit": False, "n_restarts": 1, "max_iter": 15}
     else:

@@ -279,3 +279,21 @@ def test_theoretical_threshold_gap_on_real_healthy_hovers(shared_data):
     _, hi = binomial_interval(len(tl), ALPHA)
     assert r_theo > hi
     assert r_emp < r_theo
+
+
+def test_too_few_calibration_windows_say_how_much_flight_is_needed():
+    """Issue 16: alpha = 0.01 needs ceil(1 / alpha) - 1 = 99 windows; 8 s of healthy
+    flight in 1 s windows every 0.5 s gives 15."""
+    model = true_model()
+    f = simulate_flight(8.0, 100.0, seed=40)
+    det = ChiSquareDetector(model, 0.01, threshold="empirical", window_s=1.0, step_s=0.5)
+    with pytest.raises(DetectionError) as exc:
+        det.fit([f])
+    msg = str(exc.value)
+    assert "needs at least 99 healthy calibration windows, got 15" in msg
+    # 99 windows of 1 s every 0.5 s span 98 * 0.5 + 1 = 50 s; 15 span 8 s
+    assert "(50 s of healthy flight in 1 s windows every 0.5 s" in msg
+    assert "the flights gave about 8 s)" in msg
+    # statistics of something other than windows carry no duration
+    with pytest.raises(DetectionError, match=r"19 healthy calibration test runs, got 5;"):
+        empirical_threshold(np.arange(5.0), 0.05, unit="test runs")

@@ -96,7 +96,11 @@ CASES = [
     ),
     Case(
         "wavelet-lstm",
-        lambda d: (WaveletLSTMDetector(hidden_size=4, max_epochs=5), d["healthy"], d["faulty"]),
+        lambda d: (
+            WaveletLSTMDetector(hidden_size=4, max_epochs=5, seq_len=1),
+            d["healthy"],
+            d["faulty"],
+        ),
         xfail={"test_permuted_channels_decide_the_same": _BY_POSITION},
     ),
 ]

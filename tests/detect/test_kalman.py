@@ -138,3 +138,49 @@ def test_bad_input(flight):
         KalmanInnovationDetector(model, alpha=1).fit()
     with pytest.raises(DetectionError, match="resample"):
         det.decide(flight.resample(50.0).slice_time(0.0, 1.99))
+
+
+def test_default_path_is_the_residual_computation():
+    """R = 0, P0 = 0: filtered_ is False and the statistic is chi-square's, computed from
+    the residuals (no recursion); the recursion gives the same numbers to rounding."""
+    model = true_model()
+    w = simulate_flight(10.0, 200.0, seed=75).window_array(1.0)
+    det = KalmanInnovationDetector(model).fit()
+    assert det.filtered_ is False
+    q = det.statistic(w)
+    np.testing.assert_array_equal(q, ChiSquareDetector(model).fit().statistic(w))
+    nu, S = det._filter(np.asarray(w.y), np.asarray(w.u))
+    q_rec = np.einsum("wtm,tmk,wtk->w", nu, np.linalg.inv(S), nu)
+    np.testing.assert_allclose(q, q_rec, rtol=1e-10)
+    assert KalmanInnovationDetector(model, R=np.zeros((3, 3))).fit().filtered_ is False
+
+
+def test_measurement_noise_is_where_it_differs_from_chi_square():
+    """Outputs measured with white noise of covariance R: the filter with that R (and the
+    initial state's error P0 = I_na x R) keeps its false alarms at alpha; the residual
+    chi-square test of the same model, which ignores R, alarms far more often."""
+    model = true_model()
+    R = 0.3 * np.eye(3)
+    rng = np.random.default_rng(76)
+    flights = []
+    for seed in (77, 78):
+        f = simulate_flight(60.0, 100.0, seed=seed)
+        flights.append(f.replace(y=f.y + rng.standard_normal(f.y.shape) @ np.sqrt(R)))
+    P0 = np.kron(np.eye(model.na), R)
+    kal = KalmanInnovationDetector(model, R=R, P0=P0).fit()
+    assert kal.filtered_ is True
+    chi = ChiSquareDetector(model).fit()
+    n = 0
+    fa = {"kalman": 0, "chi2": 0}
+    for f in flights:
+        w = f.window_array(0.5)
+        n += len(w)
+        fa["kalman"] += sum(d.is_fault for d in kal.decide_batch(w))
+        fa["chi2"] += sum(d.is_fault for d in chi.decide_batch(w))
+    lo, hi = stats.binom.interval(0.999, n, 0.05)
+    assert lo <= fa["kalman"] <= hi
+    assert fa["chi2"] > 2 * hi
+    with pytest.raises(DetectionError, match="'R'"):
+        KalmanInnovationDetector(model, R=np.eye(2)).fit()
+    with pytest.raises(DetectionError, match="positive semi-definite"):
+        KalmanInnovationDetector(model, P0=-np.eye(6)).fit()

@@ -73,7 +73,7 @@ def test_scan_matches_a_plain_loop():
 
 def test_wald_error_rates_within_binomial_bound(model, h0_flight, h1_flight):
     alpha, beta = 0.05, 0.05
-    det = SPRTDetector(model, alpha, beta, k=2.0).fit()
+    det = SPRTDetector(model, alpha, beta, k=2.0, alpha_scope="run").fit()
     assert det.threshold_ == pytest.approx(math.log(0.95 / 0.05))
     assert det.lower_threshold_ == pytest.approx(math.log(0.05 / 0.95))
     labels0, _ = all_decisions(det, h0_flight)
@@ -89,7 +89,7 @@ def test_wald_error_rates_within_binomial_bound(model, h0_flight, h1_flight):
 
 
 def test_decision_samples_count_from_restart(model, h1_flight):
-    det = SPRTDetector(model, k=2.0).fit()
+    det = SPRTDetector(model, k=2.0, alpha_scope="run").fit()
     _, decs = all_decisions(det, h1_flight)
     total_decided = sum(sum(d.extras["decision_samples"]) for d in decs)
     pending = det._count
@@ -105,7 +105,7 @@ def test_decision_samples_count_from_restart(model, h1_flight):
 
 def test_overlapping_windows_count_each_sample_once(model):
     f = simulate_flight(10.0, 200.0, seed=5, noise_scale=1.2)
-    det = SPRTDetector(model).fit()
+    det = SPRTDetector(model, alpha_scope="run").fit()
     det.reset()
     one = det.decide_batch(f.window_array(1.0, 1.0))
     det.reset()
@@ -127,7 +127,7 @@ def test_overlapping_windows_count_each_sample_once(model):
 def test_mean_mode_with_shift_estimated_from_faulty_flights(model):
     mu = np.array([0.4, 0.0, 0.0])
     faulty = simulate_flight(20.0, 200.0, seed=8, mean_shift=mu, label="fault")
-    det = SPRTDetector(model, mode="mean").fit(None, [faulty])
+    det = SPRTDetector(model, mode="mean", alpha_scope="run").fit(None, [faulty])
     assert np.allclose(det.shift_, mu, atol=4 * 1.0 / math.sqrt(faulty.n_samples))
     labels, _ = all_decisions(det, simulate_flight(20.0, 200.0, seed=9, mean_shift=mu))
     assert labels.count("fault") / len(labels) > 0.9
@@ -137,7 +137,7 @@ def test_mean_mode_with_shift_estimated_from_faulty_flights(model):
 
 def test_empirical_upper_threshold_controls_run_false_decisions(model, h0_flight):
     calib = simulate_flight(300.0, 200.0, seed=30)
-    det = SPRTDetector(model, alpha=0.05, threshold="empirical").fit([calib])
+    det = SPRTDetector(model, alpha=0.05, threshold="empirical", alpha_scope="run").fit([calib])
     labels, _ = all_decisions(det, h0_flight)
     n = len(labels)
     assert labels.count("fault") / n <= upper_bound(n, 0.05) + 2.58 * math.sqrt(0.05 * 0.95 / n)
@@ -148,16 +148,28 @@ def test_window_scope_controls_window_false_alarms(model, h0_flight):
     99 % binomial interval of alpha on an unseen flight; per-run calibration does not."""
     calib = simulate_flight(300.0, 200.0, seed=30)
     per_window = SPRTDetector(model, threshold="empirical", alpha_scope="window").fit([calib])
+    # DESIGN.md's call, SPRTDetector(model, alpha=0.05, beta=0.05, threshold="empirical"),
+    # now calibrates per window by default (issue 14: it alarmed on 78 % of windows)
+    design = SPRTDetector(model, alpha=0.05, beta=0.05, threshold="empirical").fit([calib])
+    assert design.threshold_ == per_window.threshold_
     _, decs = all_decisions(per_window, h0_flight)
     n = len(decs)
     rate = sum(d.label == "fault" for d in decs) / n
     assert rate <= upper_bound(n, 0.05)
-    per_run = SPRTDetector(model, threshold="empirical").fit([calib])
+    per_run = SPRTDetector(model, threshold="empirical", alpha_scope="run").fit([calib])
     _, decs_run = all_decisions(per_run, h0_flight)
     assert per_run.threshold_ < per_window.threshold_
     assert sum(d.label == "fault" for d in decs_run) / n > upper_bound(n, 0.05)
-    with pytest.raises(DetectionError, match="alpha_scope='window'.*empirical"):
-        SPRTDetector(model, alpha_scope="window").fit()
+    # the default: per-window scope with the theoretical threshold, computed from the
+    # Gaussian increments (this model is the true one) for 1 s windows at 200 Hz
+    theory = SPRTDetector(model).fit([calib])
+    assert theory.window_samples_ == 200 - model.max_lag_
+    assert theory.threshold_ == pytest.approx(per_window.threshold_, rel=0.1)
+    _, decs_th = all_decisions(theory, h0_flight)
+    assert sum(d.label == "fault" for d in decs_th) / n <= upper_bound(n, 0.05)
+    # a model without a sample rate and no flights: the window's samples are unknown
+    with pytest.raises(DetectionError, match="sample rate"):
+        SPRTDetector(model).fit()
 
 
 def test_bad_input(model):

@@ -15,7 +15,9 @@ from flightdata import HEALTHY, Flight
 torch.set_num_threads(1)
 
 FS = 200.0
-LSTM_SMALL = dict(hidden_size=16, max_epochs=200, patience=50, lr=0.05, batch_size=16)
+# the machinery tests use one window per decision (seq_len=1, the default before the
+# study's 8), which keeps them fast and their figures as measured
+LSTM_SMALL = dict(hidden_size=16, max_epochs=200, patience=50, lr=0.05, batch_size=16, seq_len=1)
 
 
 def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=None) -> Flight:
@@ -128,7 +130,8 @@ def test_sequential_lstm_keeps_history_between_batches(toy_flights):
     det.reset()
     pieces = [d.score for k in range(len(w)) for d in det.decide_batch([w[k]])]
     np.testing.assert_allclose(pieces, whole, rtol=0, atol=1e-12)
-    assert not WaveletLSTMDetector().sequential
+    assert WaveletLSTMDetector().sequential  # seq_len=8 by default
+    assert not WaveletLSTMDetector(seq_len=1).sequential
 
 
 def test_sequence_longer_than_the_flight_is_a_clear_error(toy_flights):
@@ -192,7 +195,8 @@ def test_end_to_end_on_the_simulated_ardrone_scenario(ardrone_small):
     train, test = ardrone_small
     healthy = [f for f in train if f.label == HEALTHY]
     faulty = [f for f in train if f.label != HEALTHY]
-    det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    # quick flights hold 7 windows, fewer than the default sequence of 8
+    det = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0, seq_len=1).fit(healthy, faulty)
     assert det.classes_ == ["healthy", "broken15", "broken5"]
     n = sum(len(f.window_array(1.0)) for f in test)
     acc = _accuracy(det, test)
@@ -200,7 +204,7 @@ def test_end_to_end_on_the_simulated_ardrone_scenario(ardrone_small):
     # below 0.7 on n >= 30 windows is under 1e-3 (binomial tail)
     assert n >= 30
     assert acc >= 0.7
-    again = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0).fit(healthy, faulty)
+    again = WaveletLSTMDetector(axes=("x", "y", "z"), seed=0, seq_len=1).fit(healthy, faulty)
     w = test[0].window_array(1.0)
     assert [d.score for d in again.decide_batch(w)] == [d.score for d in det.decide_batch(w)]
 
