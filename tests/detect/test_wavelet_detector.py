@@ -15,9 +15,7 @@ from flightdata import HEALTHY, Flight
 torch.set_num_threads(1)
 
 FS = 200.0
-# the machinery tests use one window per decision (seq_len=1, the default before the
-# study's 8), which keeps them fast and their figures as measured
-LSTM_SMALL = dict(hidden_size=16, max_epochs=200, patience=50, lr=0.05, batch_size=16, seq_len=1)
+LSTM_SMALL = dict(hidden_size=16, max_epochs=200, patience=50, lr=0.05, batch_size=16)
 
 
 def _vibration_flight(label: str, seed: int, duration_s: float = 12.0, onset_s=None) -> Flight:
@@ -49,7 +47,9 @@ def toy_flights():
 @pytest.fixture(scope="module")
 def fitted_lstm(toy_flights):
     healthy, faulty, _ = toy_flights
-    return WaveletLSTMDetector(**LSTM_SMALL).fit(healthy, faulty)
+    # the machinery tests use one window per decision (seq_len=1, the default before the
+    # study's 8), which keeps them fast and their figures as measured
+    return WaveletLSTMDetector(seq_len=1, **LSTM_SMALL).fit(healthy, faulty)
 
 
 def _accuracy(det, flights) -> float:
