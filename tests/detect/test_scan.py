@@ -187,8 +187,9 @@ def calib():
     "params",
     [
         dict(),
+        dict(alpha_scope="run"),
         dict(k=1.5),
-        dict(threshold="empirical"),
+        dict(threshold="empirical", alpha_scope="run"),
         dict(threshold="empirical", alpha_scope="window", step_s=0.25),
         dict(mode="mean", shift=[0.4, 0.0, 0.0]),
     ],
@@ -241,7 +242,10 @@ def test_cusum_decides_as_the_per_window_path(params, batches, calib):
 def test_batch_equals_one_window_at_a_time(batches):
     """Through the lockstep path (a batch) and the loop path (one window per call)."""
     w = batches[3]
-    for det in (SPRTDetector(true_model()).fit(), CUSUMDetector(true_model(), 300.0).fit()):
+    for det in (
+        SPRTDetector(true_model(), alpha_scope="run").fit(),
+        CUSUMDetector(true_model(), 300.0).fit(),
+    ):
         det.reset()
         batch = det.decide_batch(w)
         det.reset()
