@@ -27,7 +27,7 @@ from .. import figures
 from .caveats import caveats_section
 from .document import Document, Section
 from .paper import paper_figure
-from .summary import display_headline, pct, summary_lines
+from .summary import display_headline, flights_rate, pct, summary_lines
 
 __all__ = [
     "SECTIONS",
@@ -257,6 +257,7 @@ def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any
                 "delay s": m.get("delay_s"),
                 "faulty flights missed": f"{m.get('flights_missed', 0)} of "
                 f"{m.get('faulty_flights', 0)}",
+                "healthy flights with a false alarm": flights_rate(m, "flight_false_alarm"),
             }
         ]
     )

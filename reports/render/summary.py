@@ -102,7 +102,10 @@ def baseline_verdict(
         t = paired_comparison(best.timeline, base.timeline, score=key, alpha=alpha)
     except DetectionError as exc:  # decided on other windows: no paired comparison
         return f"not compared ({exc})", None
-    how = f"paired sign-flip test over flights, p = {t.p_value:.2g}"
+    how = (
+        f"paired sign-flip test over flights: better on {t.a_better}, worse on "
+        f"{t.b_better}, p = {t.p_value:.2g}"
+    )
     if t.significant and t.statistic > 0:
         return f"clearly beaten ({how} <= {alpha:g})", t
     return f"not distinguishable from the baseline on these {t.n_flights} flights ({how})", t

@@ -148,7 +148,7 @@ def test_clearly_beaten_only_when_the_paired_test_rejects():
     assert t.p_value == pytest.approx(0.5)
     assert text == (
         "not distinguishable from the baseline on these 2 flights "
-        "(paired sign-flip test over flights, p = 0.5)"
+        "(paired sign-flip test over flights: better on 2, worse on 0, p = 0.5)"
     )
     # better on 10 of 10 flights: p = 2 / 2^10
     fl = _flights(5, 5)
@@ -158,7 +158,10 @@ def test_clearly_beaten_only_when_the_paired_test_rejects():
                 ("fault" if f.label == "healthy" and j == 0 else _truth(f, j)))  # fmt: skip
     text, t = baseline_verdict(best, base)
     assert t.p_value == pytest.approx(2 / 1024)
-    assert text.startswith("clearly beaten (paired sign-flip test over flights, p = 0.002")
+    assert text.startswith(
+        "clearly beaten (paired sign-flip test over flights: better on 10, worse on 0, "
+        "p = 0.002 <= 0.05)"
+    )
     lines = summary_lines(_assessment(fl, [best, base]))
     assert any("baseline window_stats 90.0 %: clearly beaten" in ln for ln in lines)
     assert lines[-2] == "Caveats:" and "sessions of the flights are not known" in lines[-1]
