@@ -8,7 +8,10 @@ Every detector that filters windows through the healthy VARX takes it as its fir
 parameter, ``model``; ``needs_model`` says which do, so the runner never guesses from a
 constructor signature. The rule for that model is the same for all of them: a fitted
 :class:`sysid.VARX` is used as it is; an unfitted one is fitted in ``fit`` on the healthy
-flights (see :meth:`detect.Detector.fit`).
+flights, as a clone, before anything else (:func:`detect._base.fitted_model`; TSNN's
+cross-fitting then refits clones of it per training flight). The model used at decision
+time is the detector's ``model_``, and every decision matches the window's channels to it
+by name (:meth:`detect.Detector.check_flight`).
 """
 
 from __future__ import annotations
