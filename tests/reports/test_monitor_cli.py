@@ -189,6 +189,8 @@ def test_calibration_too_short_for_alpha_is_one_line(onset_files, capsys):
                         "--calibrate", d / "short.csv")  # fmt: skip
     assert code == 2 and err.count("\n") == 1 and "Traceback" not in err
     assert "needs at least 99 healthy calibration windows, got 10" in err
+    # and the seconds: 99 windows of 1 s every 1 s span (99 - 1) * 1 + 1 = 99 s
+    assert "(99 s of healthy flight in 1 s windows every 1 s; the flights gave about 10 s)" in err
 
 
 @pytest.mark.realdata
