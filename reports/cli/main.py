@@ -19,7 +19,7 @@ import sys
 from collections.abc import Sequence
 from types import ModuleType
 
-from . import assess, demo, identify, info, monitor, replay, simulate, validate, watch
+from . import assess, demo, identify, info, monitor, replay, scan, simulate, validate, watch
 
 __all__ = ["COMMANDS", "build_parser", "main"]
 
@@ -34,6 +34,7 @@ COMMANDS: dict[str, ModuleType] = {
     "assess": assess,
     "watch": watch,
     "replay": replay,
+    "scan": scan,
 }
 
 

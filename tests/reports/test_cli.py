@@ -30,7 +30,7 @@ def test_parser_lists_all_commands():
     assert list(sub.choices) == list(COMMANDS)
     assert list(COMMANDS) == [
         "demo", "info", "simulate", "identify", "validate", "monitor", "assess",
-        "watch", "replay",
+        "watch", "replay", "scan",
     ]  # fmt: skip
 
 
