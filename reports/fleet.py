@@ -360,7 +360,7 @@ def _client(scheduler: str | None, n_workers: int | None, processes: bool) -> tu
         n_workers=n,
         threads_per_worker=1,
         processes=processes,
-        dashboard_address=None,
+        dashboard_address=":0",
         silence_logs=logging.ERROR,
         **({"env": THREAD_ENV} if processes else {}),
     )
