@@ -17,9 +17,10 @@ read any of them with :func:`load_detector`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -42,7 +43,7 @@ from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
 from ._kalman import KalmanInnovationDetector
 from ._motor_balance import MotorBalanceDetector, _Whitener
-from ._motor_inputs import mixer, weak_rotor_patterns
+from ._motor_inputs import InputMap, mixer, weak_rotor_patterns
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
 from ._tsnn_improved import TSNNImprovedDetector
@@ -66,12 +67,14 @@ _LEARNED = {
 class _Layout:
     """What of a fitted statistical detector is stored: scalar fields (JSON, with their
     spec), arrays (with their shape from the detector, ``m`` outputs / ``p`` features),
-    and the function that rebuilds the derived state after loading."""
+    and the function that rebuilds the derived state after loading. ``generic``: every
+    other fitted attribute is stored too, typed (:func:`_encode`), so state a detector
+    gains later is kept without a new layout; the listed scalars are still checked."""
 
     scalars: Mapping[str, Any]
     arrays: Callable[[Any], dict[str, tuple[int | None, ...]]]
     restore: Callable[[Any], None] = lambda det: None
-    dicts: tuple[str, ...] = field(default=())
+    generic: bool = False
 
 
 _RESIDUAL = {
@@ -100,8 +103,8 @@ def _restore_motor_balance(det: Any) -> None:
     det.mixer_ = mixer(det.frame_)
     det.patterns_ = weak_rotor_patterns(det.mixer_)
     det._white = _Whitener(det.covariance_)
-    det.df_ = (int(det.df_[0]), float(det.df_[1]))
-    det.scale_ = None if det.scale_ is None else (float(det.scale_[0]), float(det.scale_[1]))
+    if isinstance(det.df_, list):
+        det.df_ = (int(det.df_[0]), float(det.df_[1]))
 
 
 def _motor_balance_arrays(det: Any) -> dict[str, tuple[int | None, ...]]:
@@ -109,15 +112,68 @@ def _motor_balance_arrays(det: Any) -> dict[str, tuple[int | None, ...]]:
     n, m = len(det.u_names_), len(det.y_names_)
     # trim: n - 1 Helmert coordinates, spread: one per output, level: one
     p = n - 1 + (m if "spread" in feats else 0) + (1 if "level" in feats else 0)
-    shapes: dict[str, tuple[int | None, ...]] = {
-        "mean_": (p,),
-        "covariance_": (p, p),
-        "sample_sd_": (n,),
-        "calibration_statistics_": (None,),
-    }
-    for i in range(len(det.references_)):
-        shapes[f"references_{i}"] = (p,)
-    return shapes
+    return {"mean_": (p,), "covariance_": (p, p), "sample_sd_": (n,)}
+
+
+#: Attributes rebuilt on load, never stored (generic layouts).
+_DERIVED = ("features_", "mixer_", "patterns_", "_white")
+
+
+def _fitted_names(det: Any, layout: _Layout) -> list[str]:
+    """The other fitted attributes of ``det`` a generic layout stores, sorted."""
+    skip = set(layout.scalars) | set(_DERIVED)
+    return sorted(
+        k
+        for k in vars(det)
+        if (k.endswith("_") or (k.startswith("_") and not k.startswith("__"))) and k not in skip
+    )
+
+
+def _encode(value: Any, key: str, arrays: dict[str, np.ndarray]) -> Any:
+    """A fitted value as typed JSON; arrays go to ``arrays`` under ``key``."""
+    if isinstance(value, np.ndarray):
+        arrays[key] = np.asarray(value, dtype=np.float64)
+        return {"array": key}
+    if (
+        isinstance(value, dict)
+        and value
+        and all(isinstance(v, np.ndarray) for v in value.values())
+    ):
+        names = sorted(value)
+        for i, k in enumerate(names):
+            arrays[f"{key}{i}"] = np.asarray(value[k], dtype=np.float64)
+        return {"arrays": names, "key": key}
+    if isinstance(value, tuple):
+        return {"tuple": [_encode(v, f"{key}{i}", arrays) for i, v in enumerate(value)]}
+    if dataclasses.is_dataclass(value) and type(value).__name__ in _DATACLASSES:
+        return {type(value).__name__: dataclasses.asdict(value)}
+    if isinstance(value, np.generic):
+        value = value.item()
+    return {"json": value}
+
+
+_DATACLASSES = {"InputMap": InputMap}
+
+
+def _decode(doc: Any, arrays: dict[str, np.ndarray], mf: Any, where: str) -> Any:
+    if not isinstance(doc, dict) or len(doc) not in (1, 2):
+        raise mf.error(f"state field {where!r} is not a typed value: {doc!r}")
+    (kind,) = [k for k in doc if k != "key"] or ["?"]
+    try:
+        if kind == "array":
+            return arrays[doc["array"]]
+        if kind == "arrays":
+            return {k: arrays[f"{doc['key']}{i}"] for i, k in enumerate(doc["arrays"])}
+        if kind == "tuple":
+            return tuple(_decode(v, arrays, mf, where) for v in doc["tuple"])
+        if kind in _DATACLASSES:
+            fields = {k: tuple(v) if isinstance(v, list) else v for k, v in doc[kind].items()}
+            return _DATACLASSES[kind](**fields)
+        if kind == "json":
+            return doc["json"]
+    except (KeyError, TypeError) as exc:
+        raise mf.error(f"state field {where!r} does not fit its arrays ({exc})") from None
+    raise mf.error(f"state field {where!r} has the unknown type {kind!r}")
 
 
 #: The statistical detectors that can be saved, and what of each is stored.
@@ -159,23 +215,18 @@ SAVABLE: dict[type, _Layout] = {
             "classes_": Labels(first=HEALTHY),
             "threshold_kind_": Str(("empirical", "theoretical")),
             "frame_": Str(),
-            "scale_": AnyJSON(),
             "n_windows_": Int(1),
             "n_eff_": Real(positive=True),
-            "_n_eff_group": AnyJSON(),
-            "_nu": Real(positive=True),
-            "df_": AnyJSON(),
             "window_length_": Int(1),
             "fs_": Real(positive=True),
             "u_names_": Names(),
             "y_names_": Names(),
             "threshold_": Real(positive=True),
             "healthy_false_alarm_": Real(finite=False),
-            "references_": Names(),
         },
         _motor_balance_arrays,
         _restore_motor_balance,
-        dicts=("references_",),
+        generic=True,
     ),
 }
 
@@ -239,17 +290,17 @@ def save_detector(det: Detector, path: str | Path) -> Path:
     arrays: dict[str, np.ndarray] = {}
     for key in layout.scalars:
         value = getattr(det, key)
-        if key in layout.dicts:
-            keys = sorted(value)
-            for i, k in enumerate(keys):
-                arrays[f"{key}{i}"] = np.asarray(value[k], dtype=np.float64)
-            value = keys
-        elif isinstance(value, tuple):
-            value = list(value)
-        state[key] = value
-    for key in layout.arrays(det):
-        if key not in arrays:
-            arrays[key] = np.asarray(getattr(det, key), dtype=np.float64)
+        state[key] = list(value) if isinstance(value, tuple) else value
+    extra = {}
+    if layout.generic:
+        for key in _fitted_names(det, layout):
+            extra[key] = _encode(getattr(det, key), key, arrays)
+    else:
+        for key in layout.arrays(det):
+            if key not in arrays:
+                arrays[key] = np.asarray(getattr(det, key), dtype=np.float64)
+    if extra:
+        state["fitted"] = extra
     body = {
         "detector": _registry_name(det),
         "class": type(det).__name__,
@@ -292,19 +343,32 @@ def _load_statistical(path: Path) -> Detector:
             det = entry.cls(**params)
     except TypeError as exc:
         raise mf.error(f"'params' do not fit {entry.cls.__name__} ({exc})") from None
-    state = mf.fields(layout.scalars, head["state"], "state")
+    raw_state = head["state"]
+    fitted = {}
+    if layout.generic and isinstance(raw_state, dict):
+        raw_state = dict(raw_state)
+        fitted = raw_state.pop("fitted", {})
+    state = mf.fields(layout.scalars, raw_state, "state")
     for key, value in state.items():
         setattr(det, key, value)
     if has_model:
         det.model_ = det.model
-    for key in layout.dicts:
-        names = state[key]
-        setattr(det, key, {k: None for k in names})
-    shapes = layout.arrays(det)
-    arrays = mf.arrays(shapes)
-    for key in layout.dicts:
-        names = state[key]
-        setattr(det, key, {k: arrays.pop(f"{key}{i}") for i, k in enumerate(names)})
+    if layout.generic:
+        known = layout.arrays(det)
+        stored = mf._arrays
+        shapes = {k: known.get(k, tuple(None for _ in stored[k].shape)) for k in stored}
+        missing = sorted(set(known) - set(stored))
+        if missing:
+            raise mf.error(f"array file lacks the array(s) {missing}")
+        allowed = [k for k in stored if k.startswith("calibration_statistics_")]
+        arrays = mf.arrays(shapes, nonfinite=allowed)
+        if not isinstance(fitted, dict):
+            raise mf.error("'state.fitted' must be a JSON object")
+        for key, doc in fitted.items():
+            setattr(det, key, _decode(doc, arrays, mf, f"state.fitted.{key}"))
+        arrays = {}
+    else:
+        arrays = mf.arrays(layout.arrays(det))
     for key, value in arrays.items():
         setattr(det, key, value)
     try:
