@@ -10,7 +10,9 @@ new sample).
    subprocess) over UDP loopback into :func:`reports.live.watch` running here with every
    window decided (``gate=None``); per decision, the time from the arrival of the
    window's last sample (``recv_match`` returned it) to its printed line (written to
-   /dev/null, flushed). Median and 99th percentile. Target (issue 17): p99 < 10 ms for
+   /dev/null, flushed), in wall time and in CPU time of the watching thread (the part
+   the code costs; the rest is the wait for a core on a loaded machine). Median and 99th
+   percentile. Target (issue 17): p99 < 10 ms for
    the statistical tests, < 50 ms for the TSNN, on these 2 cores.
 2. **Sustained rate.** The same log's samples, repeated to 20,000 windows, pushed into a
    :class:`detect._stream.WindowStream` and decided one window per call as they complete,
@@ -115,7 +117,7 @@ def latency(det, log: Path, speed: str) -> tuple[list[float], int]:
         sender.wait()
         conn.close()
         sink.close()
-    return s.latency_ms, s.windows
+    return s.latency_ms, s.cpu_ms, s.windows
 
 
 def sustained(det, flight: Flight, n_windows: int) -> tuple[float, float]:
@@ -163,18 +165,19 @@ def main() -> int:
         print(f"load: {os.getloadavg()[0]:.1f} (1-min average, {os.cpu_count()} cores)")
         print(
             f"{'detector':<15s}{'decisions':>10s}{'median ms':>11s}{'p99 ms':>9s}"
-            f"{'max ms':>9s}{'live win/s':>12s}{'batch win/s':>13s}"
+            f"{'cpu med':>9s}{'cpu p99':>9s}{'live win/s':>12s}{'batch win/s':>13s}"
         )
         for name, det in dets.items():
             det = load_detector(det.save(tmp / f"{name}.json"))
-            lat, n = latency(det, HEXA / "m3.bin", args.speed)
+            lat, cpu, n = latency(det, HEXA / "m3.bin", args.speed)
             live, batch = sustained(det, m3, args.windows)
-            a = np.asarray(lat)
+            a, c = np.asarray(lat), np.asarray(cpu)
             print(
                 f"{name:<15s}{n:>10d}{np.median(a):>11.2f}{np.percentile(a, 99):>9.2f}"
-                f"{a.max():>9.2f}{live:>12.0f}{batch:>13.0f}"
+                f"{np.median(c):>9.2f}{np.percentile(c, 99):>9.2f}{live:>12.0f}{batch:>13.0f}"
             )
-    print("latency: last sample of a window received -> its line printed (loopback UDP);")
+    print("latency: last sample of a window received -> its line printed (loopback UDP),")
+    print("wall time and CPU time of the watching thread (cpu: without the machine's waits);")
     print("live win/s: WindowStream + decide_batch per window; batch: monitor() on one flight")
     return 0
 

@@ -361,7 +361,7 @@ def _client(scheduler: str | None, n_workers: int | None, processes: bool) -> tu
         threads_per_worker=1,
         processes=processes,
         dashboard_address=":0",
-        silence_logs=logging.ERROR,
+        silence_logs=logging.CRITICAL,
         **({"env": THREAD_ENV} if processes else {}),
     )
     return Client(cluster), cluster

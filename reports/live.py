@@ -48,6 +48,9 @@ class WatchSummary:
         Stream time of each alarm (a decision turning from healthy to a fault), s.
     latency_ms : list of float
         Per decision: from the arrival of the window's last sample to its printed line.
+    cpu_ms : list of float
+        The same span in CPU time of this thread (what the code costs, without the
+        waits a loaded machine adds).
     events : dict of str to int
         Count of each stream event kind (``gap``, ``reorder``, ``restart`` ...).
     stopped : str
@@ -59,6 +62,7 @@ class WatchSummary:
     windows: int = 0
     alarms: list[float] = field(default_factory=list)
     latency_ms: list[float] = field(default_factory=list)
+    cpu_ms: list[float] = field(default_factory=list)
     events: dict[str, int] = field(default_factory=dict)
     stopped: str = ""
     rows: list[dict[str, Any]] = field(default_factory=list)
@@ -210,6 +214,7 @@ def watch(
                     emit(f"no data for {idle:.1f} s (sender stopped?); waiting")
                 continue
             received = time.perf_counter()
+            received_cpu = time.thread_time()
             if stalled:
                 emit(f"data again after {now - last_msg:.1f} s")
                 stalled = False
@@ -255,6 +260,7 @@ def watch(
                     summary.alarms.append(t_end)
                 faulty = d.is_fault
                 lat = 1e3 * (time.perf_counter() - item.received)
+                summary.cpu_ms.append(1e3 * (time.thread_time() - received_cpu))
                 row = {
                     "time_s": t_end,
                     "t_start": float(w.t_start[0]),
