@@ -78,8 +78,8 @@ class RotorFault:
         Raises
         ------
         SimulationError
-            If a rotor index is out of range, the onset negative or a fraction outside
-            [0, 1).
+            If a rotor index is out of range, the onset negative, a fraction outside
+            [0, 1), or all three fractions 0 (a fault label with no fault).
         """
         for r in (self.rotor, *self.blade_rotors):
             if not isinstance(r, (int, np.integer)) or not 1 <= int(r) <= n_rotors:
@@ -99,6 +99,12 @@ class RotorFault:
                 raise SimulationError(
                     f"RotorFault.{name} must be a fraction in [0, 1), got {v!r}; write 10 % as 0.1"
                 )
+        if not (self.thrust_loss > 0 or self.tip_loss > 0 or self.mass_loss > 0):
+            raise SimulationError(
+                f"RotorFault(rotor={self.rotor}) has thrust_loss = tip_loss = mass_loss = 0, so "
+                f"the flight would be labelled rotor{self.rotor} with no fault in it; set a "
+                "severity (e.g. thrust_loss=0.2) or pass fault=None for a healthy flight"
+            )
         return self
 
     def to_dict(self) -> dict[str, Any]:

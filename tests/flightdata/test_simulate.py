@@ -303,6 +303,8 @@ def test_flight_conventions():
         (dict(fault=RotorFault(rotor=5)), "1..4"),
         (dict(fault=RotorFault(rotor=1, thrust_loss=1.5)), "thrust_loss"),
         (dict(fault=RotorFault(rotor=1, onset_s=-2.0)), "onset_s"),
+        (dict(fault=RotorFault(rotor=2)), r"labelled rotor2 with no fault.*fault=None"),
+        (dict(fault=RotorFault(rotor=1, blades=(1, 2), onset_s=0.5)), "set a severity"),
         (dict(wind=Wind(turbulence=-1.0)), "turbulence"),
         (dict(seed=-1), "seed"),
     ],
