@@ -125,6 +125,16 @@ def _indexer_class() -> type:
     from pymavlink import DFReader
 
     class _Indexer(DFReader.DFReader_binary):
+        def __init__(self, filename: str) -> None:
+            try:
+                super().__init__(filename)
+            except BaseException:
+                # pymavlink leaves its file and mmap open when indexing fails
+                for handle in ("data_map", "filehandle"):
+                    with contextlib.suppress(Exception):
+                        getattr(self, handle).close()
+                raise
+
         def init_clock(self) -> None:
             self._rewind()
             self.init_clock_usec()

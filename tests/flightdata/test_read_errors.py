@@ -4,10 +4,13 @@ without the fields the reader needs, a ULog whose damage sends pyulog round in c
 
 from __future__ import annotations
 
+import gc
 import os
 import pathlib
 import signal
 import struct
+import sys
+import warnings
 from contextlib import contextmanager
 
 import numpy as np
@@ -15,6 +18,7 @@ import pytest
 
 from flightdata import Flight, FlightDataError, read_log, write_csv
 from flightdata.logs import _readers
+from flightdata.logs._dataflash import DataFlashLog
 
 
 @contextmanager
@@ -162,3 +166,26 @@ def test_crazyflie_header_naming_a_variable_twice(tmp_path, second):
     expected = rf"cf\.bin' is corrupt: event 'fixedFrequency' .* variable\(s\) \['{second}'\]"
     with pytest.raises(FlightDataError, match=expected):
         read_log(p)
+
+
+@pytest.mark.parametrize(
+    ("damage", "why"),
+    [
+        (lambda b: b.replace(b"QNf", b"Q!f", 1), "Unsupported format char"),
+        (lambda b: b"", "cannot mmap an empty file"),
+    ],
+)
+def test_dataflash_indexer_failure_closes_the_file(tmp_path, monkeypatch, damage, why):
+    """pymavlink's indexer raising in its __init__ left the file open (ResourceWarning)."""
+    p = tmp_path / "damaged.bin"
+    p.write_bytes(damage(_dataflash()))
+    # an unclosed handle warns when collected, inside __del__: "error" makes that warning
+    # an exception there, which Python hands to sys.unraisablehook
+    unraisable = []
+    monkeypatch.setattr(sys, "unraisablehook", unraisable.append)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", ResourceWarning)
+        with pytest.raises(FlightDataError, match=rf"damaged\.bin' cannot be indexed.*{why}"):
+            DataFlashLog(p)
+        gc.collect()
+    assert [str(u.exc_value) for u in unraisable] == []
