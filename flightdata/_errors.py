@@ -26,6 +26,7 @@ __all__ = [
     "FDIWarning",
     "CRCMismatchWarning",
     "PhysicalRangeWarning",
+    "MotorNaNWarning",
     "ConvergenceWarning",
     "CalibrationWarning",
 ]
@@ -110,6 +111,22 @@ class PhysicalRangeWarning(FDIWarning):
         super().__init__(message)
         self.channel, self.index, self.value = channel, index, value
         self.limits, self.count = limits, count
+
+
+class MotorNaNWarning(FDIWarning):
+    """A default motor input holds NaN samples, read as 0 (motor stopped).
+
+    Attributes
+    ----------
+    channel : str
+        The channel.
+    count : int
+        Its NaN samples (after the hold onto the output times).
+    """
+
+    def __init__(self, message: str, *, channel: str = "", count: int = 0) -> None:
+        super().__init__(message)
+        self.channel, self.count = channel, count
 
 
 class ConvergenceWarning(FDIWarning):

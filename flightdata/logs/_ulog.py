@@ -14,13 +14,14 @@ import contextlib
 import io
 import re
 import struct
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .._errors import FlightDataError
+from .._errors import FlightDataError, MotorNaNWarning
 from .._events import as_events, empty_events
 from .._flight import Flight
 from ._ranges import ulog_input_range
@@ -194,6 +195,30 @@ def _hold(t: np.ndarray, tu: np.ndarray, x: np.ndarray) -> np.ndarray:
     return x[idx]
 
 
+def _motor_nan_to_zero(U: np.ndarray, names: Sequence[str], source: str) -> np.ndarray:
+    """The default motor inputs with NaN read as 0, one :class:`MotorNaNWarning` per channel.
+
+    Choice: PX4 writes NaN to ``actuator_motors.control[i]`` for a motor that is stopped
+    (disarmed, or a slot it does not drive), so 0 (no thrust) is what the sample means and
+    the flight stays usable; the warning says how many samples were read so, because a
+    motor that reads NaN in the air is a logging fault a detector would take for a stop.
+    """
+    bad = np.isnan(U).sum(axis=0)
+    for name, n in zip(names, bad):
+        if n:
+            warnings.warn(
+                MotorNaNWarning(
+                    f"ULog file {source!r}: motor input {name!r} has {int(n)} NaN sample(s) "
+                    f"of {U.shape[0]}, read as 0 (PX4 writes NaN for a stopped motor); pass "
+                    "u=[...] to read the channels as logged",
+                    channel=str(name),
+                    count=int(n),
+                ),
+                stacklevel=4,
+            )
+    return np.nan_to_num(U, nan=0.0) if bad.any() else U
+
+
 def _airborne_from_land_detector(topics: dict[tuple[str, int], Any]) -> list[list[float]] | None:
     d = topics.get(("vehicle_land_detected", 0))
     if d is None or "landed" not in d.data:
@@ -328,6 +353,12 @@ def read_ulog(
     FlightDataError
         Unknown channel (the message lists the available ones), no gyro topic, a file that
         pyulog cannot parse, or one it reports corrupt.
+
+    Warns
+    -----
+    MotorNaNWarning
+        Once per default motor input holding NaN samples (PX4's value for a stopped
+        motor), which are read as 0; inputs named with ``u=`` are kept as logged.
     """
     path = Path(path)
     source = str(path)
@@ -374,7 +405,8 @@ def read_ulog(
     ucols = [_lookup(s, topics, "u", source) for s in u_specs]
     U = np.column_stack([_hold(t, tu, x) for tu, x in ucols]) if ucols else None
     if U is not None:
-        U = np.nan_to_num(U, nan=0.0) if u is None else U  # unused actuator_motors are NaN
+        if u is None:
+            U = _motor_nan_to_zero(U, u_specs, source)
     rates = {s: float(1 / np.median(np.diff(c[0]))) if c[0].size > 1 else float("nan")
              for s, c in zip([*y_specs, *u_specs], [*ycols, *ucols])}  # fmt: skip
     meta: dict[str, Any] = {

@@ -481,3 +481,42 @@ def test_real_logs_cut_in_half(shared_data, tmp_path):
     q.write_bytes(raw[:24])
     with pytest.raises(FlightDataError, match="px4_half.ulg"):
         read_log(q)
+
+
+@pytest.mark.realdata
+def test_px4_nan_motor_inputs_warn_once_per_channel(shared_data, monkeypatch):
+    """PX4's NaN for a stopped motor is read as 0 with one MotorNaNWarning per channel.
+
+    The vtol fixture logs no actuator_motors; one is added on the gyro's own time stamps,
+    so the hold maps sample i to sample i and the warned counts are the NaNs put in."""
+    from types import SimpleNamespace
+
+    from flightdata import MotorNaNWarning
+    from flightdata.logs import _ulog
+
+    real_open, put = _ulog._open, {0: 7, 2: 120}  # motor index -> leading NaN samples
+
+    def with_motors(*args, **kw):
+        log = real_open(*args, **kw)
+        ts = next(d for d in log.data_list if d.name == "vehicle_angular_velocity")
+        ts = ts.data["timestamp"]
+        cols = {f"control[{i}]": np.full(ts.size, 0.5, np.float32) for i in range(12)}
+        for i, n in put.items():
+            cols[f"control[{i}]"][:n] = np.nan
+        log.data_list.append(
+            SimpleNamespace(name="actuator_motors", multi_id=0, data={"timestamp": ts, **cols})
+        )
+        return log
+
+    monkeypatch.setattr(_ulog, "_open", with_motors)
+    with warnings.catch_warnings(record=True) as got:
+        warnings.simplefilter("always")
+        f = read_log(shared_data / "px4/vtol_excerpt.ulg")
+    nan = [w.message for w in got if issubclass(w.category, MotorNaNWarning)]
+    assert [(w.channel, w.count) for w in nan] == [
+        (f"actuator_motors.control[{i}]", n) for i, n in put.items()
+    ]
+    assert "'actuator_motors.control[2]' has 120 NaN sample(s)" in str(nan[1])
+    assert f.u_names[0] == "actuator_motors.control[0]" and not np.isnan(f.u).any()
+    np.testing.assert_array_equal(f.u[:7, 0], 0.0)
+    np.testing.assert_array_equal(f.u[7:, 0], np.float32(0.5))
