@@ -79,9 +79,15 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
     return out
 
 
+#: Detector names to run (``--only``); empty: all.
+ONLY: list[str] = []
+
+
 def _run_all(flights, makers, window_s, step_s):
     runs = []
     for name, (make, healthy_only) in makers.items():
+        if ONLY and not any(name.startswith(o) for o in ONLY):
+            continue
         t0 = time.perf_counter()
         r = L.lofo(
             flights, make, name, window_s=window_s, step_s=step_s, healthy_only=healthy_only
@@ -248,7 +254,9 @@ def main() -> int:
         "--part", choices=["all", "crazypad", "hover", "straight", "sitl"], default="all"
     )
     ap.add_argument("--quick", action="store_true", help="leave out the TSNNs and the bank")
+    ap.add_argument("--only", nargs="*", default=[], help="detector name prefixes to run")
     args = ap.parse_args()
+    ONLY[:] = args.only
     if not (L.SHARED / "manifest.csv").is_file():
         print(f"real flight logs not found at {L.SHARED}; set FDI_SHARED_DATA")
         return 0
