@@ -72,6 +72,9 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
             False,
         ),
     }
+    if window_s > 2.0:  # few independent 10 s windows per flight: also 2 s windows
+        short = {"alpha": 0.03, "window_s": 2.0, "step_s": 2.0}
+        out["motor_balance (F, 2 s win)"] = (lambda: L.build("motor_balance", short, None), True)
     if not quick:
         out["tsnn"] = (lambda: L.build("tsnn", tsnn, orders), False)
         out["tsnn_improved"] = (lambda: L.build("tsnn_improved", tsnn, orders), False)
@@ -89,9 +92,8 @@ def _run_all(flights, makers, window_s, step_s):
         if ONLY and not any(name.startswith(o) for o in ONLY):
             continue
         t0 = time.perf_counter()
-        r = L.lofo(
-            flights, make, name, window_s=window_s, step_s=step_s, healthy_only=healthy_only
-        )
+        ws, st = (2.0, 2.0) if "2 s win" in name else (window_s, step_s)
+        r = L.lofo(flights, make, name, window_s=ws, step_s=st, healthy_only=healthy_only)
         print(f"    {name}: {time.perf_counter() - t0:.0f} s", flush=True)
         runs.append(r)
     return runs
