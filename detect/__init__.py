@@ -15,6 +15,7 @@ from ._monitor import monitor
 from ._motor_balance import MotorBalanceDetector
 from ._multiple_model import MultipleModelDetector
 from ._persist import load_detector, save_detector
+from ._plots import Timeline
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
 from ._tsnn_improved import TSNNImprovedDetector
@@ -22,6 +23,7 @@ from ._wavelet import BPDetector, WaveletLSTMDetector
 from ._window_stats import WindowFeaturesDetector, WindowStatsDetector
 
 __all__ = [
+    "Timeline",
     "BPDetector",
     "WaveletLSTMDetector",
     "ChiSquareDetector",

@@ -340,6 +340,7 @@ def window_lengths_match(windows: Windows, need: int, owner: str) -> None:
     if windows.length < need:
         raise DetectionError(
             f"{owner} needs windows of at least {need} samples, got {windows.length} "
+            f"sample{'' if windows.length == 1 else 's'} "
             f"({windows.length / windows.fs:.3g} s at {windows.fs:.4g} Hz); use longer "
             "windows or a model of lower order"
         )

@@ -238,7 +238,8 @@ class ChiSquareDetector(ResidualDetector):
             if windows.length != self.window_length_:
                 raise DetectionError(
                     f"{type(self).__name__}: the empirical threshold was calibrated on windows "
-                    f"of {self.window_length_} samples, got windows of {windows.length}; cut "
+                    f"of {self.window_length_} samples, got windows of {windows.length} "
+                    f"sample{'' if windows.length == 1 else 's'}; cut "
                     "windows with the window_s used in fit, or refit"
                 )
             thr = self.threshold_

@@ -13,6 +13,7 @@ from flightdata import DetectionError, Flight, Windows
 
 from ._base import Detector, check_is_fitted
 from ._delay import flight_outcome
+from ._plots import Timeline
 from ._validation import check_positive
 
 __all__ = ["monitor", "TIMELINE_COLUMNS"]
@@ -57,7 +58,7 @@ def monitor(
     *,
     latency_windows: int | None = LATENCY_WINDOWS,
     channel_map: Mapping[str, str] | None = None,
-) -> pd.DataFrame:
+) -> Timeline:
     """Run a fitted detector over a flight, one decision per window, as it would fly.
 
     Parameters
@@ -177,7 +178,9 @@ def monitor(
     )
     outcome = flight_outcome(df["t_end"], df["decision"], df.attrs["fault_onset_s"])
     df.attrs["flight_summary"] = {"flight": flight.name, **outcome}
-    return df
+    out = Timeline(df)
+    out.attrs.update(df.attrs)
+    return out
 
 
 def _live_latency(detector: Detector, windows: Windows, n: int | None) -> np.ndarray:

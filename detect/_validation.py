@@ -126,7 +126,8 @@ def check_windows_for_model(windows: Windows, model: Any, owner: str) -> None:
         )
     if windows.length <= p:
         raise DetectionError(
-            f"{owner}: windows of {windows.length} samples ({windows.length / windows.fs:.3g} s "
+            f"{owner}: windows of {windows.length} sample{'' if windows.length == 1 else 's'} "
+            f"({windows.length / windows.fs:.3g} s "
             f"at {windows.fs:.4g} Hz) are not longer than the model's lag max_lag_ = {p}, so "
             "they hold no residual; use longer windows or a model of lower order"
         )

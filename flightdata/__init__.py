@@ -27,6 +27,7 @@ from ._flight import FAULT, HEALTHY, Flight, Windows
 from ._limits import check_limits
 from ._normalise import NORMALISATION_SCHEMA
 from ._onset import Onset, find_onset, label_from_filename, rotors_from_filename
+from ._summary import Summary
 from .logs import read_log, unique_names, write_csv, write_parquet
 from .sim import RotorFault, Wind, scenarios, simulate, simulate_batch
 
@@ -43,6 +44,7 @@ __all__ = [
     "RotorFault",
     "Wind",
     "scenarios",
+    "Summary",
     "simulate",
     "simulate_batch",
     "CalibrationWarning",

@@ -1,6 +1,12 @@
-"""Figures of multirotor-fdi. Every function takes a results object and ``ax=None`` and
-returns the matplotlib Figure; matplotlib is imported lazily, and figures are built
-without pyplot (``matplotlib.figure.Figure``, Agg canvas), so nothing depends on a display.
+"""Figures of multirotor-fdi, all in one namespace. Every function takes a results object
+and ``ax=None`` and returns the matplotlib Figure; matplotlib is imported lazily, and
+figures are built without pyplot (``matplotlib.figure.Figure``, Agg canvas), so nothing
+depends on a display.
+
+The figures of ``sysid`` and ``detect`` results are drawn by their own packages
+(``sysid/_plots.py``, ``detect/_plots.py``, re-exported here), so that their results'
+``.plot()`` methods work without importing this upper layer (see docs/concepts.md,
+"Plots").
 """
 
 from __future__ import annotations
@@ -9,136 +15,23 @@ from typing import Any
 
 import numpy as np
 
+from detect._plots import plot_monitoring_timeline
+from sysid._plots import new_figure, plot_correlation_matrix, plot_order_selection
+
 __all__ = [
     "plot_order_selection",
     "plot_correlation_matrix",
     "plot_time_history",
     "plot_monitoring_timeline",
     "plot_confusion_matrix",
+    "plot_detector_comparison",
+    "plot_ablation",
+    "plot_axis_fusion",
 ]
 
 
-# --------------------------------------------------------------------------- sysid
 def _new_figure(figsize: tuple[float, float]) -> Any:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=figsize, layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def plot_order_selection(selection: Any, ax: Any = None) -> Any:
-    """BIC and RSS/SSS against the model order (the TSNN paper's figure 8).
-
-    For each input delay ``nk`` one criterion curve (left axis) and one RSS/SSS curve
-    (right axis, %) over ``na``, each point the best ``nb`` for that ``na`` (among the
-    eligible orders when every ``na`` has one). Points below the SPP floor are hollow;
-    the chosen order is starred.
-
-    Parameters
-    ----------
-    selection : sysid.OrderSelection
-        The result of :func:`sysid.select_order`.
-    ax : matplotlib Axes, optional
-        Where to draw; default a new figure.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    t = selection.to_frame()
-    fig = _new_figure((7.0, 4.2)) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
-    ax2 = ax.twinx()
-    crit = selection.criterion if selection.criterion in ("bic", "bic_det", "aic") else "bic"
-    colors = ["C0", "C1", "C2", "C3", "C4", "C5"]
-    for c, (nk, g) in enumerate(t.groupby("nk")):
-        el = g[g["eligible"]]
-        src = el if el["na"].nunique() == g["na"].nunique() else g
-        curve = src.loc[src.groupby("na")[crit].idxmin()].sort_values("na")
-        how = "best nb"
-        col = colors[c % len(colors)]
-        x = curve["na"].to_numpy()
-        ok = curve["eligible"].to_numpy(bool)
-        ax.plot(x, curve[crit], "-", color=col, label=f"{crit.upper()} (nk={nk}, {how})")
-        ax.plot(x[ok], curve[crit].to_numpy()[ok], "o", color=col, ms=4)
-        ax.plot(x[~ok], curve[crit].to_numpy()[~ok], "o", mfc="none", color=col, ms=4)
-        ax2.plot(x, curve["rss_sss"], "--", color=col, alpha=0.7, label=f"RSS/SSS (nk={nk})")
-    best = selection.best
-    ax.plot(
-        [best["na"]], [best[crit]], "*", color="k", ms=13,
-        label=f"chosen VARX({selection.na}, {selection.nb}, {selection.nk})",
-    )  # fmt: skip
-    ax.set_xlabel("model order na")
-    ax.set_ylabel(crit.upper() + (" (ln trace)" if crit == "bic" else ""))
-    ax2.set_ylabel("RSS/SSS (%)")
-    ax.set_title(f"VARX order selection (SPP >= {selection.min_spp:g}, hollow: below)")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
-    ax.grid(True, alpha=0.3)
-    return fig
-
-
-def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residual") -> Any:
-    """Residual correlation matrix function with the ±band (the TSNN paper's figs. 13/14).
-
-    One panel per pair: ``rho_ij(k)`` for lags 0..L as stems, the band
-    ``±z_{1-alpha/2}/sqrt(N)`` dashed.
-
-    Parameters
-    ----------
-    result : sysid.ValidationResult
-        The result of :func:`sysid.validate`.
-    ax : array of matplotlib Axes, optional
-        ``m x m`` axes (``m x n`` for ``which="input"``); default a new figure.
-    which : {"input", "residual"}, default="residual"
-        Residual auto/cross-correlations, or residual-input cross-correlations.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    from flightdata import FDIError
-
-    if which not in ("input", "residual"):
-        raise FDIError(
-            f"parameter 'which' of plot_correlation_matrix must be one of ['input', "
-            f"'residual'], got {which!r}"
-        )
-    R = result.acf if which == "residual" else result.ccf_input
-    rows = list(result.y_names) or [f"e{i}" for i in range(R.shape[1])]
-    cols = rows if which == "residual" else list(result.u_names)
-    m, n = R.shape[1], R.shape[2]
-    if n == 0:
-        raise FDIError("the model has no inputs: nothing to plot for which='input'")
-    if ax is None:
-        fig = _new_figure((2.3 * n + 0.6, 1.8 * m + 0.6))
-        axes = np.asarray(fig.subplots(m, n, sharex=True, sharey=True, squeeze=False))
-    else:
-        axes = np.asarray(ax, dtype=object).reshape(m, n)
-        fig = axes[0, 0].figure
-    lags = np.arange(R.shape[0])
-    b = result.band
-    for i in range(m):
-        for j in range(n):
-            a = axes[i, j]
-            a.vlines(lags, 0, R[:, i, j], color="C0", lw=1.2)
-            a.plot(lags, R[:, i, j], "o", color="C0", ms=2.5)
-            a.axhline(b, color="C3", ls="--", lw=0.9)
-            a.axhline(-b, color="C3", ls="--", lw=0.9)
-            a.axhline(0, color="k", lw=0.5)
-            a.set_title(f"{rows[i]}[t] ~ {cols[j]}[t-k]", fontsize=8)
-            if i == m - 1:
-                a.set_xlabel("lag k (samples)", fontsize=8)
-    what = "residual" if which == "residual" else "residual-input"
-    fig.suptitle(
-        f"{what} correlations, band ±{b:.3f} ({100 * (1 - result.alpha):g} %), "
-        f"N = {result.n_obs}\n{result.verdict_title()}",
-        fontsize=9,
-    )
-    return fig
+    return new_figure(figsize)
 
 
 # --------------------------------------------------------------------------- reports
@@ -152,8 +45,9 @@ def plot_time_history(
     flight : flightdata.Flight
         The flight; ``meta["fault_onset_s"]`` (s, flight clock) is marked by a dashed line.
     ax : matplotlib Axes, optional
-        Draw only the outputs y on these axes. Default: a new figure with two panels,
-        outputs y (top) and inputs u (bottom, when the flight has inputs).
+        Draw all outputs y on these axes. Default: a new figure with one panel per
+        output (each on its own scale, so a large yaw rate does not flatten roll and
+        pitch) and one panel of the inputs u below (when the flight has inputs).
     max_seconds : float, optional
         Show only the first ``max_seconds`` seconds of the flight.
     title : str, optional
@@ -165,105 +59,44 @@ def plot_time_history(
     """
     t = np.asarray(flight.t, dtype=float) - float(flight.t[0])
     keep = np.ones(t.shape, bool) if max_seconds is None else t <= float(max_seconds)
+    y_names = list(flight.y_names)
+    y_units = list(flight.y_units) if flight.y_units else [""] * len(y_names)
+    # one panel per output (yaw rate is often ten times roll/pitch and would hide them),
+    # all inputs in one panel below
+    panels = [(flight.y[:, [j]], [y_names[j]], [y_units[j]], y_names[j]) for j in range(flight.m)]
+    if flight.n:
+        panels.append((flight.u, flight.u_names, flight.u_units, "inputs u"))
     if ax is None:
-        rows = 2 if flight.n else 1
-        fig = _new_figure((7.0, 1.4 + 1.7 * rows))
-        axes = np.atleast_1d(fig.subplots(rows, 1, sharex=True, squeeze=False)[:, 0])
+        heights = [1.0] * flight.m + ([1.4] if flight.n else [])
+        fig = _new_figure((7.0, 0.9 + 0.95 * sum(heights)))
+        axes = np.atleast_1d(
+            fig.subplots(
+                len(panels), 1, sharex=True, squeeze=False, gridspec_kw={"height_ratios": heights}
+            )[:, 0]
+        )
     else:
         fig, axes = ax.figure, np.array([ax])
-    panels = [(flight.y, flight.y_names, flight.y_units, "outputs y")]
-    if flight.n and len(axes) > 1:
-        panels.append((flight.u, flight.u_names, flight.u_units, "inputs u"))
+        panels = [(flight.y, flight.y_names, flight.y_units, "outputs y")]
     onset = flight.meta.get("fault_onset_s")
-    for a, (x, names, units, what) in zip(axes, panels):
+    for k, (a, (x, names, units, what)) in enumerate(zip(axes, panels)):
         for j, name in enumerate(names):
-            a.plot(t[keep], x[keep, j], lw=0.7, label=str(name))
+            a.plot(t[keep], x[keep, j], lw=0.7, color=f"C{k if len(names) == 1 else j}",
+                   label=str(name))  # fmt: skip
         unit = units[0] if units and len(set(units)) == 1 and units[0] else ""
-        a.set_ylabel(what + (f" ({unit})" if unit else ""), fontsize=8)
-        a.legend(fontsize=6, loc="upper right", ncol=min(len(names), 6), frameon=False)
-        a.tick_params(labelsize=7)
+        a.set_ylabel(what + (f"\n({unit})" if unit else ""), fontsize=7)
+        if len(names) > 1:
+            a.legend(fontsize=6, loc="upper right", ncol=min(len(names), 6), frameon=False)
+        a.tick_params(labelsize=6.5)
         a.grid(True, alpha=0.3)
         if onset is not None:
             a.axvline(float(onset) - float(flight.t[0]), color="C3", ls="--", lw=0.9)
     axes[-1].set_xlabel("time since the first sample (s)", fontsize=8)
     label = f" ({flight.label})" if flight.label else ""
     axes[0].set_title(title or f"{flight.name}{label}", fontsize=9)
-    return fig
-
-
-def plot_monitoring_timeline(
-    timeline: Any,
-    ax: Any = None,
-    *,
-    title: str | None = None,
-    healthy: str = "healthy",
-    onset_s: float | None = None,
-) -> Any:
-    """Online monitoring of one flight with decision markers (the papers' figs. 9 and 15).
-
-    With a finite statistic and threshold (statistical detectors) the statistic is drawn
-    against the threshold (log scale when it spans more than three decades); otherwise
-    (learned detectors) the decided and the true class are drawn over time. Windows
-    decided faulty carry a red cross; windows whose truth is a fault are shaded.
-
-    Parameters
-    ----------
-    timeline : pandas.DataFrame
-        One row per window, as from ``detect.monitor``: ``t_end`` (s), ``decision``,
-        ``truth``, and ``statistic``, ``threshold`` where the detector has them.
-    ax : matplotlib Axes, optional
-        Where to draw; default a new figure.
-    title : str, optional
-        Axes title.
-    healthy : str, default="healthy"
-        The healthy label.
-    onset_s : float, optional
-        Fault onset (s, the flight's clock, as ``t_end``), drawn as a dashed red line;
-        default ``timeline.attrs["fault_onset_s"]`` when set.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    if onset_s is None:
-        onset_s = getattr(timeline, "attrs", {}).get("fault_onset_s")
-    fig = _new_figure((7.0, 2.5)) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
-    t = timeline["t_end"].to_numpy(dtype=float)
-    dec = timeline["decision"].astype(str).to_numpy()
-    truth = timeline["truth"].astype(str).to_numpy() if "truth" in timeline else dec
-    fault = dec != healthy
-    nan = np.full(t.shape, np.nan)
-    stat = timeline["statistic"].to_numpy(dtype=float) if "statistic" in timeline else nan
-    thr = timeline["threshold"].to_numpy(dtype=float) if "threshold" in timeline else nan
-    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    for i in np.flatnonzero(truth != healthy):
-        ax.axvspan(t[i] - dt, t[i], color="0.88", lw=0)
-    if np.isfinite(stat).any() and np.isfinite(thr).any():
-        ax.plot(t, stat, lw=0.8, color="C0", label="statistic")
-        ax.plot(t, thr, lw=0.8, color="k", ls="--", label="threshold")
-        ax.plot(t[fault], stat[fault], "x", color="C3", ms=4, label="decided faulty")
-        pos = stat[np.isfinite(stat) & (stat > 0)]
-        if pos.size and pos.max() / max(pos.min(), 1e-300) > 1e3:
-            ax.set_yscale("log")
-        ax.set_ylabel("statistic", fontsize=8)
-    else:
-        classes = [healthy] + sorted((set(dec) | set(truth)) - {healthy})
-        code = {c: k for k, c in enumerate(classes)}
-        ax.step(t, [code[c] for c in truth], where="post", color="0.4", lw=1.0, label="truth")
-        yd = np.array([code[c] for c in dec], dtype=float)
-        ax.plot(t, yd, ".", color="C0", ms=3, label="decision")
-        ax.plot(t[fault], yd[fault], "x", color="C3", ms=4, label="decided faulty")
-        ax.set_yticks(range(len(classes)))
-        ax.set_yticklabels(classes, fontsize=7)
-    if onset_s is not None:
-        ax.axvline(float(onset_s), color="C3", ls="--", lw=0.9, label="fault onset")
-    ax.set_xlabel("time, end of window (s)", fontsize=8)
-    ax.tick_params(labelsize=7)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=4)
-    if title:
-        ax.set_title(title, fontsize=9, loc="left")
+    if onset is not None:
+        axes[0].annotate("fault onset", (float(onset) - float(flight.t[0]), 1.0),
+                         xycoords=("data", "axes fraction"), fontsize=6, color="C3",
+                         ha="left", va="bottom")  # fmt: skip
     return fig
 
 
@@ -308,4 +141,209 @@ def plot_confusion_matrix(
     ax.set_ylabel("truth", fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
+    return fig
+
+
+# --------------------------------------------------------------------------- comparisons
+def _interval(row: Any, key: str) -> tuple[float, float, float]:
+    """(value, lo, hi) of a rate in a headline row; flight-level bounds when the row
+    carries them (``<key>_flight_lo``/``_hi``), window-level Wilson bounds otherwise."""
+    v = float(row.get(key, np.nan))
+    for lo_k, hi_k in ((f"{key}_flight_lo", f"{key}_flight_hi"), (f"{key}_lo", f"{key}_hi")):
+        lo, hi = float(row.get(lo_k, np.nan)), float(row.get(hi_k, np.nan))
+        if np.isfinite(lo) and np.isfinite(hi):
+            return v, lo, hi
+    return v, np.nan, np.nan
+
+
+def _score_key(row: Any) -> str:
+    return "accuracy" if np.isfinite(float(row.get("accuracy", np.nan))) else "detection"
+
+
+def _bars(ax: Any, labels: list[str], vals: list[tuple[float, float, float]], colors: list[str],
+          hatches: list[str]) -> None:  # fmt: skip
+    y = np.arange(len(labels))[::-1]
+    v = np.array([x[0] for x in vals], float)
+    lo = np.array([x[1] for x in vals], float)
+    hi = np.array([x[2] for x in vals], float)
+    bars = ax.barh(y, np.nan_to_num(v), color=colors, edgecolor="0.25", lw=0.6, height=0.62)
+    for b, h in zip(bars, hatches):
+        b.set_hatch(h)
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    err = np.vstack([np.clip(v - lo, 0, None), np.clip(hi - v, 0, None)])
+    ax.errorbar(v[ok], y[ok], xerr=err[:, ok], fmt="none", ecolor="k", elinewidth=0.9,
+                capsize=2.5)  # fmt: skip
+    for yi, vi in zip(y, v):
+        if np.isfinite(vi):
+            ax.text(min(vi, 100.0) + 1.0, yi + 0.18, f"{vi:.1f}", fontsize=6, va="bottom")
+    ax.set_yticks(y)
+    ax.set_yticklabels(labels, fontsize=7)
+    ax.set_xlim(0, 105)
+    ax.tick_params(axis="x", labelsize=7)
+    ax.grid(True, axis="x", alpha=0.3)
+
+
+def plot_detector_comparison(metrics: Any, ax: Any = None, *, title: str | None = None) -> Any:
+    """Every detector of one dataset side by side: accuracy and false-alarm rate with
+    95 % intervals; the plain-statistics baseline hatched and its score a dotted line.
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        Rows of the headline table (:attr:`reports.Assessment.metrics`) of one dataset:
+        ``detector, type, status, accuracy(_lo/_hi), detection(_lo/_hi),
+        false_alarm(_lo/_hi)`` in %. Detectors that only detect (NaN accuracy) show
+        detection accuracy, labelled "(det.)". Runs that did not finish are left out.
+    ax : pair of matplotlib Axes, optional
+        Where to draw (accuracy, false alarms); default a new figure.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from flightdata import FDIError
+
+    rows = [r for _, r in metrics.iterrows() if r.get("status", "ok") == "ok"]
+    if not rows:
+        raise FDIError("no finished detector run to compare")
+    h = 0.9 + 0.3 * len(rows)
+    if ax is None:
+        fig = _new_figure((7.0, h))
+        axes = fig.subplots(1, 2, sharey=True)
+    else:
+        axes = list(ax)
+        fig = axes[0].figure
+    labels, colors, hatches, acc, fa = [], [], [], [], []
+    base = None
+    for k, r in enumerate(rows):
+        key = _score_key(r)
+        is_base = r.get("type") == "window_stats"
+        labels.append(str(r["detector"]) + (" (det.)" if key == "detection" else "")
+                      + (" (baseline)" if is_base else ""))  # fmt: skip
+        colors.append("0.8" if is_base else f"C{k % 10}")
+        hatches.append("///" if is_base else "")
+        acc.append(_interval(r, key))
+        fa.append(_interval(r, "false_alarm"))
+        if is_base:
+            base = (acc[-1][0], fa[-1][0])
+    _bars(axes[0], labels, acc, colors, hatches)
+    _bars(axes[1], labels, fa, colors, hatches)
+    axes[0].set_xlabel("accuracy (% of test windows)", fontsize=8)
+    axes[1].set_xlabel("false alarms (% of healthy windows)", fontsize=8)
+    if base is not None:
+        for a, b in zip(axes, base):
+            if np.isfinite(b):
+                a.axvline(b, color="0.3", ls=":", lw=1.0)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def plot_ablation(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
+    """TSNN (residual CCF) beside the same network on signal CCF: accuracy, false alarms
+    and missed faults with 95 % intervals; the papers' figures as black diamonds.
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        Headline rows of one dataset with ``type`` ``tsnn`` and ``tsnn_signal``.
+    ax : matplotlib Axes, optional
+        Where to draw; default a new figure.
+    paper : mapping, optional
+        ``{detector name: {"accuracy": %, "false_alarm": %, "missed": %}}`` as reported.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from flightdata import FDIError
+
+    rows = [r for _, r in metrics.iterrows() if r.get("status", "ok") == "ok"]
+    if not rows:
+        raise FDIError("no finished tsnn/tsnn_signal run")
+    fig = _new_figure((5.6, 2.6)) if ax is None else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    keys = [("accuracy", "accuracy"), ("false_alarm", "false alarms"), ("missed", "missed")]
+    width = 0.8 / len(rows)
+    x = np.arange(len(keys))
+    for k, r in enumerate(rows):
+        vals = [_interval(r, _score_key(r) if key == "accuracy" else key) for key, _ in keys]
+        v = np.array([a[0] for a in vals])
+        lo = np.array([a[1] for a in vals])
+        hi = np.array([a[2] for a in vals])
+        xs = x - 0.4 + width * (k + 0.5)
+        feat = "signal CCF" if r.get("type") == "tsnn_signal" else "residual CCF"
+        ax.bar(xs, np.nan_to_num(v), width * 0.9, color=f"C{k}", label=f"{r['detector']} ({feat})")
+        ok = np.isfinite(lo) & np.isfinite(hi)
+        err = np.vstack([np.clip(v - lo, 0, None), np.clip(hi - v, 0, None)])
+        ax.errorbar(xs[ok], v[ok], yerr=err[:, ok], fmt="none", ecolor="k", elinewidth=0.9,
+                    capsize=2.5)  # fmt: skip
+        ref = (paper or {}).get(str(r["detector"]), {})
+        pv = np.array([float(ref.get(key, np.nan)) for key, _ in keys])
+        label = "paper" if k == 0 else None
+        ax.plot(xs, pv, "D", color="k", ms=4, label=label if np.isfinite(pv).any() else None)
+    ax.set_xticks(x)
+    ax.set_xticklabels([t for _, t in keys], fontsize=8)
+    ax.set_ylabel("% of test windows", fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=6.5, frameon=False, loc="upper right")
+    return fig
+
+
+def plot_axis_fusion(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
+    """The wavelet-packet LSTM's axis-fusion study (x, x+y, x+y+z) beside the BP network:
+    measured accuracy with 95 % intervals, the paper's figures as black diamonds.
+
+    Parameters
+    ----------
+    metrics : pandas.DataFrame
+        Headline rows of one dataset with ``type`` ``wavelet_lstm`` (names such as
+        ``wavelet_lstm[x+y]``) and ``bp``.
+    ax : matplotlib Axes, optional
+        Where to draw; default a new figure.
+    paper : mapping, optional
+        ``{detector name: accuracy %}`` as reported (x 75, x+y 91.33, x+y+z 96, BP 65).
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from flightdata import FDIError
+
+    rows = [r for _, r in metrics.iterrows() if r.get("status", "ok") == "ok"]
+    if not rows:
+        raise FDIError("no finished wavelet_lstm/bp run")
+    fig = _new_figure((5.6, 2.6)) if ax is None else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    x = np.arange(len(rows))
+    vals = [_interval(r, _score_key(r)) for r in rows]
+    v = np.array([a[0] for a in vals])
+    lo = np.array([a[1] for a in vals])
+    hi = np.array([a[2] for a in vals])
+    colors = ["0.75" if r.get("type") == "bp" else "C0" for r in rows]
+    ax.bar(x, np.nan_to_num(v), 0.6, color=colors, edgecolor="0.25", lw=0.6, label="measured")
+    ok = np.isfinite(lo) & np.isfinite(hi)
+    err = np.vstack([np.clip(v - lo, 0, None), np.clip(hi - v, 0, None)])
+    ax.errorbar(x[ok], v[ok], yerr=err[:, ok], fmt="none", ecolor="k", elinewidth=0.9, capsize=3)
+    pv = np.array([float((paper or {}).get(str(r["detector"]), np.nan)) for r in rows])
+    if np.isfinite(pv).any():
+        ax.plot(x, pv, "D", color="k", ms=5, label="paper")
+        for xi, p in zip(x, pv):
+            if np.isfinite(p):
+                ax.annotate(f"{p:g}", (xi, p), xytext=(6, -3), textcoords="offset points",
+                            fontsize=6)  # fmt: skip
+    names = [str(r["detector"]) for r in rows]
+    short = [n[n.index("[") + 1 : -1] if "[" in n and n.endswith("]") else n for n in names]
+    ax.set_xticks(x)
+    ax.set_xticklabels(short, fontsize=7)
+    ax.set_xlabel("axes fused (wavelet LSTM) and the BP network", fontsize=8)
+    ax.set_ylabel("accuracy (%)", fontsize=8)
+    ax.set_ylim(0, 105)
+    ax.tick_params(labelsize=7)
+    ax.grid(True, axis="y", alpha=0.3)
+    ax.legend(fontsize=6.5, frameon=False, loc="lower right")
     return fig

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flightdata import Flight, IdentificationError
+from flightdata import Flight, IdentificationError, Summary
 
 from ._fit import information_criteria
 from ._lsq import first_dependent_column, qr_factor, regressor_factor
@@ -169,7 +169,19 @@ class OrderSelection(pd.DataFrame):
         """The sweep table as a plain DataFrame (a copy)."""
         return self.table
 
-    def summary(self, top: int = 10) -> str:
+    def plot(self, ax: Any = None) -> Any:
+        """BIC and RSS/SSS against the order (:func:`sysid._plots.plot_order_selection`,
+        also :func:`reports.figures.plot_order_selection`); returns the matplotlib Axes.
+
+        This replaces pandas' ``DataFrame.plot`` on the selection table; use
+        ``sel.to_frame().plot(...)`` for that.
+        """
+        from ._plots import plot_order_selection
+
+        fig = plot_order_selection(self, ax)
+        return ax if ax is not None else fig.axes[0]
+
+    def summary(self, top: int = 10) -> Summary:
         """The ``top`` eligible orders by criterion, and the choice. Deterministic text."""
         t = self.table
         el = t[t["eligible"]].sort_values([self.criterion, "n_params"]).head(top)
@@ -185,16 +197,19 @@ class OrderSelection(pd.DataFrame):
             },
         )
         b = self.best
-        return "\n".join(
-            [
-                f"VARX order selection: {len(t)} orders scored on N_eff = {self.n_obs} rows "
-                f"(N = {self.n_samples} samples), criterion = {self.criterion!r}, "
-                f"SPP >= {self.min_spp:g} ({int(t['eligible'].sum())} eligible)",
-                body,
-                f"chosen: VARX({self.na}, {self.nb}, {self.nk})  d = {int(b['n_params'])}  "
-                f"SPP = {b['spp']:.2f}  BIC = {b['bic']:.5f}  RSS/SSS = {b['rss_sss']:.4f} %",
-                *(f"warning: {w}" for w in self.edge_notes()),
-            ]
+        return Summary(
+            "\n".join(
+                [
+                    f"VARX order selection: {len(t)} orders scored on N_eff = {self.n_obs} rows "
+                    f"(N = {self.n_samples} samples), criterion = {self.criterion!r}, "
+                    f"SPP >= {self.min_spp:g} ({int(t['eligible'].sum())} eligible)",
+                    body,
+                    f"chosen: VARX({self.na}, {self.nb}, {self.nk})  d = {int(b['n_params'])}  "
+                    f"SPP = {b['spp']:.2f}  BIC = {b['bic']:.5f}  RSS/SSS = {b['rss_sss']:.4f} %",
+                    *(f"warning: {w}" for w in self.edge_notes()),
+                ]
+            ),
+            "VARX order selection",
         )
 
 

@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from flightdata import Flight, IdentificationError
+from flightdata import Flight, IdentificationError, Summary
 
 from ._validation import check_alpha, check_lag
 from ._whiteness import (
@@ -359,7 +359,7 @@ class ValidationResult:
     def _bonferroni(self, k: int) -> float:
         return self.alpha / max(k, 1)
 
-    def summary(self) -> str:
+    def summary(self) -> Summary:
         """The verdict lines, Ljung-Box per channel, reasons and notes. Deterministic text."""
         lines = self.verdict_lines()
         for r in self.ljung_box.itertuples(index=False):
@@ -373,10 +373,29 @@ class ValidationResult:
         lines += [
             f"  note: {r}" for c, r in zip(failed, self.notes) if c in ("input_test", "ljung_box")
         ]
-        return "\n".join(lines)
+        return Summary("\n".join(lines), "Model validation")
 
     def __str__(self) -> str:
-        return self.summary()
+        return str.__str__(self.summary())
+
+    def __repr__(self) -> str:
+        ch = ", ".join(f"{k}={'pass' if v else 'fail'}" for k, v in self.checks.items())
+        return (
+            f"<ValidationResult {self.verdict}: N={self.n_obs} residuals, lags "
+            f"1..{self.max_lag}, alpha={self.alpha:g}; {ch}>"
+        )
+
+    def plot(self, which: str = "residual", ax: Any = None) -> Any:
+        """The correlation matrix function with the band
+        (:func:`reports.figures.plot_correlation_matrix`); returns the ``m x m`` (or
+        ``m x n`` for ``which="input"``) array of matplotlib Axes."""
+        from ._plots import plot_correlation_matrix
+
+        fig = plot_correlation_matrix(self, ax, which=which)
+        if ax is not None:
+            return ax
+        m = self.acf.shape[1]
+        return np.asarray(fig.axes, dtype=object).reshape(m, -1)
 
 
 def _outside_limit(K: int, alpha: float) -> float:

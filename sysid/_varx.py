@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from sklearn.base import BaseEstimator
 
-from flightdata import Flight, IdentificationError, Windows
+from flightdata import Flight, IdentificationError, Summary, Windows
 from flightdata._validation import check_is_fitted
 
 from ._channels import check_flight, fitted_on
@@ -600,7 +600,7 @@ class VARX(BaseEstimator):
         return ypad[na:]
 
     # ------------------------------------------------------------------ reading
-    def summary(self) -> str:
+    def summary(self) -> Summary:
         """A text summary: orders, sizes, criteria, Sigma and coefficients with standard
         errors. Identical inputs give identical text."""
         self._check_fitted()
@@ -622,7 +622,7 @@ class VARX(BaseEstimator):
         for i in range(nb):
             lines.append(f"  B_{i} (multiplies u[t-{i + nk}]):")
             lines += _matrix_lines(self.B_[i], self.stderr_B_[i])
-        return "\n".join(lines)
+        return Summary("\n".join(lines), "VARX")
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from flightdata import IdentificationError
+from flightdata import IdentificationError, Summary
 
 from ._validation import check_alpha, check_lag, check_option
 
@@ -150,16 +150,17 @@ class WhitenessTest:
         """True when H0 is rejected at ``alpha``."""
         return self.decision == "reject"
 
-    def summary(self) -> str:
+    def summary(self) -> Summary:
         """One line: H0, statistic, critical value, df, p-value, conclusion."""
-        return (
+        return Summary(
             f"{self.name}: H0: {self.h0}. statistic = {self.statistic:.4f}, critical value "
             f"= {self.threshold:.4f} (df = {self.df}, alpha = {self.alpha:g}), "
-            f"p-value = {self.p_value:.4g}: {self.decision} H0"
+            f"p-value = {self.p_value:.4g}: {self.decision} H0",
+            self.name,
         )
 
     def __str__(self) -> str:
-        return self.summary()
+        return str.__str__(self.summary())
 
     def to_frame(self) -> pd.DataFrame:
         """One row with the fields."""

@@ -35,6 +35,10 @@ reading a log or simulating a flight is checked here, and the first problem rais
 
 Relative globs are resolved against the configuration file's folder (the current folder for
 a dict), and shown relative to it in reports, so reports never contain absolute paths.
+A glob may start with an environment variable, ``${NAME}`` or ``${NAME:-default}`` (the
+default, relative to the configuration's folder, when ``NAME`` is unset or empty): the
+shipped examples use ``${FDI_SHARED_DATA:-../../../shared/data}`` so they run from any
+clone once ``FDI_SHARED_DATA`` names the data folder.
 """
 
 from __future__ import annotations
@@ -43,6 +47,7 @@ import datetime as _dt
 import glob as _glob
 import math
 import os
+import re
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -274,6 +279,38 @@ def _file_label(path: str, given: Any, labels: str, key: str) -> str:
     return found
 
 
+_VAR = re.compile(r"\$\{([A-Za-z_][A-Za-z0-9_]*)(?::-([^}]*))?\}")
+
+
+def expand_vars(pattern: str, key: str) -> str:
+    """Replace ``${NAME}`` / ``${NAME:-default}`` in a glob by the environment variable.
+
+    Raises
+    ------
+    ConfigError
+        When ``NAME`` is unset (or empty) and has no default.
+
+    Examples
+    --------
+    >>> expand_vars("${FDI_NO_SUCH_VAR:-../data}/*.bin", "logs[0].glob")
+    '../data/*.bin'
+    """
+
+    def one(m: re.Match[str]) -> str:
+        value = os.environ.get(m.group(1), "")
+        if value:
+            return value
+        if m.group(2) is not None:
+            return m.group(2)
+        raise ConfigError(
+            f"configuration key {key!r} uses the environment variable {m.group(1)} "
+            f"({pattern!r}), which is not set; set it (e.g. export {m.group(1)}=/path) or "
+            "give a default as ${" + m.group(1) + ":-folder}"
+        )
+
+    return _VAR.sub(one, pattern)
+
+
 def _logs(
     raw: Any, key: str, base: Path, split: str, labels: str = "given"
 ) -> tuple[LogSpec, ...]:
@@ -293,7 +330,7 @@ def _logs(
                     f"configuration key '{ikey}.{need}' is missing or not a string; every "
                     "log entry needs a glob and a label"
                 )
-        pattern = item["glob"]
+        pattern = expand_vars(item["glob"], f"{ikey}.glob")
         full = Path(pattern).expanduser()
         if not full.is_absolute():
             full = base / full

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from flightdata import HEALTHY, Flight
+from flightdata import HEALTHY, Flight, Summary
 from flightdata._atomic import atomic_write
 
 from ..render.caveats import caveats
@@ -141,6 +141,9 @@ class Assessment:
         Wall seconds per stage (not reproducible; shown only in the timing table).
     unavailable : tuple of (str, str)
         ``("dataset/detector", reason)`` of every run that did not finish.
+    clock : Clock, optional
+        The run's clock; :meth:`write` times itself on it, so the report's timing table
+        includes the writing.
     """
 
     config: AssessConfig
@@ -151,14 +154,49 @@ class Assessment:
     versions: Mapping[str, str]
     timing: Mapping[str, float]
     unavailable: tuple[tuple[str, str], ...] = ()
+    clock: Any = field(default=None, repr=False, compare=False)
+
+    def __repr__(self) -> str:
+        runs = sum(len(ds.runs) for ds in self.datasets)
+        names = ", ".join(ds.name for ds in self.datasets)
+        return (
+            f"<Assessment {self.config.title!r}: datasets [{names}], {runs} detector runs, "
+            f"{len(self.unavailable)} not finished, seed {self.config.seed}>"
+        )
 
     def to_frame(self) -> pd.DataFrame:
-        """The headline metrics table (a copy)."""
-        return self.metrics.copy()
+        """The headline metrics table (a copy); float noise of the interval arithmetic
+        (such as 4e-17) is shown as 0 and rates are clipped to [0, 100] %."""
+        return clean_rates(self.metrics)
 
-    def summary(self) -> str:
-        """A plain-text verdict: identical for identical configuration and seed."""
-        return "\n".join(summary_lines(self))
+    def plot(self, dataset: str | None = None, ax: Any = None) -> Any:
+        """Every detector of one dataset side by side, accuracy and false alarms with
+        their intervals (:func:`reports.figures.plot_detector_comparison`); returns the
+        pair of matplotlib Axes.
+
+        Parameters
+        ----------
+        dataset : str, optional
+            The dataset's name; default the first.
+        ax : pair of matplotlib Axes, optional
+            Where to draw.
+        """
+        from .. import figures
+
+        names = [ds.name for ds in self.datasets]
+        name = names[0] if dataset is None else dataset
+        if name not in names:
+            from flightdata import ConfigError
+
+            raise ConfigError(f"no dataset {name!r} in this assessment; choose from {names}")
+        rows = self.metrics[self.metrics["dataset"] == name]
+        fig = figures.plot_detector_comparison(rows, ax, title=f"Dataset {name}")
+        return ax if ax is not None else fig.axes[:2]
+
+    def summary(self) -> Summary:
+        """A plain-text verdict: identical for identical configuration and seed (a
+        :class:`flightdata.Summary`: prints as text, renders in a notebook)."""
+        return Summary("\n".join(summary_lines(self)), self.config.title)
 
     def render_html(self) -> str:
         """The HTML report as a string."""
@@ -211,6 +249,12 @@ class Assessment:
         text = json.dumps(self.to_dict(), indent=2, sort_keys=False, allow_nan=False)
         return atomic_write(path, text.encode("utf-8"))
 
+    def _rendered(self) -> tuple[bytes, bytes, bytes]:
+        html = self.render_html().encode("utf-8")
+        pdf = self.render_pdf()
+        js = json.dumps(self.to_dict(), indent=2, allow_nan=False).encode("utf-8")
+        return html, pdf, js
+
     def write(self, out_dir: str | Path, stem: str = "report") -> dict[str, Path]:
         """Render HTML, PDF and JSON first, then write all three into ``out_dir``.
 
@@ -222,14 +266,33 @@ class Assessment:
         dict
             ``{"html": path, "pdf": path, "json": path}``.
         """
-        html = self.render_html().encode("utf-8")
-        pdf = self.render_pdf()
-        js = json.dumps(self.to_dict(), indent=2, allow_nan=False).encode("utf-8")
+        if self.clock is not None:
+            with self.clock.stage("report: writing HTML, PDF and JSON"):
+                html, pdf, js = self._rendered()
+        else:
+            html, pdf, js = self._rendered()
         out = Path(out_dir)
         paths = {}
         for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
             paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
         return paths
+
+
+def clean_rates(frame: pd.DataFrame) -> pd.DataFrame:
+    """A copy with float noise removed: ``|x| < 1e-9`` becomes 0, and the rate columns
+    (``accuracy``, ``detection``, ``false_alarm``, ``missed``, ``identification`` and
+    their ``_lo``/``_hi`` bounds, in %) are clipped to [0, 100]."""
+    out = frame.copy()
+    rates = ("accuracy", "detection", "false_alarm", "missed", "identification")
+    for c in out.columns:
+        if out[c].dtype.kind != "f":
+            continue
+        v = out[c].to_numpy(dtype=float, copy=True)
+        v[np.abs(v) < 1e-9] = 0.0
+        if str(c).split("_lo")[0].split("_hi")[0] in rates:
+            v = np.clip(v, 0.0, 100.0)
+        out[c] = v
+    return out
 
 
 def _jsonable(obj: Any) -> Any:

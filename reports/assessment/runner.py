@@ -233,6 +233,7 @@ def _run_detector(
     shown = {**plan.shown, **dict(extra or {})}
     base = dict(dataset=ds.name, name=name, type=plan.spec.type, params=shown)
     if plan.entry.needs_model and not model.ok:
+        clock.tick(f"detect: {name}", 1, 1)
         return DetectorRun(
             status="unavailable",
             reason=f"needs the healthy model, which is unavailable: {model.reason}",
@@ -248,6 +249,7 @@ def _run_detector(
                 fit_s += _fold(plan, ds, flights, model, clock, name, params, fold, frames)
         caught = sorted({f"{w.category.__name__}: {w.message}" for w in record})
     except Exception as exc:  # a detector's failure is reported, not raised
+        clock.tick(f"detect: {name}", 1, 1)
         kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
         return DetectorRun(status="failed", reason=f"{kind}{exc}", **base)
     timeline = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
@@ -379,7 +381,13 @@ def assess(
         for plan in resolved:
             _axis_variants(plan)  # an axes_study without an 'axes' parameter fails here
         plans.append((ds, resolved))
+    # stages announced up front: load + identify per dataset, one per detector run
+    # (axis-study variants included), one for the report's figures and tables
+    clock.plan(
+        sum(2 + sum(1 + len(_axis_variants(p)) for p in resolved) for _ds, resolved in plans) + 1
+    )
     results = tuple(_run_dataset(cfg, ds, resolved, clock) for ds, resolved in plans)
+    clock.tick("report: figures and tables", 0, 1)
     with clock.stage("report: figures and tables"):
         metrics = headline_table(results, reproducible=True)
         versions = _versions()
@@ -388,9 +396,10 @@ def assess(
         )
         empty = Document(cfg.title, "")
         partial = Assessment(
-            cfg, results, metrics, {}, empty, versions, clock.seconds, unavailable
+            cfg, results, metrics, {}, empty, versions, clock.seconds, unavailable, clock
         )
         document, tables = build_document(partial)
+    clock.tick("report: figures and tables", 1, 1)
     return Assessment(
-        cfg, results, metrics, tables, document, versions, dict(clock.seconds), unavailable
+        cfg, results, metrics, tables, document, versions, clock.seconds, unavailable, clock
     )

@@ -41,12 +41,15 @@ def assess_and_write(config: Any, out: Path, *, quiet: bool = False) -> int:
     from ..assessment import TqdmProgress, assess, one_torch_thread
 
     one_torch_thread()
-    progress = TqdmProgress(disable=quiet)
+    progress = TqdmProgress(disable=quiet, extra=1)
+    writing = "report: writing HTML, PDF and JSON"
     try:
         result = assess(config, progress=progress)
+        progress(writing, 0, 1)
+        paths = result.write(out)
+        progress(writing, 1, 1)
     finally:
         progress.close()
-    paths = result.write(out)
     print(result.summary())
     print(f"report: {paths['html']}")
     print(f"pdf:    {paths['pdf']}")

@@ -249,6 +249,13 @@ def run(args: argparse.Namespace) -> int:
         f"d = {model.n_params_}, SPP = {model.spp_:.2f}, BIC = {model.bic_:.5f}, "
         f"RSS/SSS = {model.rss_sss_:.4f} %"
     )
+    if sel is not None and f"{sel.best['rss_sss']:.4f}" != f"{model.rss_sss_:.4f}":
+        print(
+            f"  the sweep's RSS/SSS of this order ({sel.best['rss_sss']:.4f} %) differs: the "
+            f"sweep scores every candidate on the same N_eff = {sel.n_obs} rows (the first "
+            f"samples dropped for the largest order); the final fit uses this order's own "
+            f"N_eff = {model.n_obs_} rows"
+        )
     print(f"saved {path} and {path.with_suffix('.npz').name}")
     if sel is not None:
         plot = Path(args.plot) if args.plot else out.with_name(out.stem + "_orders.png")

@@ -17,7 +17,7 @@ import pandas as pd
 
 from flightdata import ConfigError
 
-__all__ = ["Document", "Figure", "Paragraph", "Section", "Table", "format_cell"]
+__all__ = ["Document", "Figure", "Paragraph", "Section", "Table", "Timing", "format_cell"]
 
 
 def format_cell(value: object, digits: int = 4) -> str:
@@ -81,14 +81,43 @@ class Table:
 
 @dataclass(frozen=True)
 class Figure:
-    """A figure as PNG bytes with a caption; ``width`` is the share of the text width."""
+    """A figure as PNG bytes with a caption.
+
+    ``width`` caps the share of the text width; ``dpi`` is the resolution the PNG was
+    drawn at, so renderers show it at its natural size (pixels / dpi inches), never
+    wider than the text.
+    """
 
     png: bytes
     caption: str
     width: float = 1.0
+    dpi: float = 200.0
 
 
-Block = Paragraph | Table | Figure
+@dataclass(frozen=True)
+class Timing:
+    """The wall time per stage, read when the table is drawn (not when it is laid out).
+
+    ``clock`` is an object with ``snapshot() -> [(stage, seconds), ...]`` (the
+    assessment's :class:`~reports.assessment.progress.Clock`): the stages that finished,
+    then those still running up to the moment of drawing, so the last page includes the
+    report's own figures and the writing of the file being drawn.
+    """
+
+    caption: str
+    clock: object
+
+    def table(self) -> Table:
+        """The table as it stands now."""
+        rows = self.clock.snapshot()  # type: ignore[attr-defined]
+        frame = pd.DataFrame(
+            [{"stage": k, "seconds": round(float(v), 3)} for k, v in rows],
+            columns=["stage", "seconds"],
+        )
+        return Table.from_frame(frame, self.caption)
+
+
+Block = Paragraph | Table | Figure | Timing
 
 
 @dataclass
@@ -122,11 +151,13 @@ class Section:
         """Append a DataFrame as a table."""
         return self.add(Table.from_frame(frame, caption, note=note, index=index))
 
-    def figure(self, png: bytes | None, caption: str, width: float = 1.0) -> Section:
+    def figure(
+        self, png: bytes | None, caption: str, width: float = 1.0, dpi: float = 200.0
+    ) -> Section:
         """Append a figure (a ``None`` png is skipped, with a paragraph saying so)."""
         if png is None:
             return self.text(f"(Figure not available: {caption})")
-        return self.add(Figure(png, caption, width))
+        return self.add(Figure(png, caption, width, dpi))
 
     def subsection(self, key: str, title: str) -> Section:
         """Create, append and return a sub-section."""
@@ -181,6 +212,6 @@ class Document:
                     out.append(b.caption)
                     out.append(" | ".join(b.header))
                     out.extend(" | ".join(r) for r in b.rows)
-                elif isinstance(b, Figure):
+                elif isinstance(b, Figure | Timing):
                     out.append(b.caption)
         return "\n".join(out)

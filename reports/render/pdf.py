@@ -15,11 +15,10 @@ import re
 from xml.sax.saxutils import escape
 
 from reportlab.lib import colors
-from reportlab.lib.enums import TA_LEFT
+from reportlab.lib.enums import TA_LEFT, TA_RIGHT
 from reportlab.lib.pagesizes import A4
 from reportlab.lib.styles import ParagraphStyle
 from reportlab.lib.units import mm
-from reportlab.lib.utils import ImageReader
 from reportlab.pdfbase import pdfmetrics
 from reportlab.pdfbase.pdfmetrics import stringWidth
 from reportlab.pdfbase.ttfonts import TTFont
@@ -27,6 +26,7 @@ from reportlab.pdfgen import canvas as rl_canvas
 from reportlab.platypus import (
     BaseDocTemplate,
     CondPageBreak,
+    Flowable,
     Frame,
     Image,
     KeepTogether,
@@ -39,8 +39,9 @@ from reportlab.platypus import (
 from reportlab.platypus import Table as RLTable
 from reportlab.platypus.tableofcontents import TableOfContents
 
-from .document import Document, Figure, Section, Table
+from .document import Document, Figure, Section, Table, Timing
 from .document import Paragraph as TextBlock
+from .html import _NUMBER, png_size, split_interval
 
 __all__ = ["render_pdf"]
 
@@ -96,6 +97,7 @@ def _styles(font: str, bold: str) -> dict[str, ParagraphStyle]:
             "note", parent=base, fontSize=7.5, leading=9.5, textColor=colors.HexColor("#444444")
         ),
         "cell": ParagraphStyle("cell", parent=base, fontSize=7, leading=8.5),
+        "num": ParagraphStyle("num", parent=base, fontSize=7, leading=8.5, alignment=TA_RIGHT),
         "head": ParagraphStyle("head", parent=base, fontName=bold, fontSize=7, leading=8.5),
         "toc1": ParagraphStyle("toc1", parent=base, fontSize=10, leading=14),
         "toc2": ParagraphStyle("toc2", parent=base, fontSize=9, leading=12, leftIndent=14),
@@ -156,6 +158,18 @@ def _numbered_canvas(font: str, footer: str):
     return NumberedCanvas
 
 
+def _lines(cell: str) -> list[str]:
+    """The lines a cell is drawn on: an interval cell's bounds go on a second line."""
+    parts = split_interval(cell)
+    return list(parts) if parts else [cell]
+
+
+def _measured(tb: Table) -> Table:
+    """The table with each cell replaced by its widest drawn line (for measuring)."""
+    rows = tuple(tuple(max(_lines(c), key=len) for c in r) for r in tb.rows)
+    return Table(tb.caption, tb.header, rows, tb.note)
+
+
 def _column_widths(tb: Table, width: float, font: str, size: float) -> list[float]:
     """Column widths (points) that never break a word when the page allows it.
 
@@ -201,15 +215,47 @@ def _fitting_size(tb: Table, width: float, font: str, size: float) -> float:
     return size
 
 
+def _cell_flowable(text: str, num: bool, cell: ParagraphStyle, numst: ParagraphStyle):
+    parts = split_interval(text)
+    style = numst if num else cell
+    if parts is None:
+        return Paragraph(escape(text), style)
+    small = style.fontSize * 0.82
+    return Paragraph(
+        f'{escape(parts[0])}<br/><font size="{small:.2f}" color="#555555">'
+        f"{escape(parts[1])}</font>",
+        style,
+    )
+
+
 def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
-    cell, head = styles["cell"], styles["head"]
-    size = _fitting_size(tb, width, head.fontName, cell.fontSize)
+    """Caption, table and note: numeric columns right-aligned, intervals on a second,
+    smaller line, the header row repeated on every page the table spans; a table of up
+    to 25 rows is kept on one page with its caption."""
+    cell, head, numst = styles["cell"], styles["head"], styles["num"]
+    measured = _measured(tb)
+    size = _fitting_size(measured, width, head.fontName, cell.fontSize)
     if size != cell.fontSize:
         cell = ParagraphStyle("cell_small", parent=cell, fontSize=size, leading=size * 1.2)
         head = ParagraphStyle("head_small", parent=head, fontSize=size, leading=size * 1.2)
-    header = [Paragraph(escape(h), head) for h in tb.header]
-    body = [[Paragraph(escape(c), cell) for c in row] for row in tb.rows]
-    widths = _column_widths(tb, width, head.fontName, size)
+        numst = ParagraphStyle("num_small", parent=numst, fontSize=size, leading=size * 1.2)
+    ncol = len(tb.header)
+    num = [
+        bool(tb.rows)
+        and all(
+            split_interval(r[j]) is not None or bool(_NUMBER.match(r[j]))
+            for r in tb.rows
+            if j < len(r)
+        )
+        for j in range(ncol)
+    ]
+    headst = ParagraphStyle("head_num", parent=head, alignment=TA_RIGHT)
+    header = [Paragraph(escape(h), headst if n else head) for h, n in zip(tb.header, num)]
+    body = [
+        [_cell_flowable(c, num[j] if j < ncol else False, cell, numst) for j, c in enumerate(row)]
+        for row in tb.rows
+    ]
+    widths = _column_widths(measured, width, head.fontName, size)
     t = RLTable([header, *body], colWidths=widths, repeatRows=1, hAlign="LEFT")
     t.setStyle(
         TableStyle(
@@ -217,6 +263,7 @@ def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
                 ("GRID", (0, 0), (-1, -1), 0.4, colors.HexColor("#AAAAAA")),
                 ("BACKGROUND", (0, 0), (-1, 0), colors.HexColor("#EEEEEE")),
                 ("VALIGN", (0, 0), (-1, -1), "TOP"),
+                ("VALIGN", (0, 0), (-1, 0), "BOTTOM"),
                 ("LEFTPADDING", (0, 0), (-1, -1), 2.5),
                 ("RIGHTPADDING", (0, 0), (-1, -1), 2.5),
                 ("TOPPADDING", (0, 0), (-1, -1), 1.2),
@@ -224,17 +271,42 @@ def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
             ]
         )
     )
-    out = [Paragraph(escape(tb.caption), styles["caption"]), t]
-    if tb.note:
-        out.append(Paragraph(escape(tb.note), styles["note"]))
-    out.append(Spacer(1, 6))
-    return out
+    caption = Paragraph(escape(tb.caption), styles["caption"])
+    tail = [Paragraph(escape(tb.note), styles["note"])] if tb.note else []
+    if len(tb.rows) <= 25:
+        return [KeepTogether([caption, t, *tail]), Spacer(1, 6)]
+    return [CondPageBreak(30 * mm), caption, t, *tail, Spacer(1, 6)]
+
+
+class _LiveTable(Flowable):
+    """A :class:`Timing` table built when it is laid out, so it includes the time spent
+    rendering this PDF up to its page."""
+
+    def __init__(self, timing: Timing, styles, width: float) -> None:
+        super().__init__()
+        self.timing, self.styles, self.avail = timing, styles, width
+        self._parts: list[tuple[Flowable, float]] = []
+
+    def wrap(self, aw: float, ah: float):
+        parts = [f for f in _table(self.timing.table(), self.styles, self.avail)]
+        flat: list[Flowable] = []
+        for f in parts:
+            flat.extend(f._content if isinstance(f, KeepTogether) else [f])
+        self._parts = [(f, f.wrapOn(self.canv, aw, ah)[1]) for f in flat]
+        return aw, sum(h for _f, h in self._parts)
+
+    def draw(self) -> None:
+        y = sum(h for _f, h in self._parts)
+        for f, h in self._parts:
+            y -= h
+            f.drawOn(self.canv, 0, y)
 
 
 def _figure(fig: Figure, styles: dict[str, ParagraphStyle], width: float, height: float):
-    reader = ImageReader(io.BytesIO(fig.png))
-    w_px, h_px = reader.getSize()
-    w = width * max(0.1, min(1.0, fig.width))
+    """The figure at its natural size (pixels / dpi inches), shrunk to the text width
+    and to 70 % of the page height, kept with its caption."""
+    w_px, h_px = png_size(fig.png)
+    w = min(w_px / fig.dpi * 72.0, width * max(0.1, min(1.0, fig.width)))
     h = w * h_px / w_px
     if h > 0.7 * height:
         h = 0.7 * height
@@ -252,6 +324,8 @@ def _section(s: Section, depth: int, styles, width: float, height: float) -> lis
             story.append(Paragraph(escape(b.text), styles["body"]))
         elif isinstance(b, Table):
             story.extend(_table(b, styles, width))
+        elif isinstance(b, Timing):
+            story.append(_LiveTable(b, styles, width))
         elif isinstance(b, Figure):
             story.append(_figure(b, styles, width, height))
         elif isinstance(b, Section):

@@ -25,7 +25,7 @@ from detect import registry
 
 from .. import figures
 from .caveats import caveats_section
-from .document import Document, Section
+from .document import Document, Section, Timing
 from .paper import paper_figure
 from .summary import display_headline, flights_rate, pct, summary_lines
 
@@ -47,7 +47,12 @@ __all__ = [
 Tables = dict[str, pd.DataFrame]
 
 
-def _png(fig: Any, dpi: int = 80) -> bytes:
+#: Resolution of the report's figures (the HTML shows them at 96 px per inch, so they
+#: stay sharp on high-density screens and in print).
+DPI = 200
+
+
+def _png(fig: Any, dpi: int = DPI) -> bytes:
     """PNG bytes of a figure (no software/date metadata, so identical runs give identical
     bytes); a pyplot-managed figure is closed."""
     buf = io.BytesIO()
@@ -69,7 +74,7 @@ def _figure(
     except Exception as exc:
         section.text(f"(Figure not available: {caption}: {type(exc).__name__}: {exc})")
         return
-    section.figure(_png(fig), caption)
+    section.figure(_png(fig), caption, dpi=DPI)
 
 
 def _slug(text: str) -> str:
@@ -97,6 +102,17 @@ def summary_section(assessment: Any, tables: Tables) -> Section:
         "window decided faulty. ms/window: wall time per decision on this machine (not "
         "reproducible). Paper: the figure the papers report, on their own flights.",
     )
+    for ds in assessment.datasets:
+        rows = assessment.metrics[assessment.metrics["dataset"] == ds.name]
+        _figure(
+            assessment,
+            s,
+            f"Detectors on {ds.name}: accuracy and false alarms with 95 % intervals "
+            "(bars: measured; whiskers: interval; hatched and dotted: the baseline)",
+            figures.plot_detector_comparison,
+            rows,
+            title=f"Dataset {ds.name}",
+        )
     if assessment.unavailable:
         s.table(
             pd.DataFrame(list(assessment.unavailable), columns=["detector", "why not run"]),
@@ -243,6 +259,15 @@ def model_section(assessment: Any, tables: Tables) -> Section:
 
 
 # ---------------------------------------------------------------------- 4. detectors
+def _shown_confusion(confusion: pd.DataFrame, detection_only: bool) -> pd.DataFrame:
+    """The confusion matrix as shown: a detector that only detects never decides a fault
+    class, so its all-zero class columns are left out (the table keeps them)."""
+    if not detection_only:
+        return confusion
+    keep = [c for c in confusion.columns if c == "healthy" or confusion[c].sum() > 0]
+    return confusion[keep] if keep else confusion
+
+
 def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any) -> None:
     m = r.metrics
     mt = pd.DataFrame(
@@ -278,15 +303,22 @@ def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any
         sub.table(rec, f"Per-class identification of {r.name}")
     if len(r.confusion):
         tables[f"confusion/{ds.name}/{r.name}"] = r.confusion
-        sub.table(r.confusion, f"Confusion matrix of {r.name} (windows)", index=True)
-        _figure(
-            assessment,
-            sub,
-            f"Confusion matrix of {r.name} on {ds.name}",
-            figures.plot_confusion_matrix,
-            r.confusion,
-            title=f"{r.name} on {ds.name}",
+        shown = _shown_confusion(r.confusion, math.isnan(m.get("accuracy", math.nan)))
+        caption = (
+            f"Confusion matrix of {r.name} on {ds.name}: test windows by true class (rows) "
+            "and decision (columns), count and share of the row"
         )
+        if assessment.config.figures:
+            _figure(
+                assessment,
+                sub,
+                caption,
+                figures.plot_confusion_matrix,
+                shown,
+                title=f"{r.name} on {ds.name}",
+            )
+        else:
+            sub.table(shown, caption + " (windows)", index=True)
     tl = r.timeline
     picks = []
     for label in ds.classes:
@@ -393,6 +425,18 @@ def ablation_section(assessment: Any, tables: Tables) -> Section:
         t = pd.DataFrame(rows)
         tables[f"ablation/{ds.name}"] = t
         s.table(t, f"TSNN vs signal-CCF network on {ds.name} (same flights)")
+        hm = assessment.metrics
+        sel = hm[(hm["dataset"] == ds.name) & hm["type"].isin(["tsnn", "tsnn_signal"])]
+        ref = {r.name: paper_figure(ds.spec.scenario, r.type, r.name) for r in pair}
+        _figure(
+            assessment,
+            s,
+            f"Ablation on {ds.name}: residual-CCF TSNN vs signal-CCF network, 95 % "
+            "intervals; diamonds: the paper's figures",
+            figures.plot_ablation,
+            sel,
+            paper=ref,
+        )
     if not any_ablation:
         s.text("Not run: no dataset lists tsnn and tsnn_signal.")
     return s
@@ -431,6 +475,22 @@ def wavelet_section(assessment: Any, tables: Tables) -> Section:
         t = pd.DataFrame(rows)
         tables[f"wavelet/{ds.name}"] = t
         s.table(t, f"Axis fusion and BP comparison on {ds.name}")
+        hm = assessment.metrics
+        sel = hm[(hm["dataset"] == ds.name) & hm["type"].isin(["wavelet_lstm", "bp"])]
+        ref = {
+            r.name: paper_figure(ds.spec.scenario, r.type, r.name).get("accuracy", math.nan)
+            for r in runs
+        }
+        _figure(
+            assessment,
+            s,
+            f"Axis fusion on {ds.name}: wavelet-packet LSTM on x, x+y, x+y+z gyro axes and "
+            "the BP network, accuracy with 95 % intervals; diamonds: the paper's figures "
+            "(x 75 %, x+y 91.33 %, x+y+z 96 %, BP 65 %)",
+            figures.plot_axis_fusion,
+            sel,
+            paper=ref,
+        )
     if not any_wav:
         s.text("Not run: no dataset lists wavelet_lstm or bp.")
     return s
@@ -468,11 +528,9 @@ def config_section(assessment: Any, tables: Tables) -> Section:
     ver = pd.DataFrame(sorted(assessment.versions.items()), columns=["package", "version"])
     tables["versions"] = ver
     s.table(ver, "Software versions")
-    timing = pd.DataFrame(
-        [{"stage": k, "seconds": round(v, 3)} for k, v in assessment.timing.items()]
-    )
-    if len(timing):
-        s.table(timing, "Wall time per stage on this machine (not reproducible)")
+    clock = getattr(assessment, "clock", None)
+    if clock is not None:
+        s.add(Timing("Wall time per stage on this machine (not reproducible)", clock))
     return s
 
 

@@ -121,3 +121,106 @@ def test_log_with_script_in_channel_and_file_name_is_escaped(tmp_path):
     assert "&lt;script&gt;alert(&#34;x&#34;)&lt;/script&gt;" in out
     assert "good_&lt;script&gt;&#39;q&#34;x.csv" in out
     assert str(tmp_path) not in out  # no absolute paths
+
+
+# ---------------------------------------------------------------- look (issue 19)
+class _Toc(HTMLParser):
+    """The contents as a tree of (number, href) built from the nesting of <ol>/<li>."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.in_nav = False
+        self.stack: list[list] = []
+        self.root: list = []
+        self.item: dict | None = None
+        self.grab = False
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if tag == "nav":
+            self.in_nav = True
+        if not self.in_nav:
+            return
+        if tag == "ol":
+            kids: list = []
+            if self.stack:
+                self.stack[-1][-1]["kids"] = kids
+            else:
+                self.root = kids
+            self.stack.append(kids)
+        elif tag == "li":
+            self.stack[-1].append({"num": "", "href": "", "kids": []})
+        elif tag == "a":
+            self.stack[-1][-1]["href"] = a["href"]
+        elif tag == "span":
+            self.grab = True
+
+    def handle_endtag(self, tag):
+        if tag == "nav":
+            self.in_nav = False
+        elif tag == "ol" and self.in_nav:
+            self.stack.pop()
+        elif tag == "span":
+            self.grab = False
+
+    def handle_data(self, data):
+        if self.grab and self.stack:
+            self.stack[-1][-1]["num"] += data
+
+
+def _check_numbers(items: list, prefix: str) -> int:
+    n = 0
+    for k, it in enumerate(items, start=1):
+        assert it["num"] == f"{prefix}{k}", (it, prefix, k)
+        n += 1 + _check_numbers(it["kids"], f"{prefix}{k}.")
+    return n
+
+
+def test_contents_is_nested_and_numbered_like_the_document(html):
+    p = _Toc()
+    p.feed(html)
+    assert [it["href"] for it in p.root] == [f"#{s}" for s in SECTIONS]
+    # 1, 2, 2.1, ... numbered by position in their own list, never by a shared counter
+    n = _check_numbers(p.root, "")
+    doc = tiny_assessment().document
+    assert n == len(doc.toc(max_depth=3))
+    # the headings carry the same numbers
+    from reports.render.html import section_numbers
+
+    nums = section_numbers(doc)
+    for key in ("data", "detectors"):
+        assert f'<section id="{key}">\n<h2><span class="num">{nums[key]}</span>' in html
+
+
+def test_interval_cells_are_right_aligned_with_the_bounds_on_a_second_line(html):
+    m = re.search(r'<td class="num">([0-9.]+)<small>(\[[0-9.]+, [0-9.]+\])</small></td>', html)
+    assert m is not None
+    a = tiny_assessment()
+    row = a.metrics.iloc[0]
+    key = "accuracy" if row["accuracy"] == row["accuracy"] else "detection"
+    cell = f'<td class="num">{row[key]:.1f}'
+    assert cell in html
+    assert '<th class="num">windows</th>' in html  # numeric header aligned with its column
+
+
+def test_confusion_matrix_appears_once_as_a_figure(html):
+    a = tiny_assessment()
+    run = a.datasets[0].runs[0]
+    assert f"Confusion matrix of {run.name}" in html
+    assert html.count(f"Confusion matrix of {run.name} on") == 2  # alt text + caption
+    assert "<caption>Confusion matrix" not in html  # never also as a table
+
+
+def test_timing_table_lists_the_report_stage():
+    a = tiny_assessment()
+    out = a.render_html()
+    assert "report: figures and tables" in out
+    assert a.timing["report: figures and tables"] > 0
+
+
+def test_figures_are_shown_at_their_natural_size(html):
+    from reports.render.html import png_size
+
+    for m in re.finditer(r'style="width: ([0-9]+)px;" src="data:image/png;base64,([^"]+)"', html):
+        w_px, _ = png_size(base64.b64decode(m.group(2)))
+        assert int(m.group(1)) == round(w_px * 96 / 200)
