@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 from statsmodels.stats.proportion import proportion_confint
 
-from flightdata import FAULT, HEALTHY, DetectionError, Flight
+from flightdata import FAULT, HEALTHY, DetectionError, Flight, Summary
 
 from ._clustered import ClusteredRate, PairedTest, clustered_rate, paired_flight_test
 from ._validation import check_alpha
@@ -222,7 +222,7 @@ class DetectionMetrics:
         rows.append(("decision_time_s", self.decision_time_s, math.nan, math.nan, self.n_windows))
         return pd.DataFrame(rows, columns=["metric", "value", "ci_low", "ci_high", "n"])
 
-    def summary(self) -> str:
+    def summary(self) -> Summary:
         """A plain-text table of the metrics (byte-identical for identical inputs)."""
         pct = f"{self.confidence:.0%}"
 
@@ -253,7 +253,7 @@ class DetectionMetrics:
         if not self.confusion.empty:
             lines.append("  identification (% of each true class; rows decisions):")
             lines.extend("    " + ln for ln in self.confusion.round(2).to_string().splitlines())
-        return "\n".join(lines)
+        return Summary("\n".join(lines), "Detection metrics")
 
 
 def detection_metrics(

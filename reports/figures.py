@@ -146,14 +146,10 @@ def plot_confusion_matrix(
 
 # --------------------------------------------------------------------------- comparisons
 def _interval(row: Any, key: str) -> tuple[float, float, float]:
-    """(value, lo, hi) of a rate in a headline row; flight-level bounds when the row
-    carries them (``<key>_flight_lo``/``_hi``), window-level Wilson bounds otherwise."""
+    """(value, lo, hi) of a rate in a headline row: the ``<key>_lo``/``_hi`` bounds, which
+    :func:`detect.metrics.timeline_metrics` computes with flights as clusters."""
     v = float(row.get(key, np.nan))
-    for lo_k, hi_k in ((f"{key}_flight_lo", f"{key}_flight_hi"), (f"{key}_lo", f"{key}_hi")):
-        lo, hi = float(row.get(lo_k, np.nan)), float(row.get(hi_k, np.nan))
-        if np.isfinite(lo) and np.isfinite(hi):
-            return v, lo, hi
-    return v, np.nan, np.nan
+    return v, float(row.get(f"{key}_lo", np.nan)), float(row.get(f"{key}_hi", np.nan))
 
 
 def _score_key(row: Any) -> str:

@@ -55,15 +55,6 @@ def test_comparison_bars_are_the_given_rates_with_their_intervals():
     assert [ln.get_xdata()[0] for ln in fa_ax.lines if ln.get_linestyle() == ":"] == [20.0]
 
 
-def test_comparison_prefers_flight_level_bounds_when_present():
-    rows = _rows().iloc[:2].copy()
-    rows["accuracy_flight_lo"] = [50.0, 70.0]
-    rows["accuracy_flight_hi"] = [85.0, 99.0]
-    fig = figures.plot_detector_comparison(rows)
-    segs = fig.axes[0].collections[0].get_segments()
-    assert sorted((s[0][0], s[1][0]) for s in segs) == [(50.0, 85.0), (70.0, 99.0)]
-
-
 def test_axis_fusion_marks_the_papers_numbers():
     rows = pd.DataFrame(
         [
