@@ -313,6 +313,8 @@ def plot_axis_fusion(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
     rows = [r for _, r in metrics.iterrows() if r.get("status", "ok") == "ok"]
     if not rows:
         raise FDIError("no finished wavelet_lstm/bp run")
+    # x, x+y, x+y+z (by the number of axes fused), then the BP network
+    rows.sort(key=lambda r: (r.get("type") == "bp", str(r["detector"]).count("+")))
     fig = _new_figure((5.6, 2.6)) if ax is None else ax.figure
     ax = fig.add_subplot(1, 1, 1) if ax is None else ax
     x = np.arange(len(rows))

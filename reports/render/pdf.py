@@ -158,34 +158,47 @@ def _numbered_canvas(font: str, footer: str):
     return NumberedCanvas
 
 
-def _lines(cell: str) -> list[str]:
-    """The lines a cell is drawn on: an interval cell's bounds go on a second line."""
+#: Size of an interval's bounds relative to the cell's text (its smaller second line).
+_SMALL = 0.82
+
+
+def _pieces(cell: str) -> list[tuple[list[str], float]]:
+    """The lines of a cell as drawn, each as (words, relative size): an interval cell's
+    value, then its bounds as one unbreakable word (no-break spaces) at ``_SMALL``."""
     parts = split_interval(cell)
-    return list(parts) if parts else [cell]
+    if parts is None:
+        return [(cell.split() or [""], 1.0)]
+    return [(parts[0].split() or [""], 1.0), ([parts[1].replace(" ", "\u00a0")], _SMALL)]
 
 
-def _measured(tb: Table) -> Table:
-    """The table with each cell replaced by its widest drawn line (for measuring)."""
-    rows = tuple(tuple(max(_lines(c), key=len) for c in r) for r in tb.rows)
-    return Table(tb.caption, tb.header, rows, tb.note)
+def _least(cell: str, font: str, size: float) -> float:
+    """Width (points, no padding) of the cell's longest unbreakable word."""
+    return max(stringWidth(w, font, size) * k for ws, k in _pieces(cell) for w in ws)
+
+
+def _want(cell: str, font: str, size: float) -> float:
+    """Width (points, no padding) of the cell's longest line, capped at 40 characters."""
+    return max(stringWidth(" ".join(ws)[:40], font, size) * k for ws, k in _pieces(cell))
+
+
+def _columns(tb: Table) -> list[list[str]]:
+    ncol = max(1, len(tb.header))
+    return [[tb.header[j], *(r[j] for r in tb.rows if j < len(r))] for j in range(ncol)]
 
 
 def _column_widths(tb: Table, width: float, font: str, size: float) -> list[float]:
     """Column widths (points) that never break a word when the page allows it.
 
-    Each column first gets its longest word (header or cell), measured in ``font`` at
-    ``size``; what is left of ``width`` goes to the columns whose longest cell (capped at
-    40 characters) needs more.
+    Each column first gets its longest word (header or cell; an interval's bounds count
+    as one word at their smaller size), measured in ``font`` at ``size``; what is left of
+    ``width`` goes to the columns whose longest line (capped at 40 characters) needs more.
     """
-    ncol = max(1, len(tb.header))
-    cells = [[tb.header[j], *(r[j] for r in tb.rows if j < len(r))] for j in range(ncol)]
     pad = 6.0
-
-    def w(text: str) -> float:
-        return stringWidth(text, font, size) + pad
-
-    least = [max((w(x) for c in col for x in str(c).split()), default=pad) for col in cells]
-    want = [max(max(w(str(c)[:40]) for c in col), lo) for col, lo in zip(cells, least)]
+    cells = _columns(tb)
+    least = [max(_least(str(c), font, size) for c in col) + pad for col in cells]
+    want = [
+        max(max(_want(str(c), font, size) for c in col) + pad, lo) for col, lo in zip(cells, least)
+    ]
     if sum(least) >= width:
         return [width * lo / sum(least) for lo in least]
     spare = width - sum(least)
@@ -198,20 +211,13 @@ def _column_widths(tb: Table, width: float, font: str, size: float) -> list[floa
 
 
 def _fitting_size(tb: Table, width: float, font: str, size: float) -> float:
-    """The largest font size down to 5.5 pt at which no word of the table must break."""
-    while size > 5.5:
-        cols = range(max(1, len(tb.header)))
-        need = sum(
-            max(
-                stringWidth(x, font, size) + 6.0
-                for c in [tb.header[j], *(r[j] for r in tb.rows if j < len(r))]
-                for x in (str(c).split() or [""])
-            )
-            for j in cols
-        )
+    """The largest font size down to 5 pt at which no word of the table must break."""
+    cells = _columns(tb)
+    while size > 5.0:
+        need = sum(max(_least(str(c), font, size) for c in col) + 6.0 for col in cells)
         if need <= width:
             break
-        size -= 0.5
+        size -= 0.25
     return size
 
 
@@ -220,11 +226,10 @@ def _cell_flowable(text: str, num: bool, cell: ParagraphStyle, numst: ParagraphS
     style = numst if num else cell
     if parts is None:
         return Paragraph(escape(text), style)
-    small = style.fontSize * 0.82
+    small = style.fontSize * _SMALL
+    value, bounds = escape(parts[0]), escape(parts[1]).replace(" ", "&nbsp;")
     return Paragraph(
-        f'{escape(parts[0])}<br/><font size="{small:.2f}" color="#555555">'
-        f"{escape(parts[1])}</font>",
-        style,
+        f'{value}<br/><font size="{small:.2f}" color="#555555">{bounds}</font>', style
     )
 
 
@@ -233,8 +238,7 @@ def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
     smaller line, the header row repeated on every page the table spans; a table of up
     to 25 rows is kept on one page with its caption."""
     cell, head, numst = styles["cell"], styles["head"], styles["num"]
-    measured = _measured(tb)
-    size = _fitting_size(measured, width, head.fontName, cell.fontSize)
+    size = _fitting_size(tb, width, head.fontName, cell.fontSize)
     if size != cell.fontSize:
         cell = ParagraphStyle("cell_small", parent=cell, fontSize=size, leading=size * 1.2)
         head = ParagraphStyle("head_small", parent=head, fontSize=size, leading=size * 1.2)
@@ -255,7 +259,7 @@ def _table(tb: Table, styles: dict[str, ParagraphStyle], width: float) -> list:
         [_cell_flowable(c, num[j] if j < ncol else False, cell, numst) for j, c in enumerate(row)]
         for row in tb.rows
     ]
-    widths = _column_widths(measured, width, head.fontName, size)
+    widths = _column_widths(tb, width, head.fontName, size)
     t = RLTable([header, *body], colWidths=widths, repeatRows=1, hAlign="LEFT")
     t.setStyle(
         TableStyle(

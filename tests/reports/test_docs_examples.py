@@ -38,7 +38,7 @@ def test_environment_variable_and_default_in_globs(tmp_path, monkeypatch):
 
 def test_default_of_a_glob_variable_is_relative_to_the_config_folder(tmp_path, monkeypatch):
     (tmp_path / "data").mkdir()
-    for name in ("good_1.csv", "cut_1.csv"):
+    for name in ("good_1.csv", "good_2.csv", "cut_1.csv", "cut_2.csv"):
         (tmp_path / "data" / name).write_text("t,p\n0,0\n", encoding="utf-8")
     (tmp_path / "cfg").mkdir()
     cfg = tmp_path / "cfg" / "a.toml"
@@ -59,4 +59,9 @@ chi2 = {}
     monkeypatch.delenv("FDI_NO_SUCH_VAR", raising=False)
     monkeypatch.chdir(tmp_path)  # not the config's folder: globs still start there
     (ds,) = load_config(cfg).datasets
-    assert [Path(p).name for s in ds.logs for p in s.paths] == ["good_1.csv", "cut_1.csv"]
+    assert [Path(p).name for s in ds.logs for p in s.paths] == [
+        "good_1.csv",
+        "good_2.csv",
+        "cut_1.csv",
+        "cut_2.csv",
+    ]
