@@ -134,6 +134,7 @@ class ChannelMap:
         self.chosen: dict[str, str] = {}
         self._source: dict[str, tuple[str, str, float]] = {}
         self._first_seen: dict[str, float] = {}
+        self._wrap = {"last": None, "offset": 0}
 
     @property
     def types(self) -> list[str]:
@@ -174,7 +175,10 @@ class ChannelMap:
         if mtype not in MESSAGES:
             return None, []
         tfield, scale = MESSAGES[mtype]
-        t = float(getattr(msg, tfield)) * scale
+        raw = int(getattr(msg, tfield))
+        if mtype == "SERVO_OUTPUT_RAW":
+            raw = self._unwrap(raw)
+        t = raw * scale
         lines = self._choose(mtype, t)
         fields = self._fields(msg, mtype)
         values = {}
@@ -185,6 +189,17 @@ class ChannelMap:
             if v is not None:
                 values[name] = float(v) * k
         return (Sample(t, values, mtype) if values else None), lines
+
+    def _unwrap(self, raw: int) -> int:
+        """``SERVO_OUTPUT_RAW.time_usec`` is a uint32 (it wraps after 71.6 min): a step
+        back of more than half its range is a wrap, a smaller one a restart."""
+        w = self._wrap
+        if w["last"] is not None and raw < w["last"] - 2**31:
+            w["offset"] += 2**32
+        elif w["last"] is not None and raw > w["last"] + 2**31 and w["offset"]:
+            w["offset"] -= 2**32  # a late sample from before the wrap
+        w["last"] = raw
+        return raw + w["offset"]
 
     def _choose(self, mtype: str, t: float) -> list[str]:
         lines = []

@@ -18,6 +18,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from detect import MotorBalanceDetector, load_detector
@@ -80,6 +81,8 @@ def test_replayed_m3_alarms_within_one_second_of_the_failure(hexa_detector, tmp_
     try:
         wait_listening(proc, lines)
         sent = replay(log, f"udpout:127.0.0.1:{port}", speed=20.0)
+        # the sender restarts: the same flight again, as fast as the socket takes it
+        replay(log, f"udpout:127.0.0.1:{port}", speed=float("inf"))
         rest, err = proc.communicate(timeout=60)
     finally:
         if proc.poll() is None:
@@ -89,18 +92,22 @@ def test_replayed_m3_alarms_within_one_second_of_the_failure(hexa_detector, tmp_
     assert sent["counts"]["ATTITUDE"] == sent["counts"]["SERVO_OUTPUT_RAW"] == 347
     flight = read_log(log)
     onset = find_onset(flight, "parm:SERVO*_FUNCTION").time_s
-    alarms = [ln for ln in lines if ln.startswith("ALARM at ")]
-    assert alarms, lines
-    first = float(alarms[0].split()[2])
-    assert onset <= first <= onset + 1.0, (onset, alarms[:3])
-    assert any(ln.startswith("airborne at ") for ln in lines)
+    restarts = [i for i, ln in enumerate(lines) if "clock went back" in ln]
+    assert len(restarts) == 1 and "the sender restarted; new flight" in lines[restarts[0]]
+    # in each flight the first alarm is at or after the onset and within 1 s of it
+    for part in (lines[: restarts[0]], lines[restarts[0] :]):
+        alarms = [ln for ln in part if ln.startswith("ALARM at ")]
+        assert alarms, part
+        first = float(alarms[0].split()[2])
+        assert onset <= first <= onset + 1.0, (onset, alarms)
+    assert sum(ln.startswith("airborne at ") for ln in lines) >= 2
     assert any(ln.startswith("RATE.R <- ATTITUDE.rollspeed x 57.2958") for ln in lines)
     assert lines[-2].startswith("stopped: no data for 3 s")
     # the CSV holds the printed decisions; none is a fault before the onset
     with open(out, newline="") as fh:
         rows = list(csv.DictReader(fh))
     decided = [ln for ln in lines if " s  " in ln and "statistic" in ln]
-    assert len(rows) == len(decided) > 50
+    assert len(rows) == len(decided) > 100
     assert not [r for r in rows if r["decision"] != HEALTHY and float(r["time_s"]) < onset]
     # the same decision code as offline: decide_batch on the log's own windows that end
     # at the same times gives the same labels (the live grid differs from the log's
@@ -139,6 +146,30 @@ def test_watch_ends_by_itself_without_data(tmp_path):
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert out.splitlines()[-1].startswith("stopped: no data for 1 s (--timeout); 0 windows")
+
+
+def test_ctrl_c_ends_the_watch_with_one_line_and_exit_130(tmp_path):
+    import signal
+
+    from detect import ChiSquareDetector
+    from flightdata import Flight
+    from sysid import VARX
+
+    rng = np.random.default_rng(1)
+    f = Flight(
+        np.arange(300) / 10.0,
+        rng.normal(size=(300, 3)),
+        1500 + rng.normal(size=(300, 4)),
+        y_names=["RATE.R", "RATE.P", "RATE.Y"],
+        u_names=[f"RCOU.C{i}" for i in range(1, 5)],
+    )
+    path = ChiSquareDetector(VARX(1, 1, 0).fit(f)).fit([f]).save(tmp_path / "d.json")
+    proc = start_watch([f"udpin:127.0.0.1:{free_udp_port()}", "--model", str(path)])
+    wait_listening(proc, [])
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    assert err == "fdi watch: interrupted\n"
 
 
 def test_replay_refuses_a_bad_speed():
