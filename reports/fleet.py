@@ -493,10 +493,11 @@ def scan(
                 ): p
                 for p in todo
             }
-            for k, fut in enumerate(as_completed(futures), 1):
-                try:
-                    row = fut.result()
-                except Exception as exc:  # the worker died: recorded, the scan goes on
+            # results come with the completions (no round trip per log)
+            done_iter = as_completed(futures, with_results=True, raise_errors=False)
+            for k, (fut, row) in enumerate(done_iter, 1):
+                if fut.status != "finished":  # the worker died: recorded, the scan goes on
+                    exc = row if isinstance(row, BaseException) else fut.exception()
                     row = {c: None for c in LOG_COLUMNS}
                     row.update(
                         path=futures[fut],
