@@ -72,8 +72,8 @@ def run(args: argparse.Namespace) -> int:
     )
     for _, row in faults.iterrows():
         print(
-            f"  fault  {row.path}: {row.decision}, {row.alarms} of {row.windows} windows, "
-            f"first at {row.first_alarm_s:.3f} s"
+            f"  fault  {row.path}: {row.decision}, {int(row.alarms)} of {int(row.windows)} "
+            f"windows, first at {row.first_alarm_s:.3f} s"
         )
     for _, row in logs[logs.error.notna()].iterrows() if len(logs) else []:
         print(f"  error  {row.path}: {row.error[:200]}")
