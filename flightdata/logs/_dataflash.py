@@ -28,6 +28,7 @@ import numpy as np
 from .._errors import FDIWarning, FlightDataError
 from .._flight import Flight
 from ._ardupilot_events import dataflash_events
+from ._gpstime import first_fix_utc
 from ._ranges import dataflash_input_range
 
 __all__ = ["DATAFLASH_MAGIC", "DataFlashLog", "read_dataflash", "ARDUPILOT_Y", "ARDUPILOT_IMU_Y"]
@@ -487,7 +488,9 @@ def read_dataflash(
         assumed; see :mod:`flightdata.logs._ranges` and :meth:`Flight.normalised`),
         ``params`` (frame, motor and RC parameters), ``firmware``, ``frame``, ``board``,
         ``rates_hz`` per channel, ``dropped_unpaired``, ``pair_max_offset_s`` (largest
-        RATE-to-RCOU time, nearest pairing) and ``truncated_at_byte`` (offset of a message
+        RATE-to-RCOU time, nearest pairing), ``session_utc`` (UTC of the first GPS 3D fix,
+        ``"2022-03-14T09:19:12Z"``, when the log has one; see :mod:`._gpstime`) and
+        ``truncated_at_byte`` (offset of a message
         cut by the end of the file; ArduPilot logs often end so when power is removed, so
         this is not an error).
         ``events``: parameter changes after the start-up dump, ``MSG``, ``EV``, ``ERR``,
@@ -602,6 +605,10 @@ def read_dataflash(
         if a.startswith(("ChibiOS:", "NuttX:")):
             meta["board"] = b.split(" ")[0]
             break
+    if "GPS" in log.offsets and "GPS" in log.formats:
+        utc = first_fix_utc(log.records("GPS"))
+        if utc is not None:
+            meta["session_utc"] = utc
     if log.truncated_at_byte is not None:
         meta["truncated_at_byte"] = log.truncated_at_byte
     if log.skipped:

@@ -3,7 +3,8 @@
 :func:`caveats` checks every dataset for:
 
 * ``sessions``: classes flown in different sessions (the ``session`` key of a log group,
-  or ``Flight.meta["session"]``), or sessions unknown for user logs;
+  or ``Flight.meta["session"]``, else the UTC date of ``Flight.meta["session_utc"]``,
+  the first GPS fix of a DataFlash log), or sessions unknown for user logs;
 * ``chance``: a detector whose score is not above chance (the majority class);
 * ``ablation``: the signal-CCF network (``tsnn_signal``) not distinguishable from the
   residual TSNN by the paired test over the same flights;
@@ -92,8 +93,16 @@ def chance_rate(timeline: pd.DataFrame, score: str = "accuracy") -> tuple[float,
     return 100.0 * float(counts.max()) / float(counts.sum()), label
 
 
+def _session_of(meta: dict) -> Any:
+    """The config's ``session``, else the UTC date of the log's first GPS fix."""
+    if meta.get("session") is not None:
+        return meta["session"]
+    utc = meta.get("session_utc")
+    return str(utc)[:10] if utc else None
+
+
 def _sessions(ds: Any) -> list[Caveat]:
-    known = [(f.meta.get("session"), f.label) for f in ds.flights]
+    known = [(_session_of(f.meta), f.label) for f in ds.flights]
     if all(s is None for s, _ in known):
         if ds.spec.source != "logs":
             return []
@@ -101,7 +110,8 @@ def _sessions(ds: Any) -> list[Caveat]:
             Caveat(
                 "sessions",
                 ds.name,
-                "the sessions of the flights are not known (no 'session' key per log group); "
+                "the sessions of the flights are not known (no 'session' key per log group "
+                "and no GPS time in the logs); "
                 "if the classes were flown on different days, a detector can learn the day "
                 "(battery, wind, vibration) instead of the fault",
             )

@@ -520,3 +520,34 @@ def test_px4_nan_motor_inputs_warn_once_per_channel(shared_data, monkeypatch):
     assert f.u_names[0] == "actuator_motors.control[0]" and not np.isnan(f.u).any()
     np.testing.assert_array_equal(f.u[:7, 0], 0.0)
     np.testing.assert_array_equal(f.u[7:, 0], np.float32(0.5))
+
+
+@pytest.mark.realdata
+def test_dataflash_session_utc_is_the_first_gps_fix(real_logs, manifest):
+    """meta["session_utc"] against the manifest's session_utc (minutes, from pymavlink's
+    GPS clock): all 20 ardupilot-quad-props logs agree to the minute."""
+    rows = _rows(manifest, "ardupilot-quad-props")
+    assert len(rows) == 20
+    got = [real_logs[r["path"]].meta["session_utc"] for r in rows]
+    assert [g[:16] + "Z" for g in got] == [r["session_utc"] for r in rows]
+    assert got[0] == "2022-03-14T09:19:12Z"  # GPS week 2201, 119970600 ms, minus 18 s
+
+
+def test_gps_week_and_ms_to_utc_with_the_leap_second_in_force():
+    """Against hand-computed dates: week 2201 begins Sunday 2022-03-13 and week 1930 Sunday
+    2017-01-01 (GPS time; n * 7 days after 1980-01-06); UTC was then still in 2016, so
+    the 17 s offset applies there, and the 18 s one a day later."""
+    import datetime as dt
+
+    from flightdata.logs._gpstime import first_fix_utc, gps_to_utc
+
+    utc = dt.timezone.utc
+    assert gps_to_utc(2201, 119_970_600) == dt.datetime(2022, 3, 14, 9, 19, 12, 600000, utc)
+    assert gps_to_utc(1930, 0) == dt.datetime(2016, 12, 31, 23, 59, 43, tzinfo=utc)
+    assert gps_to_utc(1930, 86_400_000) == dt.datetime(2017, 1, 1, 23, 59, 42, tzinfo=utc)
+    rec = np.array(
+        [(1, 0, 0), (3, 0, 5), (2, 2201, 1000), (3, 2201, 119_970_600)],
+        dtype=[("Status", "u1"), ("GWk", "<u2"), ("GMS", "<u4")],
+    )
+    assert first_fix_utc(rec) == "2022-03-14T09:19:12Z"  # the first 3D fix with a week
+    assert first_fix_utc(rec[:3]) is None

@@ -81,6 +81,23 @@ def test_unknown_sessions_are_a_caveat_for_logs_only():
     assert "sessions" not in [c.kind for c in caveats(_assessment(fl, runs, "scenario"))]
 
 
+def test_sessions_from_the_logs_gps_date_when_the_config_gives_none():
+    # healthy flown 2022-03-09, cut 2022-03-14 (times differ within a day: the date counts)
+    fl = _flights(2, 2)
+    utc = ["2022-03-09T10:17:18Z", "2022-03-09T11:07:37Z", "2022-03-14T09:19:12Z",
+           "2022-03-14T09:54:52Z"]  # fmt: skip
+    for f, u in zip(fl, utc):
+        f.meta["session_utc"] = u
+    runs = [_run("window_stats", "window_stats", fl, _truth)]
+    (found,) = [c.text for c in caveats(_assessment(fl, runs)) if c.kind == "sessions"]
+    assert "healthy from 2022-03-09 (2); cut from 2022-03-14 (2)" in found
+    assert "4 of 4 flights" in found
+    # the config's key wins over the GPS date: one session for all, no caveat
+    for f in fl:
+        f.meta["session"] = "day1"
+    assert not [c for c in caveats(_assessment(fl, runs)) if c.kind == "sessions"]
+
+
 def test_chance_caveat_from_the_upper_bound():
     # 2 healthy, 8 cut flights: chance (always 'cut') is 80 %
     fl = _flights(2, 8)
