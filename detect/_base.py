@@ -57,6 +57,7 @@ __all__ = [
     "fitted_model",
     "is_fitted_model",
     "match_flight",
+    "names_record",
     "labels_array",
     "window_lengths_match",
 ]
@@ -149,8 +150,9 @@ class Detector(BaseEstimator, ABC):
         The one check of every detector's decisions and of :func:`detect.monitor`:
         ``model_.check_flight`` (:func:`sysid.check_flight`) for a model-based detector;
         the same check against the training channels (``y_names_``, ``u_names_``,
-        ``fs_``) for a detector without a model that records them; the identity for the
-        others (the wavelet detectors read gyro columns 0, 1, 2 by position).
+        ``fs_``) for a detector without a model that records them (``u_names_ = None``:
+        a detector that reads no inputs, such as the wavelet ones, matches outputs only);
+        the identity for the others.
 
         Parameters
         ----------
@@ -173,17 +175,9 @@ class Detector(BaseEstimator, ABC):
         if model is None and hasattr(self, "y_names_") and hasattr(self, "u_names_"):
             # a detector without a model: reorder a permutation of its training channels,
             # leave anything else to the detector's own checks
-            y, u = list(self.y_names_), list(self.u_names_)
-            if channel_map or (
-                sorted(flight.y_names) == sorted(y) and sorted(flight.u_names) == sorted(u)
-            ):
-                model = SimpleNamespace(
-                    y_names_=y,
-                    u_names_=u,
-                    n_outputs_=len(y),
-                    n_inputs_=len(u),
-                    fs_=float(getattr(self, "fs_", flight.fs)),
-                )
+            model = names_record(
+                flight, self.y_names_, self.u_names_, getattr(self, "fs_", None), channel_map
+            )
         if model is None:
             if channel_map:
                 raise DetectionError(
@@ -255,6 +249,34 @@ def check_flights(flights: Any, name: str, *, allow_empty: bool = False) -> list
     if not flights and not allow_empty:
         raise DetectionError(f"{name} is empty; pass at least one flight")
     return flights
+
+
+def names_record(
+    flight: Flight | Windows,
+    y_names: Sequence[str],
+    u_names: Sequence[str] | None,
+    fs: float | None,
+    channel_map: Mapping[str, str] | None = None,
+) -> Any:
+    """Recorded training channels as the model record :func:`sysid.check_flight` reads.
+
+    None when ``flight``'s channels are not a permutation of them (and no ``channel_map``
+    is given): the detector's own checks then apply. ``u_names=None`` (a detector reading
+    no inputs) takes the flight's own inputs, so only the outputs are matched.
+    """
+    y = list(y_names)
+    u = list(flight.u_names if u_names is None else u_names)
+    if not channel_map and (
+        sorted(flight.y_names) != sorted(y) or sorted(flight.u_names) != sorted(u)
+    ):
+        return None
+    return SimpleNamespace(
+        y_names_=y,
+        u_names_=u,
+        n_outputs_=len(y),
+        n_inputs_=len(u),
+        fs_=float(flight.fs if fs is None else fs),
+    )
 
 
 def match_flight(

@@ -438,7 +438,7 @@ def detector_channels(det: Detector) -> dict[str, Any]:
     if src is not None and hasattr(src, "y_names_"):
         y, u, fs = list(src.y_names_), list(src.u_names_), float(src.fs_)
     else:
-        y, u = list(det.y_names_), list(det.u_names_)
+        y, u = list(det.y_names_), list(det.u_names_ or [])
         fs = float(getattr(det, "fs_", float("nan")))
     if hasattr(det, "fs_") and np.isfinite(getattr(det, "fs_", np.nan)):
         fs = float(det.fs_)

@@ -26,9 +26,16 @@ from flightdata import (
     FlightDataError,
     Windows,
 )
-from flightdata._modelfile import AnyJSON, Int, Labels, Real, read_model, write_model
+from flightdata._modelfile import AnyJSON, Int, Labels, Names, Real, read_model, write_model
 
-from ._base import Decision, Detector, check_flights, check_is_fitted
+from ._base import (
+    Decision,
+    Detector,
+    check_flights,
+    check_is_fitted,
+    match_flight,
+    names_record,
+)
 
 __all__ = ["WaveletLSTMDetector", "BPDetector"]
 
@@ -162,6 +169,7 @@ class _WaveletDetector(Detector):
         T = self._seq_len
         feats, labels, groups = [], [], []
         fs0 = flights[0].fs
+        names0 = list(flights[0].y_names)
         for g, f in enumerate(flights):
             if f.label is None:
                 raise DetectionError(
@@ -173,6 +181,9 @@ class _WaveletDetector(Detector):
                     f"flight {f.name!r} is sampled at {f.fs:.6g} Hz but {flights[0].name!r} at "
                     f"{fs0:.6g} Hz; resample all flights to one rate (Flight.resample)"
                 )
+            record = names_record(f, names0, None, fs0)
+            if record is not None:  # outputs by name, in the first flight's order
+                f = match_flight(record, f, owner)
             try:
                 w = f.window_array(self.window_s, self.step_s)
             except FlightDataError as exc:
@@ -206,6 +217,7 @@ class _WaveletDetector(Detector):
         self.classifier_ = clf
         self.classes_ = [HEALTHY] + [c for c in present if c != HEALTHY]
         self.fs_ = float(fs0)
+        self.y_names_, self.u_names_ = names0, None
         self.window_length_ = int(round(self.window_s * fs0))
         self.n_windows_ = int(X.shape[0])
         self._history: np.ndarray | None = None
@@ -241,6 +253,7 @@ class _WaveletDetector(Detector):
             "params": self.get_params(),
             "classes": list(self.classes_),
             "fs": self.fs_,
+            "y_names": list(self.y_names_),
             "window_length": self.window_length_,
             "n_windows": self.n_windows_,
         }
@@ -267,6 +280,7 @@ class _WaveletDetector(Detector):
                 "params": {k: AnyJSON() for k in keys},
                 "classes": Labels(first=HEALTHY),
                 "fs": Real(positive=True),
+                "y_names": Names(),
                 "window_length": Int(1),
                 "n_windows": Int(1),
             }
@@ -308,6 +322,7 @@ class _WaveletDetector(Detector):
         det.classifier_ = clf
         det.classes_ = doc["classes"]
         det.fs_ = doc["fs"]
+        det.y_names_, det.u_names_ = doc["y_names"], None
         det.window_length_ = doc["window_length"]
         det.n_windows_ = doc["n_windows"]
         det._history = None
@@ -386,6 +401,12 @@ class WaveletLSTMDetector(_WaveletDetector):
         The trained network.
     fs_ : float
         Sample rate of the training flights, in Hz.
+    y_names_ : list of str
+        Output channels of the first training flight; flights whose outputs are a
+        permutation of them are reordered by name (:meth:`Detector.check_flight`), so
+        ``axes`` x, y, z read ``y_names_[0]``, ``[1]``, ``[2]``.
+    u_names_ : None
+        The inputs are not read (not matched).
     window_length_ : int
         Samples per window.
     n_windows_ : int
@@ -525,7 +546,7 @@ class BPDetector(_WaveletDetector):
         ``"healthy"`` first, then the fault labels seen in training.
     classifier_ : classify.BPNet
         The trained network.
-    fs_, window_length_, n_windows_
+    fs_, y_names_, u_names_, window_length_, n_windows_
         As in :class:`WaveletLSTMDetector`.
     """
 

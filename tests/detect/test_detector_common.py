@@ -57,9 +57,6 @@ class Case:
     xfail: dict[str, str] = field(default_factory=dict)
 
 
-_BY_POSITION = "the wavelet detectors read gyro columns 0, 1, 2 by position, not by name"
-
-
 def _stat(cls, **kw):
     def make(d):
         return cls(d["model"], **kw), d["healthy"], d["faulty"]
@@ -92,7 +89,6 @@ CASES = [
     Case(
         "bp",
         lambda d: (BPDetector(max_epochs=50), d["healthy"], d["faulty"]),
-        xfail={"test_permuted_channels_decide_the_same": _BY_POSITION},
     ),
     Case(
         "wavelet-lstm",
@@ -101,7 +97,6 @@ CASES = [
             d["healthy"],
             d["faulty"],
         ),
-        xfail={"test_permuted_channels_decide_the_same": _BY_POSITION},
     ),
 ]
 

@@ -177,8 +177,9 @@ def test_end_to_end_on_real_crazypad_logs(shared_data):
     ds = det.decide_batch(w)
     assert len(ds) == len(w) >= 5
     assert {d.label for d in ds} <= set(det.classes_)
-    # a detector trained at 100 Hz refuses windows at another rate
-    with pytest.raises(DetectionError, match="at the training rate"):
+    # a detector trained at 100 Hz refuses windows at another rate (the name/rate check
+    # every detector shares, sysid.check_flight)
+    with pytest.raises(DetectionError, match=r"fitted at 100 Hz.*sampled at 200 Hz.*resample"):
         det.decide_batch(test.resample(200.0).window_array(0.5))
 
 
@@ -236,6 +237,7 @@ def test_save_load_gives_the_same_decisions(toy_flights, tmp_path, kind):
     back = type(det).load(path)
     assert back.get_params() == det.get_params()
     assert back.classes_ == det.classes_ and back.window_length_ == det.window_length_
+    assert back.y_names_ == det.y_names_ == healthy[0].y_names and back.fs_ == det.fs_
     for f in test:
         w = f.window_array(1.0)
         a = det.reset().decide_batch(w)
@@ -291,6 +293,9 @@ def test_load_refuses_bad_files(fitted_lstm, tmp_path):
         (lambda d: d["body"]["params"].__setitem__("hidden_size", 7), "network's parameters"),
         (lambda d: d["body"].__setitem__("window_length", 7), "window_length 7"),
         (lambda d: d["body"]["params"].pop("level"), r"lacks the key\(s\) \['level'\]"),
+        # a file saved before the detectors recorded their channels: refused, re-save it
+        (lambda d: d["body"].pop("y_names"), r"lacks the key\(s\) \['y_names'\].*re-save"),
+        (lambda d: d["body"].__setitem__("y_names", ["p", "p", "r"]), "'y_names' must be"),
         (lambda d: d["files"]["classifier"].__setitem__("name", "/etc/hosts"), "plain file"),
     ],
 )
