@@ -60,6 +60,7 @@ except ModuleNotFoundError:  # Python 3.10: the tomli backport (a declared depen
 from detect import registry
 from flightdata import ConfigError, Flight, label_from_filename
 from flightdata._onset import _KINDS as ONSET_KINDS
+from flightdata._threads import resolve_jobs
 from flightdata.sim import scenarios
 
 from .specs import AssessConfig, DatasetSpec, DetectorSpec, LogSpec, ModelSpec, WindowSpec
@@ -70,7 +71,7 @@ __all__ = ["load_config"]
 
 _CRITERIA = ("aic", "bic", "bic_det")
 _SOURCES = ("flights", "logs", "scenario")
-_TOP_KEYS = ("datasets", "detectors", "model", "report", "seed", "title", "windows")
+_TOP_KEYS = ("datasets", "detectors", "model", "n_jobs", "report", "seed", "title", "windows")
 _REPORT_KEYS = ("figures", "max_timelines", "min_healthy_flights")
 _DATASET_KEYS = (
     "airborne",
@@ -337,10 +338,11 @@ def _logs(
         if _GLOB_CHARS & set(pattern):
             paths = sorted(p for p in _glob.glob(str(full), recursive=True) if Path(p).is_file())
             if not paths:
+                where = base if not Path(pattern).expanduser().is_absolute() else full.parent
                 raise ConfigError(
-                    f"configuration key '{ikey}.glob' = {pattern!r} matches no file "
-                    "(relative globs are searched from the configuration's folder); "
-                    "check the pattern"
+                    f"configuration key '{ikey}.glob' = {pattern!r} matches no file, "
+                    f"resolved against the folder {str(where)!r} (relative globs start at "
+                    "the configuration's folder); check the pattern"
                 )
         else:
             if not full.is_file():
@@ -395,15 +397,36 @@ def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
         return p.name
 
 
+def _source(raw: Mapping[str, Any], key: str) -> str:
+    """The dataset's one data source: ``source``, or the one of ``flights``/``logs``/
+    ``scenario`` given; keys of two sources, or a key of another source than ``source``
+    names, are refused (neither would be silently ignored)."""
+    given = [k for k in _SOURCES if k in raw]
+    if len(given) > 1:
+        raise ConfigError(
+            f"configuration keys '{key}.{given[0]}' and '{key}.{given[1]}' cannot both be "
+            "given: a dataset has one data source; keep one of them (or make two datasets)"
+        )
+    source = raw.get("source", given[0] if given else None)
+    source = _choice(source, _SOURCES, f"{key}.source")
+    if given and given[0] != source:
+        raise ConfigError(
+            f"configuration keys '{key}.source' = {source!r} and '{key}.{given[0]}' "
+            f"contradict each other; remove '{given[0]}' or set source = {given[0]!r}"
+        )
+    if "options" in raw and source != "scenario":
+        raise ConfigError(
+            f"configuration keys '{key}.options' and '{key}.{source}' cannot both be "
+            "given: options are the parameters of a simulated scenario; remove 'options'"
+        )
+    return source
+
+
 def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Path) -> DatasetSpec:
     key = f"datasets.{name}"
     raw = _table(raw, key)
     _check_keys(raw, _DATASET_KEYS, key)
-    source = raw.get("source")
-    if source is None:
-        source = "scenario" if "scenario" in raw else "logs" if "logs" in raw else None
-        source = source or ("flights" if "flights" in raw else None)
-    source = _choice(source, _SOURCES, f"{key}.source")
+    source = _source(raw, key)
     split = _choice(raw.get("split", "auto"), SPLITS, f"{key}.split")
     scenario = None
     options = dict(_table(raw.get("options"), f"{key}.options"))
@@ -565,6 +588,8 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
         )
     max_tl = _int(report.get("max_timelines", 3), "report.max_timelines", minimum=0)
     min_hf = _int(report.get("min_healthy_flights", 3), "report.min_healthy_flights", minimum=1)
+    n_jobs = raw.get("n_jobs", 1)
+    resolve_jobs(n_jobs, "configuration key 'n_jobs'")  # checked here, resolved at run time
     return AssessConfig(
         title=title,
         seed=seed,
@@ -573,4 +598,5 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
         figures=figures,
         max_timelines=max_tl,
         min_healthy_flights=min_hf,
+        n_jobs=n_jobs,
     )

@@ -184,7 +184,9 @@ def identify(
     -----
     Choice: with leave-one-flight-out the orders are selected once, on every healthy
     flight but the last (which validates the model); the coefficients are refitted in
-    each fold without the held-out flight.
+    each fold without the held-out flight. The folds share the work
+    (:meth:`sysid.VARX.fit_folds`: each healthy flight's regressor is factorised once),
+    with the same estimates as a fresh fit per fold.
     """
     try:
         return _identify(ds, flights, folds, clock)
@@ -213,12 +215,15 @@ def _identify(ds: DatasetSpec, flights, folds, clock: Clock) -> HealthyModel:
                 progress=False,
             )
         na, nb, nk = selection.order
-    models = []
+    # every fold's model and the reference from one factorisation per healthy flight
+    pos = {i: j for j, i in enumerate(healthy)}
+    train = [[pos[i] for i in tr if i in pos] for tr, _test in folds]
     with clock.stage("identify: fit"):
-        for train, _test in folds:
-            tr = [flights[i] for i in train if flights[i].label == HEALTHY]
-            models.append(VARX(na, nb, nk).fit(tr, method=spec.method))
-    ref = VARX(na, nb, nk).fit(sel_flights, method=spec.method)
+        *models, ref = VARX(na, nb, nk).fit_folds(
+            [flights[i] for i in healthy],
+            train=[*train, [pos[i] for i in train0]],
+            method=spec.method,
+        )
     validation, error = None, ""
     if held:
         with clock.stage("identify: validation"):

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from flightdata import HEALTHY, Flight, Summary
-from flightdata._atomic import atomic_write
+from flightdata._atomic import atomic_write, atomic_write_set, check_destination
 
 from ..render.caveats import caveats
 from ..render.document import Document
@@ -256,26 +256,33 @@ class Assessment:
         return html, pdf, js
 
     def write(self, out_dir: str | Path, stem: str = "report") -> dict[str, Path]:
-        """Render HTML, PDF and JSON first, then write all three into ``out_dir``.
+        """Render HTML, PDF and JSON, then write the three into ``out_dir`` as a set.
 
-        Nothing is written unless every renderer succeeded, so a failure leaves no
-        partial report behind.
+        The destination is checked first, then everything is rendered in memory, then
+        the files are written to a temporary folder beside ``out_dir`` and moved into
+        place together (:func:`flightdata._atomic.atomic_write_set`): after an error or
+        an interruption (SIGINT, SIGTERM) none of them is there, and earlier report
+        files of the same name are as they were.
 
         Returns
         -------
         dict
             ``{"html": path, "pdf": path, "json": path}``.
+
+        Raises
+        ------
+        ConfigError
+            If ``out_dir`` is a file or cannot be written.
         """
+        check_destination(out_dir, folder=True, option="out_dir")
         if self.clock is not None:
             with self.clock.stage("report: writing HTML, PDF and JSON"):
                 html, pdf, js = self._rendered()
         else:
             html, pdf, js = self._rendered()
-        out = Path(out_dir)
-        paths = {}
-        for ext, data in (("html", html), ("pdf", pdf), ("json", js)):
-            paths[ext] = atomic_write(out / f"{stem}.{ext}", data)
-        return paths
+        files = {f"{stem}.html": html, f"{stem}.pdf": pdf, f"{stem}.json": js}
+        written = atomic_write_set(out_dir, files)
+        return {ext: written[f"{stem}.{ext}"] for ext in ("html", "pdf", "json")}
 
 
 def clean_rates(frame: pd.DataFrame) -> pd.DataFrame:

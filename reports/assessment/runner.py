@@ -37,6 +37,7 @@ from flightdata import (
     read_log,
     scenarios,
 )
+from flightdata._threads import resolve_jobs, thread_limits, threads
 
 from ..render.document import Document
 from ..render.sections import build_document
@@ -182,76 +183,107 @@ def _timeline(det: Any, flight: Flight, ds: DatasetSpec) -> pd.DataFrame:
     return pd.DataFrame(tl).copy()
 
 
-def _fold(
-    plan: _Plan,
-    ds: DatasetSpec,
-    flights: list[Flight],
-    model: HealthyModel,
-    clock: Clock,
-    name: str,
-    params: Mapping[str, Any],
-    fold: tuple[int, int, Sequence[int], Sequence[int]],
-    frames: list[pd.DataFrame],
-) -> float:
-    """Fit one fold's detector and monitor its test flights (timelines appended to
-    ``frames``); returns the fit wall time in seconds."""
-    k, n_folds, train, test = fold
-    healthy = [flights[i] for i in train if flights[i].label == HEALTHY]
-    faulty = [flights[i] for i in train if flights[i].label != HEALTHY]
-    kw = dict(params)
-    needs = plan.entry.needs_model
-    if needs and "model_flights" in plan.accepted and "model_flights" not in kw:
+@dataclass(frozen=True)
+class _Task:
+    """One fold of one detector run: what a worker process needs, and nothing more."""
+
+    run: int
+    fold: int
+    n_folds: int
+    plan: _Plan
+    ds: DatasetSpec
+    name: str
+    params: Mapping[str, Any]
+    model: Any
+    train: tuple[Flight, ...]
+    test: tuple[Flight, ...]
+
+
+@dataclass(frozen=True)
+class _FoldOut:
+    """A fold's timelines, fit time and distinct warnings, or the reason it failed."""
+
+    frames: tuple[pd.DataFrame, ...] = ()
+    fit_s: float = 0.0
+    seconds: float = 0.0
+    warnings: frozenset[str] = frozenset()
+    error: str | None = None
+
+
+def _fold(task: _Task) -> _FoldOut:
+    """Fit one fold's detector and monitor its test flights.
+
+    A detector's failure is reported (``error``), not raised, so the other runs go on;
+    an interruption is raised.
+    """
+    t_start = time.perf_counter()
+    plan = task.plan
+    healthy = [f for f in task.train if f.label == HEALTHY]
+    faulty = [f for f in task.train if f.label != HEALTHY]
+    kw = dict(task.params)
+    if plan.entry.needs_model and "model_flights" in plan.accepted and "model_flights" not in kw:
         kw["model_flights"] = healthy  # the flights the fold's model was fitted on
-    fold_model = model.fold_models[k] if needs else None
-    det = plan.entry.build(fold_model, **kw)
-    clock.tick(f"detect: {name}", k, n_folds)
-    with clock.stage(f"detect: {name}"):
-        t0 = time.perf_counter()
-        det.fit(healthy, faulty)
-        fit_s = time.perf_counter() - t0
-        for i in test:
-            tl = _timeline(det, flights[i], ds)
-            tl.insert(0, "fold", k)
-            tl.insert(0, "flight", flights[i].name)
-            frames.append(tl)
-    clock.tick(f"detect: {name}", k + 1, n_folds)
-    return fit_s
+    frames = []
+    try:
+        with warnings.catch_warnings(record=True) as record:
+            warnings.simplefilter("always")
+            det = plan.entry.build(task.model, **kw)
+            t0 = time.perf_counter()
+            det.fit(healthy, faulty)
+            fit_s = time.perf_counter() - t0
+            for f in task.test:
+                tl = _timeline(det, f, task.ds)
+                tl.insert(0, "fold", task.fold)
+                tl.insert(0, "flight", f.name)
+                frames.append(tl)
+        caught = frozenset(f"{w.category.__name__}: {w.message}" for w in record)
+    except Exception as exc:  # a detector's failure is reported, not raised
+        kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
+        return _FoldOut(error=f"{kind}{exc}", seconds=time.perf_counter() - t_start)
+    return _FoldOut(tuple(frames), fit_s, time.perf_counter() - t_start, caught)
 
 
-def _run_detector(
+def _fold_in_worker(task: _Task) -> _FoldOut:
+    """:func:`_fold` in a worker process, under the same thread policy as the parent."""
+    with thread_limits(torch=task.plan.entry.kind == "learned"):
+        return _fold(task)
+
+
+def _tasks(
+    run: int,
     plan: _Plan,
     ds: DatasetSpec,
     flights: list[Flight],
     folds: Sequence[Fold],
     model: HealthyModel,
-    clock: Clock,
-    label: str | None = None,
-    extra: Mapping[str, Any] | None = None,
-) -> DetectorRun:
-    name = label or plan.spec.name
-    params = {**plan.params, **dict(extra or {})}
-    shown = {**plan.shown, **dict(extra or {})}
-    base = dict(dataset=ds.name, name=name, type=plan.spec.type, params=shown)
-    if plan.entry.needs_model and not model.ok:
-        clock.tick(f"detect: {name}", 1, 1)
-        return DetectorRun(
-            status="unavailable",
-            reason=f"needs the healthy model, which is unavailable: {model.reason}",
-            **base,
+    name: str,
+    params: Mapping[str, Any],
+) -> list[_Task]:
+    needs = plan.entry.needs_model
+    return [
+        _Task(
+            run,
+            k,
+            len(folds),
+            plan,
+            ds,
+            name,
+            params,
+            model.fold_models[k] if needs else None,
+            tuple(flights[i] for i in train),
+            tuple(flights[i] for i in test),
         )
-    frames: list[pd.DataFrame] = []
-    fit_s = 0.0
-    try:
-        with warnings.catch_warnings(record=True) as record:
-            warnings.simplefilter("always")
-            for k, (train, test) in enumerate(folds):
-                fold = (k, len(folds), train, test)
-                fit_s += _fold(plan, ds, flights, model, clock, name, params, fold, frames)
-        caught = sorted({f"{w.category.__name__}: {w.message}" for w in record})
-    except Exception as exc:  # a detector's failure is reported, not raised
-        clock.tick(f"detect: {name}", 1, 1)
-        kind = "" if isinstance(exc, FDIError) else f"{type(exc).__name__}: "
-        return DetectorRun(status="failed", reason=f"{kind}{exc}", **base)
+        for k, (train, test) in enumerate(folds)
+    ]
+
+
+def _collect(base: Mapping[str, Any], outs: Sequence[_FoldOut], flights) -> DetectorRun:
+    """One detector run from its folds' outputs (the first failed fold fails the run)."""
+    for out in outs:
+        if out.error is not None:
+            return DetectorRun(status="failed", reason=out.error, **base)
+    frames = [tl for out in outs for tl in out.frames]
+    caught = sorted(set().union(*(out.warnings for out in outs)))
     timeline = pd.concat(frames, ignore_index=True) if frames else pd.DataFrame()
     metrics, confusion = timeline_metrics(timeline, flights)
     spw = float(timeline["seconds"].mean()) if len(timeline) else math.nan
@@ -262,7 +294,7 @@ def _run_detector(
         confusion=confusion,
         seconds_per_window=spw,
         warnings=tuple(caught),
-        fit_seconds=fit_s,
+        fit_seconds=sum(out.fit_s for out in outs),
         **base,
     )
 
@@ -303,7 +335,9 @@ def _versions() -> dict[str, str]:
     return out
 
 
-def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: Clock):
+def _prepare(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: Clock):
+    """Load a dataset's flights, make its folds, identify its healthy model; list its
+    detector runs (``(plan, label, extra)``, the axis-fusion variants included)."""
     notes: list[str] = []
     clock.tick(f"load: {ds.name}", 0, 1)
     with clock.stage(f"load: {ds.name}"):
@@ -321,22 +355,85 @@ def _run_dataset(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: 
     else:
         model = HealthyModel("skipped", "no detector of this dataset uses a healthy model")
     clock.tick(f"identify: {ds.name}", 1, 1)
-    runs = []
+    runs: list[tuple[_Plan, str | None, Mapping[str, Any] | None]] = []
     for plan in plans:
         label = None
         base_axes = _axes_of(plan) if plan.spec.params.get("axes_study") else None
         if base_axes:
             label = f"{plan.spec.name}[{'+'.join(base_axes)}]"
-        runs.append(_run_detector(plan, ds, flights, folds, model, clock, label))
-        for label, extra in _axis_variants(plan):
-            runs.append(_run_detector(plan, ds, flights, folds, model, clock, label, extra))
-    return DatasetResult(ds, tuple(flights), tuple(folds), model, tuple(runs), tuple(notes))
+        runs.append((plan, label, None))
+        runs.extend((plan, label, extra) for label, extra in _axis_variants(plan))
+    return flights, folds, model, runs, notes
+
+
+def _outcomes(tasks: list[_Task], n_jobs: int, clock: Clock) -> list[_FoldOut]:
+    """Every task's output, in task order: here, or over ``n_jobs`` worker processes
+    (joblib's loky backend, each worker single-threaded; the tasks depend on nothing but
+    their own arguments, so the numbers are the same)."""
+    if n_jobs == 1 or len(tasks) <= 1:
+        return _ticked(tasks, map(_fold, tasks), clock)
+    from joblib import Parallel, delayed, parallel_config
+
+    with parallel_config(backend="loky", inner_max_num_threads=threads()):
+        run = Parallel(n_jobs=min(n_jobs, len(tasks)), return_as="generator")
+        return _ticked(tasks, run(delayed(_fold_in_worker)(t) for t in tasks), clock)
+
+
+def _ticked(tasks: list[_Task], stream, clock: Clock) -> list[_FoldOut]:
+    outs = []
+    for task in tasks:
+        stage = f"detect: {task.name}"
+        if task.fold == 0:
+            clock.tick(stage, 0, task.n_folds)
+        out = next(stream)
+        clock.seconds[stage] = clock.seconds.get(stage, 0.0) + out.seconds
+        clock.tick(stage, task.fold + 1, task.n_folds)
+        outs.append(out)
+    return outs
+
+
+def _run_datasets(
+    cfg: AssessConfig, plans, clock: Clock, n_jobs: int
+) -> tuple[DatasetResult, ...]:
+    """Prepare every dataset, then run every fold of every detector, then collect."""
+    prepared = [(ds, _prepare(cfg, ds, resolved, clock)) for ds, resolved in plans]
+    runs: list[tuple[dict[str, Any], Sequence[Flight]]] = []
+    tasks: list[_Task] = []
+    for ds, (flights, folds, model, todo, _notes) in prepared:
+        for plan, label, extra in todo:
+            name = label or plan.spec.name
+            params = {**plan.params, **dict(extra or {})}
+            shown = {**plan.shown, **dict(extra or {})}
+            base = dict(dataset=ds.name, name=name, type=plan.spec.type, params=shown)
+            if plan.entry.needs_model and not model.ok:
+                reason = f"needs the healthy model, which is unavailable: {model.reason}"
+                base.update(status="unavailable", reason=reason)
+                clock.tick(f"detect: {name}", 1, 1)
+            else:
+                tasks += _tasks(len(runs), plan, ds, flights, folds, model, name, params)
+            runs.append((base, flights))
+    outs: list[list[_FoldOut]] = [[] for _ in runs]
+    for task, out in zip(tasks, _outcomes(tasks, n_jobs, clock)):
+        outs[task.run].append(out)
+    done = [
+        DetectorRun(**base) if "status" in base else _collect(base, outs[r], flights)
+        for r, (base, flights) in enumerate(runs)
+    ]
+    results, r = [], 0
+    for ds, (flights, folds, model, todo, notes) in prepared:
+        ds_runs = tuple(done[r : r + len(todo)])
+        r += len(todo)
+        results.append(
+            DatasetResult(ds, tuple(flights), tuple(folds), model, ds_runs, tuple(notes))
+        )
+    return tuple(results)
 
 
 def assess(
     config: str | Path | Mapping[str, Any] | AssessConfig,
     *,
     progress: Progress | None = None,
+    n_jobs: int | None = None,
 ) -> Assessment:
     """Run an assessment: healthy model, every detector on the same flights, one report.
 
@@ -348,6 +445,11 @@ def assess(
     progress : callable, optional
         ``progress(stage, done, total)``, called as stages advance (the CLI draws
         tqdm bars with it).
+    n_jobs : int, optional
+        Worker processes for the folds and detectors (-1: one per core); default the
+        configuration's ``n_jobs`` (1: everything in this process). Each process runs
+        its numerical kernels on ``$FDI_THREADS`` threads (default 1), so the workers
+        never compete for the cores with BLAS threads; the numbers do not depend on it.
 
     Returns
     -------
@@ -386,7 +488,14 @@ def assess(
     clock.plan(
         sum(2 + sum(1 + len(_axis_variants(p)) for p in resolved) for _ds, resolved in plans) + 1
     )
-    results = tuple(_run_dataset(cfg, ds, resolved, clock) for ds, resolved in plans)
+    learned = any(p.entry.kind == "learned" for _ds, resolved in plans for p in resolved)
+    with thread_limits(torch=learned):
+        jobs = resolve_jobs(cfg.n_jobs if n_jobs is None else n_jobs)
+        results = _run_datasets(cfg, plans, clock, jobs)
+        return _assessment(cfg, results, clock)
+
+
+def _assessment(cfg: AssessConfig, results, clock: Clock) -> Assessment:
     clock.tick("report: figures and tables", 0, 1)
     with clock.stage("report: figures and tables"):
         metrics = headline_table(results, reproducible=True)

@@ -210,6 +210,10 @@ class AssessConfig:
     min_healthy_flights : int
         ``report.min_healthy_flights``: healthy test flights below which the report
         flags the false-alarm rates as resting on too few flights (default 3).
+    n_jobs : int
+        ``n_jobs``: worker processes for the detectors' folds (1: none, the default;
+        -1: one per core). The numbers do not depend on it, so the report does not show
+        it.
     """
 
     title: str
@@ -219,6 +223,7 @@ class AssessConfig:
     figures: bool = True
     max_timelines: int = 3
     min_healthy_flights: int = 3
+    n_jobs: int = 1
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description (no absolute paths, no clock times)."""

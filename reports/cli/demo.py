@@ -12,6 +12,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from .assess import add_jobs
+
 HELP = "run the whole assessment on the built-in simulated scenarios and write a report"
 EXAMPLE = """fdi demo --quick
 fdi demo --out demo-report --seed 1"""
@@ -104,7 +106,7 @@ def demo_config(*, quick: bool = False, seed: int = 0) -> dict[str, Any]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    """Add ``--quick``, ``--out`` and ``--seed``."""
+    """Add ``--quick``, ``--out``, ``--seed``, ``--jobs`` and ``--quiet``."""
     parser.add_argument(
         "--quick", action="store_true", help="smaller scenarios, fixed orders (< 90 s)"
     )
@@ -112,6 +114,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--out", default="demo-report", help="output folder (default: demo-report)"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of every random step")
+    add_jobs(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bars")
 
 
@@ -120,4 +123,4 @@ def run(args: argparse.Namespace) -> int:
     from .assess import assess_and_write
 
     config = demo_config(quick=args.quick, seed=args.seed)
-    return assess_and_write(config, Path(args.out), quiet=args.quiet)
+    return assess_and_write(config, Path(args.out), quiet=args.quiet, jobs=args.jobs)

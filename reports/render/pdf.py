@@ -14,6 +14,7 @@ import os
 import re
 from xml.sax.saxutils import escape
 
+from reportlab import rl_config
 from reportlab.lib import colors
 from reportlab.lib.enums import TA_LEFT, TA_RIGHT
 from reportlab.lib.pagesizes import A4
@@ -381,6 +382,12 @@ def render_pdf(doc: Document) -> tuple[bytes, int]:
     ]
     for s in doc.sections:
         story.extend(_section(s, 1, styles, rl.width, rl.height))
-    rl.multiBuild(story, canvasmaker=_numbered_canvas(font, doc.title[:90]))
+    # Streams as binary Flate, without the ASCII85 pass (in pure Python unless reportlab's
+    # rl_accel is installed): 0.54 -> 0.32 s CPU on a small report, 18 % smaller file
+    a85, rl_config.useA85 = rl_config.useA85, 0
+    try:
+        rl.multiBuild(story, canvasmaker=_numbered_canvas(font, doc.title[:90]))
+    finally:
+        rl_config.useA85 = a85
     data = buf.getvalue()
     return data, len(re.findall(rb"/Type\s*/Page(?![s\w])", data))

@@ -258,3 +258,67 @@ def test_onset_labels_normalise_are_read(logs, tmp_path):
         load_config(bad)
     with pytest.raises(ConfigError, match=r"datasets\.q\.labels"):
         load_config({"datasets": {"q": {"scenario": "mambo", "labels": "filename"}}})
+
+
+# ---------------------------------------------------------------------- one data source
+@pytest.mark.parametrize(
+    ("extra", "keys"),
+    [
+        ({"scenario": "mambo"}, ("logs", "scenario")),
+        ({"source": "scenario", "scenario": "mambo"}, ("logs", "scenario")),
+        ({"flights": [synth_flight(0)]}, ("flights", "logs")),
+        ({"options": {"quick": True}}, ("options", "logs")),
+    ],
+)
+def test_two_data_sources_name_both_keys(logs, no_heavy_work, extra, keys):
+    """Both keys were accepted and one silently ignored (issue 15 item 5)."""
+    cfg = logs_config(logs, **extra)
+    with pytest.raises(ConfigError) as exc:
+        assess(cfg)
+    msg = str(exc.value)
+    assert all(f"'datasets.hover.{k}'" in msg for k in keys), msg
+    assert not no_heavy_work
+
+
+def test_source_contradicting_its_key(logs, no_heavy_work):
+    cfg = {"datasets": {"sim": {"source": "logs", "scenario": "mambo"}}}
+    with pytest.raises(
+        ConfigError, match=r"'datasets\.sim\.source' = 'logs' and 'datasets\.sim\.scenario'"
+    ):
+        assess(cfg)
+
+
+def test_logs_and_scenario_with_an_empty_glob(logs, no_heavy_work):
+    """The two-sources error comes first: the scenario used to run, the glob unnoticed."""
+    cfg = logs_config(logs, scenario="mambo")
+    cfg["datasets"]["hover"]["logs"][0]["glob"] = "nothing_*.bin"
+    with pytest.raises(
+        ConfigError, match=r"'datasets\.hover\.logs' and 'datasets\.hover\.scenario'"
+    ):
+        assess(cfg)
+
+
+def test_empty_relative_glob_names_the_folder_it_was_resolved_against(tmp_path, logs):
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(
+        '[datasets.hover]\nsource = "logs"\nsplit = "loo"\nlogs = [\n'
+        '  { glob = "logs/good_*.csv", label = "healthy" },\n'
+        '  { glob = "flights/cut_*.bin", label = "cut" },\n]\n'
+    )
+    with pytest.raises(ConfigError) as exc:
+        load_config(cfg)
+    msg = str(exc.value)
+    assert "'datasets.hover.logs[1].glob' = 'flights/cut_*.bin' matches no file" in msg
+    assert f"resolved against the folder {str(tmp_path)!r}" in msg
+
+
+@pytest.mark.parametrize("bad", [0, -2, 1.5, "2", True])
+def test_n_jobs_is_checked(logs, no_heavy_work, bad):
+    cfg = {**logs_config(logs), "n_jobs": bad}
+    with pytest.raises(ConfigError, match=r"configuration key 'n_jobs' must be a positive"):
+        assess(cfg)
+
+
+def test_n_jobs_is_kept(logs):
+    assert load_config({**logs_config(logs), "n_jobs": -1}).n_jobs == -1
+    assert load_config(logs_config(logs)).n_jobs == 1
