@@ -1,9 +1,12 @@
 """Time each stage of ``fdi demo --quick`` and print its share of the whole run.
 
 Baseline: the whole run (assessment + HTML + PDF + JSON), measured in this same run, so
-the slowest stage is obvious whatever the machine. Usage::
+the slowest stage is obvious whatever the machine. BLAS/OpenMP and torch run on one
+thread (``flightdata._threads.thread_limits``, the policy of ``fdi``); ``--jobs N`` runs
+the folds and detectors over N worker processes (their stages then sum the workers'
+times, so shares above 100 % of wall time are possible). Usage::
 
-    .venv/bin/python benchmarks/bench_demo.py [--full] [--seed N]
+    .venv/bin/python benchmarks/bench_demo.py [--full] [--seed N] [--jobs N]
 """
 
 from __future__ import annotations
@@ -19,19 +22,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--full", action="store_true", help="time the full demo instead")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=1, help="worker processes (n_jobs)")
     args = parser.parse_args()
-    try:
-        import torch
-
-        torch.set_num_threads(1)
-    except ImportError:
-        pass
+    from flightdata._threads import thread_limits
     from reports import assess
     from reports.cli.demo import demo_config
 
-    t0 = time.perf_counter()
-    result = assess(demo_config(quick=not args.full, seed=args.seed))
-    t_assess = time.perf_counter() - t0
+    with thread_limits(torch=True):
+        t0 = time.perf_counter()
+        result = assess(demo_config(quick=not args.full, seed=args.seed), n_jobs=args.jobs)
+        t_assess = time.perf_counter() - t0
     stages = dict(result.timing)
     for name, render in (
         ("render: html", result.render_html),
