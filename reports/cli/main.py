@@ -50,6 +50,9 @@ OUTPUTS: dict[str, tuple[tuple[str, bool], ...]] = {
     "identify": (("out", False), ("plot", False)),
     "monitor": (("out", False),),
     "assess": (("out", True),),
+    "validate": (("plot", False),),
+    "watch": (("out", False),),
+    "scan": (("out", True),),
 }
 
 #: Exit codes of the signals ``fdi`` handles (128 + the signal number, as a shell reports).

@@ -80,9 +80,12 @@ def test_every_command_with_out_is_checked():
     with_out = {
         name
         for name, p in sub.choices.items()
-        if any("--out" in a.option_strings for a in p._actions)
+        if any({"--out", "--plot"} & set(a.option_strings) for a in p._actions)
     }
     assert with_out == set(OUTPUTS)
+    for name, outs in OUTPUTS.items():
+        options = {o for a in sub.choices[name]._actions for o in a.option_strings}
+        assert {f"--{attr}" for attr, _ in outs} <= options
 
 
 # ---------------------------------------------------------------------- interruptions
