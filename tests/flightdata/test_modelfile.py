@@ -319,6 +319,11 @@ def test_no_pickle_path_in_the_package_code():
                     continue
                 if re.search(r"\bnp\.load\(", code) and "allow_pickle=False" not in code:
                     bad.append(f"{path.relative_to(root)}:{i}")
-                if re.search(r"\btorch\.load\(|^\s*(import|from) (c?pickle|joblib|dill)\b", code):
+                if re.search(r"\btorch\.load\(|^\s*(import|from) (c?pickle|dill)\b", code):
+                    bad.append(f"{path.relative_to(root)}:{i}")
+                # joblib only for its worker pool (the runner's n_jobs), never load/dump
+                if re.search(r"^\s*import joblib|^\s*from joblib\b.*\b(load|dump)\b", code):
+                    bad.append(f"{path.relative_to(root)}:{i}")
+                if re.search(r"\bjoblib\.(load|dump)\(", code):
                     bad.append(f"{path.relative_to(root)}:{i}")
     assert bad == []
