@@ -164,14 +164,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run ``fdi``; returns the exit code.
 
     0 ok; 2 on any FDIError or usage error; 130 on SIGINT and 143 on SIGTERM (one line
-    ``fdi: interrupted``, no traceback, no partial output: report files are written as
+    ``fdi COMMAND: interrupted``, no traceback, no partial output: report files are written as
     a set, see :func:`flightdata._atomic.atomic_write_set`).
     """
     replaced = _install_handlers()
     try:
         return _main(argv)
     except KeyboardInterrupt as exc:
-        print("fdi: interrupted", file=sys.stderr)
+        args = list(sys.argv[1:] if argv is None else argv)
+        name = _command(args)
+        who = f"fdi {name}" if name in COMMANDS else "fdi"
+        print(f"{who}: interrupted", file=sys.stderr)
         return _SIGNALS.get(getattr(exc, "signum", signal.SIGINT), 130)
     finally:
         for s, h in replaced.items():

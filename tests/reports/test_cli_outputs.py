@@ -117,7 +117,7 @@ def test_signal_during_start_up_is_one_line(tmp_path, sig, code):
     proc.send_signal(sig)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == code
-    assert err == "fdi: interrupted\n"
+    assert err == "fdi demo: interrupted\n"
     assert list(tmp_path.iterdir()) == []
 
 
@@ -149,7 +149,7 @@ def test_signal_at_the_rename_leaves_no_report(tmp_path, monkeypatch, capsys, si
     monkeypatch.setattr(atomic.os, "rename", at_move("rename"))
     monkeypatch.setattr(atomic.os, "replace", at_move("replace"))
     assert main(["assess", QUICK, "--quiet", "--out", str(out)]) == code
-    assert capsys.readouterr().err == "fdi: interrupted\n"
+    assert capsys.readouterr().err == "fdi assess: interrupted\n"
     left = {p.name: p.read_text() for p in out.iterdir()} if out.exists() else {}
     assert left == ({"report.html": "old"} if existing else {})
     assert [p.name for p in tmp_path.iterdir()] == (["out"] if existing else [])
