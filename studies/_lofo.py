@@ -1,8 +1,8 @@
 """Leave-one-flight-out on the real logs of ``../shared/data``: loaders, the split, metrics.
 
-One small module so the split logic lives in one place (the assessment runner's own split
-can replace it later). Folds hold out one *log* (an ArduPilot flight, a CrazyPAD log with
-its two airborne segments); never a random split of windows, because windows of one
+The folds are the assessment runner's own (:func:`reports.assessment.splits.make_folds`,
+``split="loo"``), taken over logs instead of flights. Folds hold out one *log* (an
+ArduPilot flight, a CrazyPAD log with its two airborne segments); never a random split of windows, because windows of one
 flight share its session, battery and trim.
 
 Detectors come from :mod:`detect.registry` (the table ``fdi assess`` reads) and decide
@@ -25,6 +25,7 @@ import numpy as np
 
 from detect.registry import get
 from flightdata import HEALTHY, Flight, Windows, read_log
+from reports.assessment.splits import make_folds
 from sysid import VARX
 
 SHARED = Path(
@@ -158,7 +159,8 @@ def lofo(
     """
     run = Run(name)
     groups = sorted({group(f) for f in flights})
-    for g in groups:
+    for _, (held_out,) in make_folds("loo", [None] * len(groups)):
+        g = groups[held_out]
         train = [f for f in flights if group(f) != g]
         test = [f for f in flights if group(f) == g]
         healthy = [f for f in train if f.label == HEALTHY]
