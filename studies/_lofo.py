@@ -2,8 +2,8 @@
 
 The folds are the assessment runner's own (:func:`reports.assessment.splits.make_folds`,
 ``split="loo"``), taken over logs instead of flights. Folds hold out one *log* (an
-ArduPilot flight, a CrazyPAD log with its two airborne segments); never a random split of windows, because windows of one
-flight share its session, battery and trim.
+ArduPilot flight, a CrazyPAD log with its two airborne segments); never a random split
+of windows, because windows of one flight share its session, battery and trim.
 
 Detectors come from :mod:`detect.registry` (the table ``fdi assess`` reads) and decide
 with ``decide_batch`` on each held-out flight's windows, as ``fdi monitor`` does.
