@@ -3,6 +3,7 @@ and the strong learner on physical window features (:class:`WindowFeaturesDetect
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from collections.abc import Sequence
 from typing import Any
 
@@ -136,11 +137,13 @@ class _WindowLearner(Detector):
     """Shared fit/decide of the window-statistics learners (see the two subclasses)."""
 
     # subclass hooks -------------------------------------------------------------
+    @abstractmethod
     def _features(self) -> tuple[str, ...]:
-        raise NotImplementedError
+        """The feature groups this learner reads."""
 
+    @abstractmethod
     def _classifier(self) -> Any:
-        raise NotImplementedError
+        """A new, unfitted scikit-learn classifier."""
 
     def _target_alpha(self) -> float | None:
         return None
