@@ -35,21 +35,6 @@ TIMELINE_COLUMNS = (
 LATENCY_WINDOWS = 5
 
 
-def _window(w: Windows, i: int) -> Windows:
-    """Window ``i`` of a batch as a batch of one (no Flight object, no copy)."""
-    return Windows(
-        y=w.y[i : i + 1],
-        u=w.u[i : i + 1],
-        t_start=w.t_start[i : i + 1],
-        t_end=w.t_end[i : i + 1],
-        fs=w.fs,
-        y_names=w.y_names,
-        u_names=w.u_names,
-        labels=w.labels[i : i + 1],
-        flight=w.flight,
-    )
-
-
 def monitor(
     detector: Detector,
     flight: Flight,
@@ -191,7 +176,7 @@ def _live_latency(detector: Detector, windows: Windows, n: int | None) -> np.nda
     pick = np.arange(W) if n is None else np.unique(np.linspace(0, W - 1, min(n, W)).round())
     detector.reset()
     for i in pick.astype(int).tolist():
-        one = _window(windows, i)
+        one = windows.batch_of(i)
         t0 = time.perf_counter()
         detector.decide_batch(one)
         out[i] = time.perf_counter() - t0

@@ -82,6 +82,20 @@ class Windows:
             events=None if self.flight is None else self.flight._events,
         )
 
+    def batch_of(self, i: int) -> Windows:
+        """Window ``i`` as a batch of one (views of the arrays, no copy, no Flight)."""
+        return Windows(
+            y=self.y[i : i + 1],
+            u=self.u[i : i + 1],
+            t_start=self.t_start[i : i + 1],
+            t_end=self.t_end[i : i + 1],
+            fs=self.fs,
+            y_names=self.y_names,
+            u_names=self.u_names,
+            labels=self.labels[i : i + 1],
+            flight=self.flight,
+        )
+
     @classmethod
     def stack(cls, items: Sequence[Flight | Windows]) -> Windows:
         """Concatenate windows given as :class:`Flight` objects or :class:`Windows` batches.

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from detect.registry import get
-from flightdata import HEALTHY, Flight, Windows, read_log
+from flightdata import HEALTHY, Flight, read_log
 from reports.assessment.splits import make_folds
 from sysid import VARX
 
@@ -183,7 +183,7 @@ def lofo(
                 continue
             det.reset()
             if det.sequential:  # one window at a time, in order, as monitor() feeds them
-                ds = [d for i in range(len(w)) for d in det.decide_batch(_one(w, i))]
+                ds = [d for i in range(len(w)) for d in det.decide_batch(w.batch_of(i))]
             else:
                 ds = det.decide_batch(w)
             run.flight += [f.name] * len(ds)
@@ -192,20 +192,6 @@ def lofo(
             run.aircraft += [str(f.meta.get("aircraft", ""))] * len(ds)
             run.extras += [dict(d.extras, t_end=float(t)) for d, t in zip(ds, w.t_end)]
     return run
-
-
-def _one(w: Windows, i: int) -> Windows:
-    return Windows(
-        y=w.y[i : i + 1],
-        u=w.u[i : i + 1],
-        t_start=w.t_start[i : i + 1],
-        t_end=w.t_end[i : i + 1],
-        fs=w.fs,
-        y_names=w.y_names,
-        u_names=w.u_names,
-        labels=w.labels[i : i + 1],
-        flight=w.flight,
-    )
 
 
 # ---------------------------------------------------------------------------- metrics

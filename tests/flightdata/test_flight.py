@@ -182,6 +182,18 @@ def test_window_array_shapes_content_and_truth():
     assert [x.label for x in f.windows(0.5, 0.25)] == w.labels == [x.label for x in w]
 
 
+def test_batch_of_is_one_window_as_views_with_its_truth():
+    f = _flight(n=250, fs=100.0, label="rotor1", meta={"fault_onset_s": 1.0})
+    w = f.window_array(0.5, 0.25)
+    for i in (0, 4, len(w) - 1):
+        one = w.batch_of(i)
+        assert len(one) == 1 and one.labels == [w.labels[i]] and one.fs == w.fs
+        np.testing.assert_array_equal(one.y[0], w.y[i])
+        np.testing.assert_array_equal(one.u[0], w.u[i])
+        assert one.t_start[0] == w.t_start[i] and one.t_end[0] == w.t_end[i]
+        assert np.shares_memory(one.y, w.y)  # a view, not a copy
+
+
 def test_windows_require_uniform_sampling_and_a_sample():
     t = np.r_[np.arange(10) * 0.1, 2.0 + np.arange(10) * 0.1]
     with pytest.raises(FlightDataError, match="not uniformly sampled.*resample"):
