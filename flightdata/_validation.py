@@ -49,11 +49,12 @@ def bind_error(func: F, error: type[FDIError]) -> F:
     >>> check = bind_error(check_option, DetectionError)
     >>> check("max", "mode", ("sum", "max"), owner="SPRTDetector")
     'max'
-    >>> check("mean", "mode", ("sum", "max"), owner="SPRTDetector")
-    Traceback (most recent call last):
-    ...
-    flightdata._errors.DetectionError: parameter 'mode' of SPRTDetector must be one of ['max', 'sum'], got 'mean'
-    """  # noqa: E501
+    >>> try:
+    ...     check("mean", "mode", ("sum", "max"), owner="SPRTDetector")
+    ... except DetectionError as exc:
+    ...     print(exc)
+    parameter 'mode' of SPRTDetector must be one of ['max', 'sum'], got 'mean'
+    """
 
     @functools.wraps(func)
     def bound(*args: Any, **kwargs: Any) -> Any:
