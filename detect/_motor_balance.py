@@ -1,5 +1,10 @@
 """Motor balance: a Hotelling T² test on the motor-command trim pattern, with the rotor
-named from the airframe's mixer and the thrust deficit it implies."""
+named from the airframe's mixer and the thrust deficit it implies.
+
+The detector class; its parts live in :mod:`detect._motor_features` (the window
+features), :mod:`detect._motor_covariance` (the healthy mean and covariance, the
+effective sample size of overlapping windows), :mod:`detect._motor_naming` (naming the
+rotor) and :mod:`detect._motor_inputs` (commands on one scale, mixers)."""
 
 from __future__ import annotations
 
@@ -13,140 +18,21 @@ from scipy import stats
 from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
-from ._motor_inputs import (
-    frame_of,
-    helmert,
-    input_map,
-    mixer,
-    motor_commands,
-    weak_rotor_patterns,
-)
+from ._motor_covariance import Whitener, effective_sample_size, fit_reference, held_out_t2
+from ._motor_features import FEATURES as _FEATURES
+from ._motor_features import motor_balance_features
+from ._motor_inputs import frame_of, input_map, mixer, motor_commands, weak_rotor_patterns
+from ._motor_naming import identify_rotor
 from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_p_value, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
 
 __all__ = ["MotorBalanceDetector", "effective_sample_size", "motor_balance_features"]
 
-_FEATURES = ("level", "spread", "trim")
 _REFERENCES = ("aircraft", "pooled")
 _CALIBRATIONS = ("cross", "train")
 _LABELS = ("fault", "rotor")
-#: Relative eigenvalue below which a direction of the healthy covariance is dropped.
-_RANK_TOL = 1e-10
 #: Group key of flights whose metadata names no aircraft.
 _NO_AIRCRAFT = "?"
-
-
-def motor_balance_features(
-    c: np.ndarray, y: np.ndarray, features: Sequence[str] = ("trim",)
-) -> np.ndarray:
-    r"""Window features of the motor-balance test.
-
-    With :math:`c_{w,t,i}` the normalised command of motor ``i`` at sample ``t`` of window
-    ``w`` and :math:`H` the Helmert basis of the zero-sum subspace (:func:`helmert`):
-
-    * ``"trim"``: :math:`H \bar c_w`, the coordinates of each motor's window mean minus
-      the all-motor mean (n - 1 values);
-    * ``"spread"``: :math:`\ln s_{y_j}`, log standard deviation of each output (m values);
-    * ``"level"``: :math:`\frac{1}{n}\sum_i \bar c_{w,i}`, the collective command (1 value).
-
-    Parameters
-    ----------
-    c : ndarray of shape (W, L, n)
-        Normalised motor commands (:func:`detect._motor_inputs.motor_commands`).
-    y : ndarray of shape (W, L, m)
-        Outputs (body rates).
-    features : sequence of str, default=("trim",)
-        Which blocks, in this order.
-
-    Returns
-    -------
-    ndarray of shape (W, p)
-    """
-    blocks = []
-    cbar = c.mean(axis=1)
-    for name in features:
-        if name == "trim":
-            blocks.append(cbar @ helmert(c.shape[2]).T)
-        elif name == "spread":
-            # log of the standard deviation; the floor keeps a frozen gyro finite
-            blocks.append(np.log(np.asarray(y, dtype=np.float64).std(axis=1) + 1e-12))
-        elif name == "level":
-            blocks.append(cbar.mean(axis=1, keepdims=True))
-    return np.concatenate(blocks, axis=1)
-
-
-def effective_sample_size(Z: np.ndarray, overlap: int) -> float:
-    r"""Effective number of independent windows in one flight's run of window features.
-
-    Overlapping windows share samples, and trims drift within a flight, so consecutive
-    window features are correlated. With :math:`\bar\rho_k` the lag-``k`` autocorrelation
-    of the centred features (averaged over features),
-
-    .. math::
-
-        N_{\mathrm{eff}} = \frac{W}{1 + 2 \sum_{k=1}^{K + B} w_k \bar\rho_k}, \qquad
-        w_k = \begin{cases} 1 & k \le K \\ 1 - \frac{k - K}{B + 1} & k > K \end{cases}
-
-    with ``K = overlap`` (the windows that share samples with a given one,
-    ``ceil(window_s / step_s) - 1``) and the Newey & West (1987) bandwidth
-    :math:`B = \lfloor 4 (W/100)^{2/9} \rfloor` for the drift beyond them.
-
-    Parameters
-    ----------
-    Z : ndarray of shape (W, p)
-        Features of consecutive windows of one flight, centred on the healthy mean.
-    overlap : int
-        Number of following windows that overlap a window.
-
-    Returns
-    -------
-    float
-        In ``[1, W]``.
-
-    Notes
-    -----
-    Choice: the overlapping lags get weight 1 (a truncated kernel), because their
-    correlation is structural (shared samples: for white samples it is ``1 - k / (K+1)``,
-    which a Bartlett kernel over ``K`` lags would under-count by a third); the lags beyond
-    get the Bartlett taper.
-    """
-    W = Z.shape[0]
-    if W < 3:
-        return float(W)
-    K = int(overlap)
-    B = int(4 * (W / 100.0) ** (2.0 / 9.0))
-    lags = np.arange(1, min(W - 1, K + B) + 1)
-    sd = Z.std(axis=0)
-    ok = sd > 0
-    if not ok.any() or lags.size == 0:
-        return float(W)
-    X = Z[:, ok] / sd[ok]
-    # rho_k = mean over features of (1/W) sum_t x_t x_{t+k} (x centred on the healthy mean)
-    rho = np.array([np.mean(np.sum(X[:-k] * X[k:], axis=0) / W) for k in lags])
-    w = np.where(lags <= K, 1.0, 1.0 - (lags - K) / (B + 1.0))
-    tau = 1.0 + 2.0 * np.sum(w * rho)
-    return float(np.clip(W / max(tau, 1e-12), 1.0, W))
-
-
-def _trailing_run(c: np.ndarray, tol: float) -> np.ndarray:
-    """Samples at the end of each window over which each motor's command stayed constant."""
-    eq = np.abs(np.diff(c, axis=1)) <= tol
-    return np.cumprod(eq[:, ::-1, :], axis=1).sum(axis=1) + 1
-
-
-class _Whitener:
-    """Inverse square root of a covariance on its numerical range (no rank-deficient solve)."""
-
-    def __init__(self, S: np.ndarray) -> None:
-        S = 0.5 * (S + S.T)
-        lam, V = np.linalg.eigh(S)
-        keep = lam > _RANK_TOL * max(float(lam.max()), 1e-300)
-        self.rank = int(keep.sum())
-        self.W = (V[:, keep] / np.sqrt(lam[keep])).T
-
-    def quad(self, D: np.ndarray) -> np.ndarray:
-        Z = D @ self.W.T
-        return np.einsum("wp,wp->w", Z, Z)
 
 
 class MotorBalanceDetector(Detector):
@@ -368,7 +254,7 @@ class MotorBalanceDetector(Detector):
                 f"parameter 'features' of {owner} must be distinct names among "
                 f"{sorted(_FEATURES)} including 'trim', got {list(feats)!r}"
             )
-        return tuple(f for f in _ORDER if f in feats)
+        return tuple(f for f in _FEATURES if f in feats)
 
     def _resolve_frame(self, f: Flight, n: int) -> str:
         owner = type(self).__name__
@@ -466,9 +352,9 @@ class MotorBalanceDetector(Detector):
             )
         step = self.window_s if self.step_s is None else self.step_s
         overlap = max(0, math.ceil(self.window_s / step - 1e-9) - 1)
-        fit = _fit_reference(Xs, groups, overlap)
+        fit = fit_reference(Xs, groups, overlap)
         self.mean_, self.references_, self.covariance_ = fit["mean"], fit["refs"], fit["S"]
-        self._white = _Whitener(self.covariance_)
+        self._white = Whitener(self.covariance_)
         self.n_windows_ = int(sum(len(X) for X in Xs))
         self.n_eff_ = float(fit["n_eff"])
         self._n_eff_group = fit["n_eff_group"]
@@ -493,7 +379,7 @@ class MotorBalanceDetector(Detector):
         self.u_names_, self.y_names_ = list(ref.u_names), list(ref.y_names)
         # calibration statistics
         if self.calibration == "cross" and len(Xs) >= 2:
-            q = np.concatenate([_held_out_t2(Xs, groups, i, overlap) for i in range(len(Xs))])
+            q = np.concatenate([held_out_t2(Xs, groups, i, overlap) for i in range(len(Xs))])
         else:
             q = np.concatenate([self._t2(X, g) for X, g in zip(Xs, groups)])
         self.calibration_statistics_ = np.sort(q)
@@ -631,60 +517,19 @@ class MotorBalanceDetector(Detector):
     def _identify(
         self, X: np.ndarray, c: np.ndarray, group: str, scale: Any
     ) -> dict[str, np.ndarray]:
-        n = c.shape[2]
-        mu = self._mu(group)[0]
-        # centred trim deviation in motor space: d = H' (x_trim - mu_trim)
-        d = (X - mu)[:, : n - 1] @ helmert(n)
-        G = self.patterns_  # column k: g_k = C P e_k
-        num = d @ G  # g_k' d
-        den = np.einsum("ik,ik->k", G, G)  # g_k' g_k
-        scores = num / np.sqrt(np.maximum(den, 1e-300))
-        rotor = np.argmax(scores, axis=1)
-        delta = num[np.arange(len(X)), rotor] / np.maximum(den[rotor], 1e-300)
-        # stuck: a constant trailing run of stuck_s seconds, far from the healthy trim
-        need = max(2, int(round(self.stuck_s * self.fs_)))
-        run = _trailing_run(c, 1e-9)
-        last = c[:, -1, :]
-        trim_mu = helmert(n).T @ mu[: n - 1]
-        dev = (last - last.mean(axis=1, keepdims=True)) - trim_mu
-        sd = np.maximum(self.sample_sd_, 1e-12)
-        far = np.abs(dev) > self.stuck_z * sd
-        # the others moved during the constant run, by more than stuck_z times their
-        # healthy sample-to-sample jitter (in a calm hover every motor stays near still)
-        others_moved = np.zeros_like(far)
-        jit = self.stuck_z * np.maximum(self.jitter_sd_, 1e-12)
-        for i, k in zip(*np.nonzero(run >= need)):
-            tail = c[i, -int(run[i, k]) :, :]
-            moved = (tail.max(axis=0) - tail.min(axis=0)) > jit
-            moved[k] = False
-            others_moved[i, k] = moved.any()
-        stuck = (run >= need) & (far | others_moved)
-        moving = (run < need).any(axis=1)
-        mode = np.full(len(X), "weak", dtype=object)
-        for i in np.flatnonzero(stuck.any(axis=1) & moving):
-            cand = np.flatnonzero(stuck[i])
-            best = cand[np.lexsort((-np.abs(dev[i, cand]), -run[i, cand]))[0]]
-            rotor[i], mode[i] = best, "stuck"
-            delta[i] = dev[i, best]
-        # the other motors' command before the fault: c_h = cbar - delta / n (1' P e_k = 1)
-        level = c.mean(axis=(1, 2)) - delta / n
-        if scale is None or scale.low is None:
-            deficit = offset = np.full(len(X), np.nan)
-        else:
-            with np.errstate(divide="ignore", invalid="ignore"):
-                # (1 - eta) (c_h + delta)^gamma = c_h^gamma
-                ratio = np.clip(level / (level + delta), 0.0, None)
-                deficit = 100.0 * (1.0 - ratio**self.thrust_exponent)
-                offset = 100.0 * delta / level
-        return {
-            "rotor": rotor + 1,
-            "scores": scores,
-            "mode": mode,
-            "stuck": stuck,
-            "delta": delta,
-            "thrust_deficit_pct": deficit,
-            "trim_offset_pct": offset,
-        }
+        return identify_rotor(
+            X,
+            c,
+            self._mu(group)[0],
+            self.patterns_,
+            fs=self.fs_,
+            stuck_s=self.stuck_s,
+            stuck_z=self.stuck_z,
+            sample_sd=self.sample_sd_,
+            jitter_sd=self.jitter_sd_,
+            thrust_exponent=self.thrust_exponent,
+            scale=scale,
+        )
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         X, c, group, scale = self._prepare(windows)
@@ -723,42 +568,5 @@ class MotorBalanceDetector(Detector):
         return out
 
 
-_ORDER = ("trim", "spread", "level")
-
-
 def _rotor_labels(n: int) -> list[str]:
     return [f"rotor{k}" for k in range(1, n + 1)]
-
-
-def _fit_reference(Xs: list[np.ndarray], groups: list[str], overlap: int) -> dict[str, Any]:
-    """Group means, pooled covariance about them and effective sample sizes."""
-    refs: dict[str, np.ndarray] = {}
-    for g in sorted(set(groups)):
-        refs[g] = np.vstack([X for X, gg in zip(Xs, groups) if gg == g]).mean(axis=0)
-    Z = [X - refs[g] for X, g in zip(Xs, groups)]
-    allz = np.vstack(Z)
-    N, G = allz.shape[0], len(refs)
-    S = allz.T @ allz / max(N - G, 1)
-    n_eff_f = [effective_sample_size(z, overlap) for z in Z]
-    n_eff_group: dict[str, float] = {}
-    for g, ne in zip(groups, n_eff_f):
-        n_eff_group[g] = n_eff_group.get(g, 0.0) + ne
-    return {
-        "mean": np.vstack(Xs).mean(axis=0),
-        "refs": refs,
-        "S": S,
-        "n_eff": float(sum(n_eff_f)),
-        "n_eff_group": n_eff_group,
-    }
-
-
-def _held_out_t2(Xs: list[np.ndarray], groups: list[str], i: int, overlap: int) -> np.ndarray:
-    """T² of flight ``i``'s windows against a reference fitted without it."""
-    rest = [X for j, X in enumerate(Xs) if j != i]
-    rest_g = [g for j, g in enumerate(groups) if j != i]
-    fit = _fit_reference(rest, rest_g, overlap)
-    if groups[i] in fit["refs"]:
-        mu = fit["refs"][groups[i]]
-    else:  # the flight is its aircraft's only reference: its own mean, as at decision time
-        mu = Xs[i].mean(axis=0)
-    return _Whitener(fit["S"]).quad(Xs[i] - mu)

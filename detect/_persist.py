@@ -42,7 +42,8 @@ from ._base import Detector, check_is_fitted
 from ._chi2 import ChiSquareDetector
 from ._cusum import CUSUMDetector
 from ._kalman import KalmanInnovationDetector
-from ._motor_balance import MotorBalanceDetector, _Whitener
+from ._motor_balance import MotorBalanceDetector
+from ._motor_covariance import Whitener
 from ._motor_inputs import InputMap, mixer, weak_rotor_patterns
 from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
@@ -102,7 +103,7 @@ def _restore_motor_balance(det: Any) -> None:
     det.features_ = det._check_params()
     det.mixer_ = mixer(det.frame_)
     det.patterns_ = weak_rotor_patterns(det.mixer_)
-    det._white = _Whitener(det.covariance_)
+    det._white = Whitener(det.covariance_)
     if isinstance(det.df_, list):
         det.df_ = (int(det.df_[0]), float(det.df_[1]))
 
