@@ -5,7 +5,11 @@ The loop: receive a message (pymavlink), map it to the detector's channels
 :class:`detect._stream.WindowStream`, and decide each window the moment it is complete
 with ``detector.decide_batch`` (the code :func:`detect.monitor` runs over a log, window
 by window as it would fly), printing one line per decision and an alarm line when the
-decision turns to a fault. Whatever happens to the stream (gaps, reordering, a restart,
+decision turns to a fault. A detector that names a rotor (``extras["rotor"]``) has it on
+each faulty line, and a ``rotor at ...`` line when the name changes during an alarm: the
+first faulty window after a motor fails may hold one sample of the fault, too few for
+the stuck-actuator rule of :class:`detect.MotorBalanceDetector` (``stuck_s``), so the
+name it gives is provisional. Whatever happens to the stream (gaps, reordering, a restart,
 a rate change, silence) is one line, never an exception.
 """
 
@@ -69,12 +73,22 @@ class WatchSummary:
 
 
 class AirborneGate:
-    """Decide only airborne windows: the DataFlash reader's rule, applied live.
+    """Decide only airborne windows: the reader's lift-off / touch-down rule, applied live.
 
-    A grid sample is airborne when the mean of the motor commands exceeds
-    ``threshold``; windows are decided from ``lead_s`` after lift-off (the part
-    :meth:`flightdata.Flight.airborne` trims) until the touch-down, so the detector sees
-    what it was fitted on (take-off transients are not a fault).
+    Lift-off is the first grid sample whose mean motor command exceeds ``threshold``;
+    touch-down the first after it whose every motor command is at or below it (the motors
+    idle: the rule of :func:`flightdata._airborne.airborne_runs` for logs without a land
+    detector, since a live stream carries none). Windows are decided from ``lead_s`` after
+    lift-off (the part :meth:`flightdata.Flight.airborne` trims) until the touch-down, so
+    the detector sees what it was fitted on (take-off transients are not a fault).
+
+    Choice: a mean command below ``threshold`` while some motor still lifts does not end
+    the flight, as in the reader. A failed motor drops the mean: a quadcopter whose motor
+    fails at hover holds the failed one at its new value and the opposite one near idle
+    (ArduPilot SITL ``quad-plus/m3.bin``: 1000 and 1150 us, mean 1311 us, while the
+    other two lift at 1530-1700 us), exactly the windows the detector is there for. Live
+    there is no look-ahead to the flare, so the windows of a landing are decided until the
+    motors idle (the reader trims a landing back to where the flare starts).
 
     Parameters
     ----------
@@ -101,17 +115,22 @@ class AirborneGate:
         new = t > self._last_t
         if not new.any():
             return lines
-        above = u[new][:, self.motors].mean(axis=1) > self.threshold
-        for ti, a in zip(t[new].tolist(), above.tolist()):
+        motors = u[new][:, self.motors]
+        above = motors.mean(axis=1) > self.threshold
+        idle = motors.max(axis=1) <= self.threshold
+        for ti, a, i in zip(t[new].tolist(), above.tolist(), idle.tolist()):
             if a and self.liftoff is None:
                 self.liftoff = ti
                 lines.append(
                     f"airborne at {ti:.3f} s (mean motor command > {self.threshold:g}); "
                     f"deciding from {ti + self.lead_s:.3f} s"
                 )
-            elif not a and self.liftoff is not None:
+            elif i and self.liftoff is not None:
                 self.liftoff = None
-                lines.append(f"on the ground at {ti:.3f} s: not deciding until lift-off")
+                lines.append(
+                    f"on the ground at {ti:.3f} s (every motor command <= {self.threshold:g}): "
+                    "not deciding until lift-off"
+                )
         self._last_t = float(t[-1])
         return lines
 
@@ -196,6 +215,7 @@ def watch(
     last_msg = time.monotonic()
     stalled = False
     faulty = False
+    named = None  # the rotor named by the last faulty window of the current alarm
     types = cmap.types
     try:
         while True:
@@ -232,7 +252,7 @@ def watch(
                     emit(f"stream: {item.message}")
                     if item.kind == "restart":
                         detector.reset()
-                        faulty = False
+                        faulty, named = False, None
                         if gate is not None:
                             gate.reset()
                     continue
@@ -249,7 +269,7 @@ def watch(
                 line = (
                     f"{t_end:10.3f} s  {d.label:<8s} statistic {_fmt(d.statistic):>10s}  "
                     f"threshold {_fmt(d.threshold):>10s}"
-                )
+                ) + ("" if rotor is None else f"  rotor {rotor}")
                 emit(line)
                 if d.is_fault and not faulty:
                     what = d.label + (f", rotor {rotor}" if rotor is not None else "")
@@ -258,7 +278,11 @@ def watch(
                         f"threshold {_fmt(d.threshold)}"
                     )
                     summary.alarms.append(t_end)
+                elif rotor is not None and named is not None and rotor != named:
+                    how = " (stuck actuator)" if d.extras.get("mode") == "stuck" else ""
+                    emit(f"rotor at {t_end:.3f} s: {rotor}{how}, was {named}")
                 faulty = d.is_fault
+                named = rotor
                 lat = 1e3 * (time.perf_counter() - item.received)
                 summary.cpu_ms.append(1e3 * (time.thread_time() - received_cpu))
                 row = {

@@ -1,4 +1,5 @@
-"""``fdi watch`` and ``fdi replay`` end to end over loopback (127.0.0.1 only, a free port).
+"""``fdi watch`` and ``fdi replay`` end to end over loopback (127.0.0.1 only, a free port),
+and the live loop in process on the messages a log stands for.
 
 The real-log test replays ``ardupilot-sitl-motor/hexa-plus/m3.bin`` into ``fdi watch``
 with a motor-balance detector fitted on the pre-onset parts of the five other hexa logs,
@@ -17,13 +18,15 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from detect import MotorBalanceDetector, load_detector
 from flightdata import HEALTHY, find_onset, read_log
-from flightdata.logs._mavlink import replay
+from flightdata.logs._mavlink import replay, replay_messages
+from reports.live import AirborneGate, watch
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -177,3 +180,70 @@ def test_replay_refuses_a_bad_speed():
 
     with pytest.raises(SystemExit):
         main(["replay", "x.bin", "--to", "udpout:127.0.0.1:9", "--speed", "0"])
+
+
+def test_airborne_gate_stays_open_while_a_motor_lifts():
+    """The reader's rule (flightdata._airborne): a mean below the threshold with a motor
+    still lifting is not a touch-down; every motor at or below it is."""
+    gate = AirborneGate([0, 1, 2, 3], 1400.0, 1.0)
+    t = np.arange(0.0, 6.0, 0.1)
+    u = np.full((t.size, 4), 1640.0)
+    u[:5] = 1000.0  # on the ground, then lift-off at 0.5 s
+    u[40:50] = [1600.0, 1650.0, 1000.0, 1150.0]  # one motor failed: mean 1350, two lift
+    u[50:] = 1100.0  # every motor idle: touch-down at 5.0 s
+    lines = gate.update(t[:45], u[:45])
+    assert lines[0].startswith("airborne at 0.500 s") and len(lines) == 1
+    assert gate.open(3.0) and not gate.open(1.4)
+    lines = gate.update(t, u)
+    assert gate.liftoff is None
+    assert lines == [
+        "on the ground at 5.000 s (every motor command <= 1400): not deciding until lift-off"
+    ]
+
+
+class _Replayed:
+    """A MAVLink connection that hands out a log's messages (replay_messages), then none."""
+
+    def __init__(self, path):
+        self._msgs = iter(replay_messages(path))
+
+    def recv_match(self, type=None, blocking=True, timeout=None):
+        for _, kind, fields in self._msgs:
+            if type is None or kind in type:
+                return SimpleNamespace(get_type=lambda k=kind: k, **fields)
+        return None
+
+
+@pytest.mark.realdata
+def test_live_quad_plus_m3_names_rotor_3_within_one_second(shared_data):
+    """SITL quad-plus m3.bin through the live loop (watch(), airborne gate on): motor 3
+    fails and the opposite motor 4 drops to near idle, so the mean command falls below
+    1400 us while motors 1 and 2 lift. The live windows ending within 1 s after the onset
+    (truth: the log's SERVO3_FUNCTION change, never shown to the detector) are decided,
+    and they name rotor 3 as the study's offline windows do (studies/motor_balance_real.py:
+    the last window within 1 s, and the majority)."""
+    folder = shared_data / "ardupilot-sitl-motor" / "quad-plus"
+    healthy = []
+    for p in sorted(folder.glob("*.bin")):
+        if p.stem == "m3":
+            continue
+        f = read_log(p)
+        onset = find_onset(f, "parm:SERVO*_FUNCTION").time_s
+        lift = f.airborne_segments()[0].t[0]
+        healthy.append(f.slice_time(lift + 2.0, onset).replace(label=HEALTHY))
+    assert len(healthy) == 9
+    det = MotorBalanceDetector(alpha=0.01, window_s=1.0, step_s=0.1).fit(healthy)
+    log = folder / "m3.bin"
+    onset = find_onset(read_log(log), "parm:SERVO*_FUNCTION").time_s
+    lines: list[str] = []
+    summary = watch(_Replayed(log), det, emit=lines.append, timeout_s=0.0)
+    post = [r for r in summary.rows if onset < r["time_s"] <= onset + 1.0]
+    # one window every 0.1 s after the onset: the gate did not close at the mean's drop
+    assert len(post) == 10, [ln for ln in lines if "ground" in ln]
+    assert all(r["decision"] != HEALTHY for r in post)
+    names = [r["rotor"] for r in post]
+    assert names[-1] == 3 and names.count(3) > len(names) / 2, names
+    # the provisional name of the first faulty window is corrected by a line
+    fixed = [ln for ln in lines if ln.startswith("rotor at ")]
+    assert fixed and fixed[0].split(": ")[1].startswith("3 (stuck actuator)"), fixed
+    assert onset < float(fixed[0].split()[2]) <= onset + 1.0
