@@ -45,7 +45,15 @@ import pandas as pd
 
 from ._errors import FlightDataError
 
-__all__ = ["EVENT_COLUMNS", "EVENT_KINDS", "as_events", "empty_events", "events_to_records"]
+__all__ = [
+    "EVENT_COLUMNS",
+    "EVENT_KINDS",
+    "NO_EVENTS",
+    "EventTable",
+    "as_events",
+    "empty_events",
+    "events_to_records",
+]
 
 #: Columns of ``Flight.events``, in order.
 EVENT_COLUMNS = ("time", "kind", "name", "text", "value", "previous")
@@ -145,3 +153,16 @@ def events_to_records(events: pd.DataFrame) -> list[dict[str, Any]]:
                 row[c] = str(v)
         rows.append(row)
     return rows
+
+
+class EventTable:
+    """The event table, shared (not copied) by every flight cut from one log."""
+
+    __slots__ = ("frame",)
+
+    def __init__(self, frame: pd.DataFrame) -> None:
+        self.frame = frame
+
+
+#: The table of a flight without events.
+NO_EVENTS = EventTable(empty_events())

@@ -10,41 +10,33 @@ to touch-down, :mod:`flightdata._airborne`); :meth:`Flight.between` cuts a time 
 :meth:`Flight.with_onset` sets the fault onset and label from a rule
 (:mod:`flightdata._onset`), :meth:`Flight.normalised` puts the inputs on 0..1
 (:mod:`flightdata._normalise`).
+
+This module holds the record and its channel selection; the methods' work is done in one
+module each: the constructor's checks in :mod:`flightdata._flight_checks`, the time base
+in :mod:`flightdata._resample`, windows in :mod:`flightdata._windows`, the DataFrame form in
+:mod:`flightdata._dataframe`, the labels in :mod:`flightdata._labels`.
 """
 
 from __future__ import annotations
 
 import copy
-import json
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
 import numpy as np
 import pandas as pd
-from numpy.lib.stride_tricks import sliding_window_view
 
+from . import _dataframe, _resample, _windows
 from ._airborne import airborne_segments
 from ._errors import FlightDataError
-from ._events import as_events, empty_events, events_to_records
+from ._events import NO_EVENTS, EventTable, as_events
+from ._flight_checks import check_record, check_units, fmt_list
+from ._labels import FAULT, HEALTHY
 from ._normalise import normalise_inputs
 from ._onset import with_onset
-from ._validation import check_2d, check_names, check_positive
 from ._windows import Windows
 
 __all__ = ["FAULT", "Flight", "Windows", "HEALTHY"]
-
-#: The label of a healthy flight. Every other label names a fault class.
-HEALTHY = "healthy"
-
-#: The label a detection-only (two-class) detector gives a window it does not call healthy.
-FAULT = "fault"
-
-# Relative jitter of the sample interval above which a flight counts as non-uniform.
-_UNIFORM_RTOL = 0.25
-
-
-def _fmt_list(names: Sequence[str]) -> str:
-    return "[" + ", ".join(repr(n) for n in sorted(names)) + "]"
 
 
 class Flight:
@@ -115,43 +107,10 @@ class Flight:
     ) -> None:
         meta = dict(meta or {})
         where = f" in {meta['source']!r}" if "source" in meta else ""
-        t = np.asarray(t, dtype=np.float64).ravel()
-        N = t.shape[0]
-        if N < 1:
-            raise FlightDataError(f"flight{where} has no samples; t is empty")
-        y = check_2d(y, "y", N)
-        u = np.zeros((N, 0)) if u is None else check_2d(u, "u", N)
-        y_names = check_names(y_names, y.shape[1], "y_names", "y")
-        u_names = check_names(u_names, u.shape[1], "u_names", "u")
-        clash = set(y_names) & set(u_names)
-        if clash:
-            raise FlightDataError(f"channel names {_fmt_list(clash)} are used for both y and u")
-        for arr, names, what in ((y, y_names, "y"), (u, u_names, "u")):
-            bad = ~np.isfinite(arr)
-            if bad.any():
-                i, j = np.argwhere(bad)[0]
-                raise FlightDataError(
-                    f"{what} channel {names[j]!r}{where} has a non-finite value ({arr[i, j]}) "
-                    f"at sample {i} (t = {t[i]:.6g} s); drop or interpolate such samples first"
-                )
-        if not np.isfinite(t).all():
-            i = int(np.flatnonzero(~np.isfinite(t))[0])
-            raise FlightDataError(f"t{where} has a non-finite value at sample {i}")
-        dt = np.diff(t)
-        if (dt <= 0).any():
-            i = int(np.flatnonzero(dt <= 0)[0]) + 1
-            raise FlightDataError(
-                f"t{where} must be strictly increasing, but t[{i}] = {t[i]:.9g} s follows "
-                f"t[{i - 1}] = {t[i - 1]:.9g} s; sort the samples or drop duplicates"
-            )
-        if fs is None:
-            if N < 2:
-                raise FlightDataError(f"flight{where} has one sample; pass fs explicitly")
-            fs = 1.0 / float(np.median(dt))
-        fs = check_positive(fs, "fs", owner="Flight")
+        t, y, u, y_names, u_names, fs = check_record(t, y, u, y_names, u_names, fs, where)
         self._units = {
-            "y": _units(y_units, len(y_names), "y_units"),
-            "u": _units(u_units, len(u_names), "u_units"),
+            "y": check_units(y_units, len(y_names), "y_units"),
+            "u": check_units(u_units, len(u_names), "u_units"),
         }
         for a in (t, y, u):
             a.flags.writeable = False
@@ -161,9 +120,9 @@ class Flight:
         self.label = None if label is None else str(label)
         self.meta = meta
         if events is None:
-            events = _NO_EVENTS
-        elif not isinstance(events, _Events):
-            events = _Events(as_events(events, where=where))
+            events = NO_EVENTS
+        elif not isinstance(events, EventTable):
+            events = EventTable(as_events(events, where=where))
         self._events = events
 
     # ------------------------------------------------------------------ basics
@@ -240,10 +199,7 @@ class Flight:
     @property
     def is_uniform(self) -> bool:
         """True when every sample interval is within 25 % of ``1 / fs``."""
-        if self.n_samples < 2:
-            return True
-        dt = np.diff(self.t)
-        return bool(np.max(np.abs(dt * self.fs - 1.0)) <= _UNIFORM_RTOL)
+        return _resample.is_uniform(self.t, self.fs)
 
     def __repr__(self) -> str:
         return (
@@ -405,7 +361,7 @@ class Flight:
         if missing:
             raise FlightDataError(
                 f"flight {self.name!r} has no {what} channel(s) {missing}; "
-                f"its {what} channels are {_fmt_list(names)}"
+                f"its {what} channels are {fmt_list(names)}"
             )
         return [names.index(w) for w in wanted]
 
@@ -447,28 +403,11 @@ class Flight:
         below the log rate, or filter first. Gaps in the log are interpolated across;
         use :meth:`split_at_gaps` first when a log has long dropouts.
         """
-        fs = check_positive(fs, "fs", owner="Flight.resample")
-        t0 = self.t[0] if t_start is None else float(t_start)
-        k = int(np.floor((self.t[-1] - t0) * fs + 1e-9)) + 1
-        if k < 2:
-            raise FlightDataError(
-                f"flight {self.name!r} spans {self.duration_s:.6g} s, too short for one "
-                f"step at fs = {fs} Hz"
-            )
-        grid = t0 + np.arange(k) / fs
-        grid = grid[(grid >= self.t[0] - 1e-12) & (grid <= self.t[-1] + 1e-12)]
-        y = _interp(self.t, self.y, grid, y_method, "y_method")
-        u = _interp(self.t, self.u, grid, u_method, "u_method")
-        meta = copy.deepcopy(self.meta)
-        meta["resampled_from_hz"] = float(self.fs)
-        return self.replace(t=grid, y=y, u=u, fs=fs, meta=meta)
+        return _resample.resample(self, fs, y_method=y_method, u_method=u_method, t_start=t_start)
 
     def split_at_gaps(self, max_gap_s: float) -> list[Flight]:
         """Split the flight wherever consecutive samples are more than ``max_gap_s`` apart."""
-        max_gap_s = check_positive(max_gap_s, "max_gap_s", owner="Flight.split_at_gaps")
-        cuts = np.flatnonzero(np.diff(self.t) > max_gap_s) + 1
-        bounds = np.concatenate([[0], cuts, [self.n_samples]])
-        return [self._take(slice(a, b)) for a, b in zip(bounds[:-1], bounds[1:]) if b > a]
+        return _resample.split_at_gaps(self, max_gap_s)
 
     # ------------------------------------------------------------------ airborne
     def airborne_segments(
@@ -545,24 +484,6 @@ class Flight:
         return max(segments, key=lambda s: s.duration_s)
 
     # ------------------------------------------------------------------ windows
-    def _window_geometry(self, length_s: float, step_s: float | None) -> tuple[int, int]:
-        length_s = check_positive(length_s, "length_s", owner="Flight.windows")
-        step_s = length_s if step_s is None else check_positive(step_s, "step_s")
-        L = int(round(length_s * self.fs))
-        S = int(round(step_s * self.fs))
-        if L < 1 or S < 1:
-            raise FlightDataError(
-                f"a window of {length_s} s stepped {step_s} s has fewer than one sample at "
-                f"{self.fs:.4g} Hz; use longer windows"
-            )
-        if not self.is_uniform:
-            raise FlightDataError(
-                f"flight {self.name!r} is not uniformly sampled (sample intervals vary by more "
-                f"than {_UNIFORM_RTOL:.0%} around 1/fs); call resample(fs) or "
-                "split_at_gaps() before cutting windows"
-            )
-        return L, S
-
     def window_array(self, length_s: float, step_s: float | None = None) -> Windows:
         """All full windows at once, as arrays (no copy of the samples).
 
@@ -585,33 +506,7 @@ class Flight:
         fault label if the window ends at or after the onset (it holds faulty samples),
         else ``"healthy"``.
         """
-        L, S = self._window_geometry(length_s, step_s)
-        W = 0 if self.n_samples < L else (self.n_samples - L) // S + 1
-        starts = np.arange(W) * S
-        if W:
-            y = sliding_window_view(self.y, L, axis=0)[::S].transpose(0, 2, 1)
-            u = sliding_window_view(self.u, L, axis=0)[::S].transpose(0, 2, 1)
-        else:
-            y, u = np.zeros((0, L, self.m)), np.zeros((0, L, self.n))
-        return Windows(
-            y=y,
-            u=u,
-            t_start=self.t[starts] if W else np.zeros(0),
-            t_end=self.t[starts + L - 1] if W else np.zeros(0),
-            fs=self.fs,
-            y_names=self.y_names,
-            u_names=self.u_names,
-            labels=self._window_truth(self.t[starts + L - 1] if W else np.zeros(0)),
-            flight=self,
-        )
-
-    def _window_truth(self, t_end: np.ndarray) -> list[str | None]:
-        """Per-window ground truth: the flight's label, except that windows ending before
-        ``meta["fault_onset_s"]`` are healthy (a window with any faulty sample is faulty)."""
-        onset = self.meta.get("fault_onset_s")
-        if onset is None or self.label in (None, HEALTHY):
-            return [self.label] * len(t_end)
-        return [self.label if te >= onset else HEALTHY for te in t_end]
+        return _windows.window_array(self, length_s, step_s)
 
     def windows(self, length_s: float = 1.0, step_s: float | None = None) -> Iterator[Flight]:
         """Iterate over full windows as :class:`Flight` objects (see :meth:`window_array`).
@@ -619,11 +514,7 @@ class Flight:
         Each window's ``label`` is its truth, as in :meth:`window_array`: with
         ``meta["fault_onset_s"]`` set, windows ending before the onset are ``"healthy"``.
         """
-        L, S = self._window_geometry(length_s, step_s)
-        for i0 in range(0, self.n_samples - L + 1, S):
-            w = self._take(slice(i0, i0 + L))
-            (truth,) = self._window_truth(w.t[-1:])
-            yield w if truth == w.label else w.replace(label=truth)
+        return _windows.iter_windows(self, length_s, step_s)
 
     # ------------------------------------------------------------------ pandas
     def to_pandas(self) -> pd.DataFrame:
@@ -635,31 +526,7 @@ class Flight:
         FlightDataError
             If a channel is named ``"t"`` (it would overwrite the time column).
         """
-        if "t" in self.y_names or "t" in self.u_names:
-            raise FlightDataError(
-                f"flight {self.name!r} has a channel named 't', which clashes with the time "
-                "column of to_pandas(); rename it with replace(y_names=...) first"
-            )
-        data = {"t": self.t}
-        data.update({k: self.y[:, i] for i, k in enumerate(self.y_names)})
-        data.update({k: self.u[:, i] for i, k in enumerate(self.u_names)})
-        df = pd.DataFrame(data)
-        df.attrs.update(self._attrs())
-        return df
-
-    def _attrs(self) -> dict[str, Any]:
-        attrs = {
-            "y_names": self.y_names,
-            "u_names": self.u_names,
-            "y_units": self.y_units,
-            "u_units": self.u_units,
-            "label": self.label,
-            "fs": self.fs,
-            "meta": json.loads(json.dumps(self.meta, default=_json_default)),
-        }
-        if len(self._events.frame):
-            attrs["events"] = events_to_records(self._events.frame)
-        return attrs
+        return _dataframe.to_pandas(self)
 
     @classmethod
     def from_pandas(
@@ -691,85 +558,4 @@ class Flight:
         ``df.attrs["events"]`` (rows as written by :meth:`to_pandas`) restores
         :attr:`events`, so CSV and Parquet files written by this toolkit keep them.
         """
-        attrs = df.attrs or {}
-        y = list(y) if y is not None else attrs.get("y_names")
-        u = list(u) if u is not None else attrs.get("u_names", [])
-        if y is None:
-            raise FlightDataError(
-                "from_pandas needs the output columns: pass y=[...] (columns are "
-                f"{_fmt_list(map(str, df.columns))})"
-            )
-        cols = [t, *y, *u]
-        missing = [c for c in cols if c not in df.columns]
-        if missing:
-            raise FlightDataError(
-                f"DataFrame has no column(s) {missing}; its columns are "
-                f"{_fmt_list(map(str, df.columns))}"
-            )
-        same = attrs.get("y_names") == list(y) and attrs.get("u_names", []) == list(u)
-        kw: dict[str, Any] = {}
-        if same:
-            kw.update(y_units=attrs.get("y_units"), u_units=attrs.get("u_units"))
-            kw["fs"] = attrs.get("fs")
-        return cls(
-            df[t].to_numpy(np.float64),
-            df[list(y)].to_numpy(np.float64),
-            df[list(u)].to_numpy(np.float64) if u else None,
-            y_names=y,
-            u_names=u,
-            label=label if label is not None else attrs.get("label"),
-            meta=dict(meta) if meta is not None else dict(attrs.get("meta") or {}),
-            events=attrs.get("events") or None,
-            **kw,
-        )
-
-
-class _Events:
-    """The event table, shared (not copied) by every flight cut from one log."""
-
-    __slots__ = ("frame",)
-
-    def __init__(self, frame: pd.DataFrame) -> None:
-        self.frame = frame
-
-
-_NO_EVENTS = _Events(empty_events())
-
-
-_INTERP = ("linear", "nearest", "previous")
-
-
-def _interp(t: np.ndarray, x: np.ndarray, grid: np.ndarray, method: str, name: str) -> np.ndarray:
-    if method not in _INTERP:
-        raise FlightDataError(
-            f"parameter {name!r} of Flight.resample must be one of {_fmt_list(_INTERP)}, "
-            f"got {method!r}"
-        )
-    if x.shape[1] == 0:
-        return np.zeros((grid.shape[0], 0))
-    if method == "linear":
-        return np.column_stack([np.interp(grid, t, x[:, j]) for j in range(x.shape[1])])
-    if method == "previous":
-        idx = np.clip(np.searchsorted(t, grid, side="right") - 1, 0, len(t) - 1)
-    else:
-        right = np.clip(np.searchsorted(t, grid), 1, len(t) - 1)
-        left = right - 1
-        idx = np.where(np.abs(grid - t[left]) <= np.abs(t[right] - grid), left, right)
-    return x[idx]
-
-
-def _units(units: Sequence[str] | None, count: int, name: str) -> list[str]:
-    if units is None:
-        return [""] * count
-    units = [str(v) for v in units]
-    if len(units) != count:
-        raise FlightDataError(f"{name} has {len(units)} entries for {count} channels")
-    return units
-
-
-def _json_default(obj: Any) -> Any:
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    return str(obj)
+        return _dataframe.from_pandas(cls, df, y=y, u=u, t=t, label=label, meta=meta)

@@ -1,7 +1,9 @@
-"""A batch of equal-length windows of one or several flights, as arrays.
+"""Windows of a flight: cutting them, and a batch of equal-length windows as arrays.
 
-:meth:`Flight.window_array` cuts them; :meth:`Windows.stack` concatenates batches for
-vectorised feature extraction.
+:func:`window_array` (:meth:`Flight.window_array`) cuts all full windows at once, as views
+of the flight's arrays; :func:`iter_windows` (:meth:`Flight.windows`) gives them one at a
+time as flights. Each window's truth comes from :func:`window_truth`.
+:meth:`Windows.stack` concatenates batches for vectorised feature extraction.
 """
 
 from __future__ import annotations
@@ -12,13 +14,17 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
 
 from ._errors import FlightDataError
+from ._labels import HEALTHY
+from ._resample import UNIFORM_RTOL
+from ._validation import check_positive
 
 if TYPE_CHECKING:
     from ._flight import Flight
 
-__all__ = ["Windows"]
+__all__ = ["Windows", "iter_windows", "window_array", "window_geometry", "window_truth"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -151,6 +157,74 @@ def _one_window(f: Flight) -> Windows:
         fs=f.fs,
         y_names=f.y_names,
         u_names=f.u_names,
-        labels=f._window_truth(f.t[-1:]),
+        labels=window_truth(f, f.t[-1:]),
         flight=f,
     )
+
+
+def window_geometry(flight: Flight, length_s: float, step_s: float | None) -> tuple[int, int]:
+    """Samples per window ``L = round(length_s fs)`` and per step ``S = round(step_s fs)``.
+
+    Raises
+    ------
+    FlightDataError
+        A window or step shorter than one sample, or a flight that is not uniformly
+        sampled (call ``resample`` or ``split_at_gaps`` first).
+    """
+    length_s = check_positive(length_s, "length_s", owner="Flight.windows")
+    step_s = length_s if step_s is None else check_positive(step_s, "step_s")
+    L = int(round(length_s * flight.fs))
+    S = int(round(step_s * flight.fs))
+    if L < 1 or S < 1:
+        raise FlightDataError(
+            f"a window of {length_s} s stepped {step_s} s has fewer than one sample at "
+            f"{flight.fs:.4g} Hz; use longer windows"
+        )
+    if not flight.is_uniform:
+        raise FlightDataError(
+            f"flight {flight.name!r} is not uniformly sampled (sample intervals vary by more "
+            f"than {UNIFORM_RTOL:.0%} around 1/fs); call resample(fs) or "
+            "split_at_gaps() before cutting windows"
+        )
+    return L, S
+
+
+def window_truth(flight: Flight, t_end: np.ndarray) -> list[str | None]:
+    """Per-window ground truth: the flight's label, except that windows ending before
+    ``meta["fault_onset_s"]`` are healthy (a window with any faulty sample is faulty)."""
+    onset = flight.meta.get("fault_onset_s")
+    if onset is None or flight.label in (None, HEALTHY):
+        return [flight.label] * len(t_end)
+    return [flight.label if te >= onset else HEALTHY for te in t_end]
+
+
+def window_array(flight: Flight, length_s: float, step_s: float | None = None) -> Windows:
+    """All full windows of ``flight`` as views of its arrays (see :meth:`Flight.window_array`)."""
+    L, S = window_geometry(flight, length_s, step_s)
+    W = 0 if flight.n_samples < L else (flight.n_samples - L) // S + 1
+    starts = np.arange(W) * S
+    if W:
+        y = sliding_window_view(flight.y, L, axis=0)[::S].transpose(0, 2, 1)
+        u = sliding_window_view(flight.u, L, axis=0)[::S].transpose(0, 2, 1)
+    else:
+        y, u = np.zeros((0, L, flight.m)), np.zeros((0, L, flight.n))
+    return Windows(
+        y=y,
+        u=u,
+        t_start=flight.t[starts] if W else np.zeros(0),
+        t_end=flight.t[starts + L - 1] if W else np.zeros(0),
+        fs=flight.fs,
+        y_names=flight.y_names,
+        u_names=flight.u_names,
+        labels=window_truth(flight, flight.t[starts + L - 1] if W else np.zeros(0)),
+        flight=flight,
+    )
+
+
+def iter_windows(flight: Flight, length_s: float, step_s: float | None) -> Iterator[Flight]:
+    """Full windows of ``flight`` one at a time, each labelled with its truth."""
+    L, S = window_geometry(flight, length_s, step_s)
+    for i0 in range(0, flight.n_samples - L + 1, S):
+        w = flight._take(slice(i0, i0 + L))
+        (truth,) = window_truth(flight, w.t[-1:])
+        yield w if truth == w.label else w.replace(label=truth)
