@@ -94,6 +94,8 @@ class _Curvature:
 
     In sample space M = J J' (N_e x N_e), in weight space M = J' J (N_w x N_w); the
     non-zero eigenvalues of the two agree, which gives gamma and ln det A in either space.
+    The last Cholesky factor of ``beta M + c I`` is kept, so a solve and a trace at the
+    same ``(beta, c)`` share it.
     """
 
     def __init__(self, problem: LeastSquaresProblem, state: Any, space: str) -> None:
@@ -105,16 +107,22 @@ class _Curvature:
         else:
             J = problem.jacobian(state)
             self.M = J.T @ J
+        # LAPACK factors the scaled copies in place when they are in Fortran order; M is
+        # symmetric, so a C-ordered M is used as its transpose, without a copy
+        if not self.M.flags.f_contiguous:
+            self.M = self.M.T if self.M.flags.c_contiguous else np.asfortranarray(self.M)
         self.size = self.M.shape[0]
-        self._chol: dict[tuple[float, float], tuple[np.ndarray, bool]] = {}
+        self._key: tuple[float, float] | None = None
+        self._cf: tuple[np.ndarray, bool] | None = None
 
     def _factor(self, beta: float, c: float) -> tuple[np.ndarray, bool]:
-        key = (beta, c)
-        if key not in self._chol:
+        if self._key != (beta, c) or self._cf is None:
             A = beta * self.M
             A[np.diag_indices_from(A)] += c
-            self._chol = {key: scipy.linalg.cho_factor(A, lower=True, check_finite=False)}
-        return self._chol[key]
+            # only the lower triangle is read and overwritten; A is ours, no copy
+            self._cf = scipy.linalg.cho_factor(A, lower=True, overwrite_a=True, check_finite=False)
+            self._key = (beta, c)
+        return self._cf
 
     def solve(self, v: np.ndarray, beta: float, c: float) -> np.ndarray:
         """Return (beta J'J + c I)^{-1} v."""
@@ -130,11 +138,17 @@ class _Curvature:
         """gamma = N_w - alpha tr((beta J'J + alpha I)^-1) and ln det(2 beta J'J + 2 alpha I).
 
         In sample space the N_w - N_e zero eigenvalues of J'J add (N_w - N_e) / alpha to
-        the trace, so gamma = N_e - alpha tr((beta J J' + alpha I)^-1).
+        the trace, so gamma = N_e - alpha tr((beta J J' + alpha I)^-1). With
+        ``beta M + alpha I = L L'``, the trace is the squared Frobenius norm of
+        ``L^-1`` (one triangular inversion, a third of the cost of solving L X = I).
         """
-        c, lower = self._factor(beta, alpha)
-        Linv = scipy.linalg.solve_triangular(c, np.eye(self.size), lower=True, check_finite=False)
-        trace = float(np.sum(Linv * Linv))
+        c, _lower = self._factor(beta, alpha)
+        Linv, info = scipy.linalg.lapack.dtrtri(c, lower=1)
+        if info != 0:  # pragma: no cover - a Cholesky factor has a non-zero diagonal
+            raise np.linalg.LinAlgError(f"dtrtri failed (info={info})")
+        # the strict upper triangle of Linv is left over from A: sum the columns' lower
+        # parts (contiguous in Fortran order)
+        trace = float(sum(col[j:] @ col[j:] for j, col in enumerate(Linv.T)))
         gamma = self.size - alpha * trace
         logdet = 2.0 * float(np.sum(np.log(np.diag(c))))
         logdet += (n_weights - self.size) * math.log(alpha) + n_weights * math.log(2.0)
@@ -205,7 +219,8 @@ def trainbr(
         ``"sample"`` decomposes the N x N matrix J J' and applies the Woodbury identity
         (fast when there are more weights than error terms, as the 8,258-weight quad
         network trained on a few hundred windows); ``"weight"`` decomposes J' J.
-        ``"auto"`` picks the smaller.
+        ``"auto"`` picks the smaller: the factorisations (size^3 / 3 each, about four per
+        iteration) cost more than forming either matrix. Both give the same iterates.
     n_inner : int, default=1
         Hyper-parameter re-estimations per Levenberg-Marquardt step (cheap: the
         factorisation of the curvature is shared).
@@ -221,7 +236,16 @@ def trainbr(
     -----
     With the eigenvalues :math:`s_i` of :math:`J^\top J` (equal to the non-zero ones of
     :math:`J J^\top`), :math:`\gamma = \sum_i \beta s_i / (\beta s_i + \alpha)` and
-    :math:`\ln\det A` are computed exactly in either space.
+    :math:`\ln\det A` are computed exactly in either space. In sample space (Woodbury),
+    with :math:`K = J J^\top` (N x N) and shift c,
+    :math:`(\beta J^\top J + c I)^{-1} v = (v - \beta J^\top (\beta K + c I)^{-1} J v) / c`,
+    :math:`\ln\det(\beta J^\top J + \alpha I) = (N_w - N) \ln\alpha + \ln\det(\beta K + \alpha I)`
+    and :math:`\gamma = N - \alpha\,\mathrm{tr}((\beta K + \alpha I)^{-1})`.
+    Choice: one Cholesky factorisation per shift (the re-estimation of alpha and beta and
+    each ``mu`` trial), the trace from the triangular inverse of the factor, rather than
+    one eigendecomposition per Jacobian that would serve every shift: measured at
+    N = 1018 (the ArduPilot hover set), ``numpy.linalg.eigh`` costs 13-16 Cholesky
+    factorisations and an iteration needs about three plus one triangular inversion.
     Choice: the first re-estimation uses :math:`\gamma = \min(N, N_w) / 2` (MATLAB starts
     from alpha = 0, beta = 1, which gives beta = 0 when there are more weights than
     errors). Choice: beta is kept positive by capping gamma at N - 1/2. Choice: after the
@@ -295,7 +319,8 @@ def trainbr(
             converged = True
             break
         F_prev, gamma_prev = F, gamma
-    curv = _Curvature(problem, state, space)
+    if curv.state is not state:
+        curv = _Curvature(problem, state, space)
     gamma, logdet = curv.gamma_logdet(alpha, beta, n_w)
     F = beta * ED + alpha * EW
     logev = _log_evidence(F, alpha, beta, logdet, n_w, n_e)

@@ -70,21 +70,33 @@ class TanhMLPProblem:
         return st["g"][:, :, None] * st["W2"].T[None] * st["dz"][:, None, :]
 
     def gram(self, st: dict[str, np.ndarray]) -> np.ndarray:
+        """J J' (N_e, N_e) from small Grams, without forming J.
+
+        Row (n, k) of J is [x~_n (x) D_nk, z~_n (x) g_nk e_k] (times sqrt(w_n) when
+        weighted), so ``(J J')[(n,k), (n',k')] = (x_n . x_n' + 1) (D_nk . D_n'k')
+        + delta_kk' g_nk g_n'k (z_n . z_n' + 1)``: one Hadamard product of the cached
+        N x N input Gram with the (N K) x (N K) Gram of D, plus one rank-(H+1) term per
+        output.
+        """
         N, K = self.N, self.K
         if self._Gp1 is None:
             self._Gp1 = self.X @ self.X.T + 1.0
-        D = self._D(st).reshape(N * K, self.H)
-        # first layer: (x_n . x_n' + 1) (D_nk . D_n'k')
-        G = (D @ D.T).reshape(N, K, N, K) * self._Gp1[:, None, :, None]
-        # second layer: delta_kk' g_nk g_n'k (z_n . z_n' + 1)
-        Zp1 = st["z"] @ st["z"].T + 1.0
+        D = self._D(st)  # (N, K, H)
         g = st["g"]
-        for k in range(K):
-            G[:, k, :, k] += np.outer(g[:, k], g[:, k]) * Zp1
-        G = G.reshape(N * K, N * K)
+        Zt = np.hstack([st["z"], np.ones((N, 1))])
         if self.sw is not None:
-            d = np.repeat(self.sw[:, 0], K)
-            G *= np.outer(d, d)
+            # sqrt(w_n) on every row of sample n: on D and g before the products
+            D = D * self.sw[:, :, None]
+            g = g * self.sw
+        D = D.reshape(N * K, self.H)
+        G = D @ D.T
+        G4 = G.reshape(N, K, N, K)
+        # first layer: (x_n . x_n' + 1) (D_nk . D_n'k')
+        G4 *= self._Gp1[:, None, :, None]
+        # second layer: delta_kk' (g_nk z~_n) . (g_n'k z~_n')
+        for k in range(K):
+            Zg = Zt * g[:, k : k + 1]
+            G4[:, k, :, k] += Zg @ Zg.T
         return G
 
     def normal_matrix(self, st: dict[str, np.ndarray]) -> np.ndarray:

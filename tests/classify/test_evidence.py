@@ -93,3 +93,81 @@ def test_space_option_is_checked():
     with pytest.raises(ClassificationError, match="'space' of trainbr must be one of"):
         trainbr(P, np.zeros(3), space="both")
     assert isinstance(trainbr(P, np.zeros(3), max_iter=3), TrainBRResult)
+
+
+def _network_problem(N, p, H, K, seed, weighted):
+    """A fixed-seed classification problem for the tanh network (separable-ish classes)."""
+    from classify._mlp_jacobian import TanhMLPProblem
+
+    rng = np.random.default_rng(seed)
+    X = rng.normal(size=(N, p))
+    y = rng.integers(0, K, N)
+    X[:, 0] += 1.5 * y
+    T = -np.ones((N, K))
+    T[np.arange(N), y] = 1.0
+    wts = rng.uniform(0.5, 2.0, N) if weighted else None
+    P = TanhMLPProblem(X, T, H, wts)
+    w = np.concatenate(
+        [0.3 * rng.normal(size=p * H), rng.uniform(-1, 1, H), rng.uniform(-0.5, 0.5, H * K + K)]
+    )
+    return P, w
+
+
+# (N, p, H, K, seed, weighted): N K < N_w (the sample space is the cheaper one) and N K > N_w
+_NETWORKS = {
+    "NK<P": (40, 30, 4, 2, 0, False),
+    "NK<P,weighted": (120, 60, 5, 2, 4, True),
+    "NK>P,weighted": (200, 5, 3, 2, 3, True),
+}
+
+
+@pytest.mark.parametrize("case", sorted(_NETWORKS))
+def test_curvature_in_either_space_matches_dense_linear_algebra(case):
+    # references from the explicit Jacobian: numpy.linalg.eigvalsh, slogdet and solve of
+    # the N_w x N_w matrices
+    from classify._evidence import _Curvature
+
+    P, w = _network_problem(*_NETWORKS[case])
+    st = P.prepare(w)
+    J = P.jacobian(st)
+    JtJ = J.T @ J
+    s = np.linalg.eigvalsh(JtJ)
+    rng = np.random.default_rng(7)
+    v = rng.normal(size=P.n_weights)
+    for alpha, beta in [(0.7, 3.0), (3.5, 1000.0), (40.0, 0.2)]:
+        gamma_ref = float(np.sum(beta * s / (beta * s + alpha)))
+        logdet_ref = np.linalg.slogdet(2 * beta * JtJ + 2 * alpha * np.eye(P.n_weights))[1]
+        for space in ("sample", "weight"):
+            curv = _Curvature(P, st, space)
+            assert curv.size == (P.n_errors if space == "sample" else P.n_weights)
+            gamma, logdet = curv.gamma_logdet(alpha, beta, P.n_weights)
+            np.testing.assert_allclose(gamma, gamma_ref, rtol=1e-9, err_msg=space)
+            np.testing.assert_allclose(logdet, logdet_ref, rtol=1e-11, err_msg=space)
+            for c in (alpha, alpha + 0.05, alpha + 50.0):
+                ref = np.linalg.solve(beta * JtJ + c * np.eye(P.n_weights), v)
+                np.testing.assert_allclose(curv.solve(v, beta, c), ref, rtol=1e-9, atol=1e-12)
+            # back to the first shift after others: the kept factor is the right one
+            gamma2, _ = curv.gamma_logdet(alpha, beta, P.n_weights)
+            assert gamma2 == gamma
+
+
+@pytest.mark.parametrize("case", sorted(_NETWORKS))
+def test_sample_and_weight_space_give_the_same_trainbr_iterates(case):
+    # the Woodbury (J J') path against the J' J path: same weights, hyper-parameters,
+    # gamma, evidence and iteration count, to 1e-8 relative
+    P, w0 = _network_problem(*_NETWORKS[case])
+    a = trainbr(P, w0, max_iter=40, space="sample")
+    b = trainbr(P, w0, max_iter=40, space="weight")
+    assert (a.space, b.space) == ("sample", "weight")
+    assert a.n_iter == b.n_iter and a.converged == b.converged
+    assert np.max(np.abs(a.w - b.w)) <= 1e-8 * np.max(np.abs(b.w))
+    np.testing.assert_allclose(
+        [a.alpha, a.beta, a.gamma, a.log_evidence],
+        [b.alpha, b.beta, b.gamma, b.log_evidence],
+        rtol=1e-8,
+    )
+    keys = ("E_D", "E_W", "F", "gamma", "alpha", "beta")
+    ha, hb = ([[h[k] for k in keys] for h in r.history] for r in (a, b))
+    np.testing.assert_allclose(ha, hb, rtol=1e-8)
+    auto = trainbr(P, w0, max_iter=40)
+    assert auto.space == ("sample" if P.n_errors < P.n_weights else "weight")

@@ -67,6 +67,40 @@ def test_deterministic_with_a_seed(scenario, fitted):
     np.testing.assert_array_equal(fitted.predict_proba(w), again.predict_proba(w))
 
 
+# The fit of ``fitted`` as the trainer computed it before its sample-space algebra was
+# rewritten (commit 8638e4b: a Cholesky per shift, tr(A^-1) from solve_triangular with the
+# identity, the Gram with explicit outer products): alpha, beta, gamma, log evidence, the
+# restarts' evidences, decisions ("H" healthy, "F" front) and P(healthy) of the test windows.
+_RECORDED_FIT = (1.6652410076484292, 999.9989272959596, 11.083213172990003, 98.11757836419201)
+_RECORDED_EVIDENCES = (98.11638676244887, 98.11757836419201)
+_RECORDED_DECISIONS = ("HHHFH", "HFHFFFFF", "FFFFFFFF")
+_RECORDED_P_HEALTHY = (
+    0.682386627569639, 0.9923824504058936, 0.9274510809879668, 0.04140715712855969,
+    0.994680005364369, 0.825021581121586, 0.0018918887130616, 0.504232596592179,
+    0.13116398182714328, 0.00200362215806718, 0.03581282793712019, 0.02341225248166788,
+    0.00200889334536962, 0.00162732766919959, 0.00307188348812135, 0.00169649951420733,
+    0.0016218060863283, 0.00254778215394899, 0.00166868474857425, 0.00163797009357499,
+    0.00402994169245652,
+)  # fmt: skip
+
+
+def test_fit_and_decisions_match_the_recorded_trainer(scenario, fitted):
+    tests = scenario[2]
+    c = fitted.classifier_
+    assert c.space_ == "sample" and c.n_iter_ == 40
+    np.testing.assert_allclose(
+        [c.alpha_, c.beta_, c.gamma_, c.log_evidence_], _RECORDED_FIT, rtol=1e-8
+    )
+    np.testing.assert_allclose(c.evidences_, _RECORDED_EVIDENCES, rtol=1e-8)
+    decisions = tuple(
+        "".join("H" if d.label == HEALTHY else "F" for d in fitted.decide_batch(w))
+        for w in (f.window_array(1.0, 1.0) for f in tests)
+    )
+    assert decisions == _RECORDED_DECISIONS
+    p = np.concatenate([fitted.predict_proba(f.window_array(1.0, 1.0))[:, 0] for f in tests])
+    np.testing.assert_allclose(p, _RECORDED_P_HEALTHY, rtol=1e-8)
+
+
 def test_decisions_and_monitor(scenario, fitted):
     f = scenario[2][1]
     d = fitted.decide(next(f.windows(1.0, 1.0)))
