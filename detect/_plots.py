@@ -10,9 +10,9 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sysid._plots import new_figure
+from sysid._plots import fixed_margins, new_figure, tick_width
 
-__all__ = ["Timeline", "plot_monitoring_timeline"]
+__all__ = ["Timeline", "plot_monitoring_timeline", "plot_monitoring_timelines"]
 
 
 def plot_monitoring_timeline(
@@ -51,8 +51,9 @@ def plot_monitoring_timeline(
     """
     if onset_s is None:
         onset_s = getattr(timeline, "attrs", {}).get("fault_onset_s")
-    fig = new_figure((7.0, 2.5)) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    own = ax is None
+    fig = new_figure((7.0, 2.5)) if own else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if own else ax
     t = timeline["t_end"].to_numpy(dtype=float)
     dec = timeline["decision"].astype(str).to_numpy()
     truth = timeline["truth"].astype(str).to_numpy() if "truth" in timeline else dec
@@ -88,7 +89,67 @@ def plot_monitoring_timeline(
     ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=4)
     if title:
         ax.set_title(title, fontsize=9, loc="left")
+    if own:
+        fixed_margins(fig, left=0.7, right=0.1, top=0.3, bottom=0.45)
+        fixed_margins(fig, left=_left_margin(ax), right=0.1, top=0.3, bottom=0.45)
     return fig
+
+
+def _left_margin(ax: Any) -> float:
+    """Room (in) for the y tick labels and the y label of a timeline panel."""
+    label = 0.2 if ax.get_ylabel() else 0.0  # 8 pt axis label, rotated
+    return 0.2 + tick_width(ax.yaxis) + label
+
+
+def plot_monitoring_timelines(
+    timelines: Any,
+    *,
+    titles: Any = None,
+    onsets: Any = None,
+    healthy: str = "healthy",
+) -> Any:
+    """Several flights monitored by one detector, one panel per flight, in one figure.
+
+    Each panel is :func:`plot_monitoring_timeline` of one flight (its own time axis, title
+    and legend); one figure per detector instead of one per flight, so the report draws,
+    lays out and embeds fewer images for the same panels.
+
+    Parameters
+    ----------
+    timelines : sequence of pandas.DataFrame
+        One timeline per flight, as from ``detect.monitor``.
+    titles : sequence of str, optional
+        Title of each panel.
+    onsets : sequence of float or None, optional
+        Fault onset of each flight (s, flight clock); default each timeline's
+        ``attrs["fault_onset_s"]``.
+    healthy : str, default="healthy"
+        The healthy label.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    from flightdata import FDIError
+
+    timelines = list(timelines)
+    k = len(timelines)
+    if k == 0:
+        raise FDIError("plot_monitoring_timelines needs at least one timeline")
+    titles = list(titles) if titles is not None else [None] * k
+    onsets = list(onsets) if onsets is not None else [None] * k
+    # per panel: 1.45 in of axes, 0.3 in above for its title and legend, 0.2 in below for
+    # its tick labels; the x label once, under the last panel
+    top, gap, bottom = 0.3, 0.55, 0.45
+    fig = new_figure((7.0, top + bottom + k * 1.45 + (k - 1) * gap))
+    axes = np.atleast_1d(fig.subplots(k, 1, squeeze=False)[:, 0])
+    for a, tl, title, onset in zip(axes, timelines, titles, onsets):
+        plot_monitoring_timeline(tl, a, title=title, healthy=healthy, onset_s=onset)
+    for a in axes[:-1]:
+        a.set_xlabel("")
+    fixed_margins(fig, left=0.7, right=0.1, top=top, bottom=bottom, hspace=gap)
+    left = max(_left_margin(a) for a in axes)
+    return fixed_margins(fig, left=left, right=0.1, top=top, bottom=bottom, hspace=gap)
 
 
 class Timeline(pd.DataFrame):

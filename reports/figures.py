@@ -15,14 +15,22 @@ from typing import Any
 
 import numpy as np
 
-from detect._plots import plot_monitoring_timeline
-from sysid._plots import new_figure, plot_correlation_matrix, plot_order_selection
+from detect._plots import plot_monitoring_timeline, plot_monitoring_timelines
+from sysid._plots import (
+    fixed_margins,
+    new_figure,
+    plot_correlation_matrix,
+    plot_order_selection,
+    text_width,
+    tick_width,
+)
 
 __all__ = [
     "plot_order_selection",
     "plot_correlation_matrix",
     "plot_time_history",
     "plot_monitoring_timeline",
+    "plot_monitoring_timelines",
     "plot_confusion_matrix",
     "plot_detector_comparison",
     "plot_ablation",
@@ -66,7 +74,8 @@ def plot_time_history(
     panels = [(flight.y[:, [j]], [y_names[j]], [y_units[j]], y_names[j]) for j in range(flight.m)]
     if flight.n:
         panels.append((flight.u, flight.u_names, flight.u_units, "inputs u"))
-    if ax is None:
+    own = ax is None
+    if own:
         heights = [1.0] * flight.m + ([1.4] if flight.n else [])
         fig = _new_figure((7.0, 0.9 + 0.95 * sum(heights)))
         axes = np.atleast_1d(
@@ -97,6 +106,12 @@ def plot_time_history(
         axes[0].annotate("fault onset", (float(onset) - float(flight.t[0]), 1.0),
                          xycoords=("data", "axes fraction"), fontsize=6, color="C3",
                          ha="left", va="bottom")  # fmt: skip
+    if own:
+        # the widest panel label (two lines of 7 pt, rotated) and tick labels (6.5 pt) on
+        # the left; the title (9 pt) on top; tick labels and the x label (8 pt) below
+        fixed_margins(fig, left=0.8, right=0.1, top=0.3, bottom=0.42, hspace=0.08)
+        tick = max(tick_width(a.yaxis) for a in axes)
+        fixed_margins(fig, left=0.42 + tick, right=0.1, top=0.3, bottom=0.42, hspace=0.08)
     return fig
 
 
@@ -124,8 +139,9 @@ def plot_confusion_matrix(
     rows = counts.sum(axis=1, keepdims=True)
     share = np.divide(counts, rows, out=np.zeros_like(counts), where=rows > 0)
     size = (max(3.2, 1.6 + 0.9 * counts.shape[1]), max(2.2, 1.2 + 0.6 * counts.shape[0]))
-    fig = _new_figure(size) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    own = ax is None
+    fig = _new_figure(size) if own else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if own else ax
     ax.imshow(share if normalize else counts, cmap="Blues", vmin=0, aspect="auto")
     for i in range(counts.shape[0]):
         for j in range(counts.shape[1]):
@@ -141,6 +157,13 @@ def plot_confusion_matrix(
     ax.set_ylabel("truth", fontsize=8)
     if title:
         ax.set_title(title, fontsize=9)
+    if own:
+        # class names (7 pt) left and below (turned by 20 degrees), axis labels (8 pt)
+        rows_w = text_width(confusion.index, 7)
+        cols_w = text_width(confusion.columns, 7)
+        below = cols_w * np.sin(np.radians(20)) + 0.1 * np.cos(np.radians(20))
+        fixed_margins(fig, left=0.32 + rows_w, right=0.12, top=0.3 if title else 0.1,
+                      bottom=0.36 + below)  # fmt: skip
     return fig
 
 
@@ -205,7 +228,8 @@ def plot_detector_comparison(metrics: Any, ax: Any = None, *, title: str | None 
     if not rows:
         raise FDIError("no finished detector run to compare")
     h = 0.9 + 0.3 * len(rows)
-    if ax is None:
+    own = ax is None
+    if own:
         fig = _new_figure((7.0, h))
         axes = fig.subplots(1, 2, sharey=True)
     else:
@@ -234,6 +258,10 @@ def plot_detector_comparison(metrics: Any, ax: Any = None, *, title: str | None 
                 a.axvline(b, color="0.3", ls=":", lw=1.0)
     if title:
         fig.suptitle(title, fontsize=9)
+    if own:
+        # detector names (7 pt) left of the first panel; suptitle (9 pt) on top
+        fixed_margins(fig, left=0.15 + text_width(labels, 7), right=0.1,
+                      top=0.3 if title else 0.1, bottom=0.45, wspace=0.15)  # fmt: skip
     return fig
 
 
@@ -259,8 +287,9 @@ def plot_ablation(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
     rows = [r for _, r in metrics.iterrows() if r.get("status", "ok") == "ok"]
     if not rows:
         raise FDIError("no finished tsnn/tsnn_signal run")
-    fig = _new_figure((5.6, 2.6)) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    own = ax is None
+    fig = _new_figure((5.6, 2.6)) if own else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if own else ax
     keys = [("accuracy", "accuracy"), ("false_alarm", "false alarms"), ("missed", "missed")]
     width = 0.8 / len(rows)
     x = np.arange(len(keys))
@@ -287,6 +316,8 @@ def plot_ablation(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
     ax.tick_params(labelsize=7)
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=6.5, frameon=False, loc="upper right")
+    if own:
+        fixed_margins(fig, left=0.55, right=0.1, top=0.1, bottom=0.35)
     return fig
 
 
@@ -315,8 +346,9 @@ def plot_axis_fusion(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
         raise FDIError("no finished wavelet_lstm/bp run")
     # x, x+y, x+y+z (by the number of axes fused), then the BP network
     rows.sort(key=lambda r: (r.get("type") == "bp", str(r["detector"]).count("+")))
-    fig = _new_figure((5.6, 2.6)) if ax is None else ax.figure
-    ax = fig.add_subplot(1, 1, 1) if ax is None else ax
+    own = ax is None
+    fig = _new_figure((5.6, 2.6)) if own else ax.figure
+    ax = fig.add_subplot(1, 1, 1) if own else ax
     x = np.arange(len(rows))
     vals = [_interval(r, _score_key(r)) for r in rows]
     v = np.array([a[0] for a in vals])
@@ -344,4 +376,6 @@ def plot_axis_fusion(metrics: Any, ax: Any = None, *, paper: Any = None) -> Any:
     ax.tick_params(labelsize=7)
     ax.grid(True, axis="y", alpha=0.3)
     ax.legend(fontsize=6.5, frameon=False, loc="lower right")
+    if own:
+        fixed_margins(fig, left=0.55, right=0.1, top=0.1, bottom=0.5)
     return fig

@@ -11,17 +11,97 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["new_figure", "plot_correlation_matrix", "plot_order_selection"]
+__all__ = [
+    "fixed_margins",
+    "new_figure",
+    "plot_correlation_matrix",
+    "plot_order_selection",
+    "text_width",
+    "tick_width",
+]
 
 
 def new_figure(figsize: tuple[float, float]) -> Any:
-    """A constrained-layout matplotlib Figure on an Agg canvas (no pyplot, no display)."""
+    """A matplotlib Figure on an Agg canvas (no pyplot, no display), without a layout
+    engine: each plot function places its axes with :func:`fixed_margins`.
+
+    Notes
+    -----
+    Choice: fixed margins instead of constrained layout. The content of every figure is
+    known when it is drawn (fonts and sizes are fixed, only a few labels vary, and those
+    are measured with :func:`text_width`), while constrained layout costs a second
+    drawing pass and its solver on every save: about a third of a report's figure time
+    (issue 18).
+    """
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    fig = Figure(figsize=figsize, layout="constrained")
+    fig = Figure(figsize=figsize)
     FigureCanvasAgg(fig)
     return fig
+
+
+def fixed_margins(
+    fig: Any,
+    *,
+    left: float,
+    right: float,
+    top: float,
+    bottom: float,
+    hspace: float = 0.0,
+    wspace: float = 0.0,
+) -> Any:
+    """Place the figure's subplot grid with margins and gaps given in inches.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        A figure whose axes come from one grid (``fig.subplots``/``add_subplot``).
+    left, right, top, bottom : float
+        Space (in) between the figure edge and the grid: room for tick labels, axis
+        labels, titles and legends outside the axes.
+    hspace, wspace : float, default=0
+        Gap (in) between rows and between columns of the grid.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        ``fig``, for chaining.
+    """
+    w, h = fig.get_size_inches()
+    rows, cols = 1, 1
+    if fig.axes and fig.axes[0].get_subplotspec() is not None:
+        rows, cols = fig.axes[0].get_subplotspec().get_gridspec().get_geometry()
+    # matplotlib's hspace/wspace are fractions of the mean axes height/width
+    ax_h = max(h - top - bottom - (rows - 1) * hspace, 1e-3) / rows
+    ax_w = max(w - left - right - (cols - 1) * wspace, 1e-3) / cols
+    fig.subplots_adjust(
+        left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
+        hspace=hspace / ax_h, wspace=wspace / ax_w,
+    )  # fmt: skip
+    return fig
+
+
+def text_width(strings: Any, fontsize: float) -> float:
+    """Width (in) of the widest of ``strings`` set in the default font at ``fontsize`` pt,
+    measured from the glyphs (no drawing), for margins that fit variable labels."""
+    from matplotlib.font_manager import FontProperties
+    from matplotlib.textpath import text_to_path
+
+    prop = FontProperties(size=fontsize)
+    widths = [text_to_path.get_text_width_height_descent(str(s), prop,
+                                                         ismath=str(s).count("$") >= 2)[0]
+              for s in strings]  # fmt: skip
+    return max(widths, default=0.0) / 72.0
+
+
+def tick_width(axis: Any) -> float:
+    """Width (in) of the widest visible tick label of a matplotlib Axis, as it would be
+    drawn now (locator and formatter applied to the current view limits)."""
+    labels = [t for t in axis.get_ticklabels() if t.get_visible() and t.get_text()]
+    if not labels:
+        return 0.0
+    return text_width([t.get_text() for t in labels], labels[0].get_fontsize())
 
 
 def plot_order_selection(selection: Any, ax: Any = None) -> Any:
@@ -44,6 +124,7 @@ def plot_order_selection(selection: Any, ax: Any = None) -> Any:
     matplotlib.figure.Figure
     """
     t = selection.to_frame()
+    own = ax is None
     fig = new_figure((7.0, 4.2)) if ax is None else ax.figure
     ax = fig.add_subplot(1, 1, 1) if ax is None else ax
     ax2 = ax.twinx()
@@ -77,6 +158,11 @@ def plot_order_selection(selection: Any, ax: Any = None) -> Any:
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
     ax.grid(True, alpha=0.3)
+    if own:
+        # tick labels (10 pt) + axis label (10 pt) on both sides; title (12 pt) on top
+        fixed_margins(fig, left=0.8, right=0.8, top=0.4, bottom=0.55)
+        fixed_margins(fig, left=0.42 + tick_width(ax.yaxis), right=0.42 + tick_width(ax2.yaxis),
+                      top=0.4, bottom=0.55)  # fmt: skip
     return fig
 
 
@@ -112,7 +198,8 @@ def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residu
     m, n = R.shape[1], R.shape[2]
     if n == 0:
         raise FDIError("the model has no inputs: nothing to plot for which='input'")
-    if ax is None:
+    own = ax is None
+    if own:
         fig = new_figure((2.3 * n + 0.6, 1.8 * m + 0.6))
         axes = np.asarray(fig.subplots(m, n, sharex=True, sharey=True, squeeze=False))
     else:
@@ -137,4 +224,10 @@ def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residu
         f"N = {result.n_obs}\n{result.verdict_title()}",
         fontsize=9,
     )
+    if own:
+        # two-line suptitle (9 pt) on top, a title (8 pt) over every panel, tick labels
+        # (10 pt) left and below, the lag label (8 pt) below the last row
+        fixed_margins(fig, left=0.5, right=0.12, top=0.62, bottom=0.5, hspace=0.3, wspace=0.1)
+        fixed_margins(fig, left=0.12 + tick_width(axes[0, 0].yaxis), right=0.12, top=0.62,
+                      bottom=0.5, hspace=0.3, wspace=0.1)  # fmt: skip
     return fig

@@ -492,10 +492,10 @@ def assess(
     with thread_limits(torch=learned):
         jobs = resolve_jobs(cfg.n_jobs if n_jobs is None else n_jobs)
         results = _run_datasets(cfg, plans, clock, jobs)
-        return _assessment(cfg, results, clock)
+        return _assessment(cfg, results, clock, jobs)
 
 
-def _assessment(cfg: AssessConfig, results, clock: Clock) -> Assessment:
+def _assessment(cfg: AssessConfig, results, clock: Clock, n_jobs: int = 1) -> Assessment:
     clock.tick("report: figures and tables", 0, 1)
     with clock.stage("report: figures and tables"):
         metrics = headline_table(results, reproducible=True)
@@ -507,7 +507,7 @@ def _assessment(cfg: AssessConfig, results, clock: Clock) -> Assessment:
         partial = Assessment(
             cfg, results, metrics, {}, empty, versions, clock.seconds, unavailable, clock
         )
-        document, tables = build_document(partial)
+        document, tables = build_document(partial, n_jobs=n_jobs)  # figures over n_jobs
     clock.tick("report: figures and tables", 1, 1)
     return Assessment(
         cfg, results, metrics, tables, document, versions, clock.seconds, unavailable, clock

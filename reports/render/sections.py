@@ -12,10 +12,8 @@ the assessment and a :class:`Tables` collector (the tables shown, by name, for
 
 from __future__ import annotations
 
-import io
 import json
 import math
-import sys
 from collections.abc import Callable
 from typing import Any
 
@@ -26,6 +24,7 @@ from detect import registry
 from .. import figures
 from .caveats import caveats_section
 from .document import Document, Section, Timing
+from .figjobs import DPI, FigureJob, current_batch, figure_batch, to_png
 from .paper import paper_figure
 from .summary import display_headline, flights_rate, pct, summary_lines
 
@@ -47,27 +46,23 @@ __all__ = [
 Tables = dict[str, pd.DataFrame]
 
 
-#: Resolution of the report's figures (the HTML shows them at 96 px per inch, so they
-#: stay sharp on high-density screens and in print).
-DPI = 200
-
-
-def _png(fig: Any, dpi: int = DPI) -> bytes:
-    """PNG bytes of a figure (no software/date metadata, so identical runs give identical
-    bytes); a pyplot-managed figure is closed."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    if "matplotlib.pyplot" in sys.modules:
-        sys.modules["matplotlib.pyplot"].close(fig)
-    return buf.getvalue()
+def _png(fig: Any, dpi: float = DPI) -> bytes:
+    """PNG bytes of a figure (:func:`.figjobs.to_png`)."""
+    return to_png(fig, dpi)
 
 
 def _figure(
     assessment: Any, section: Section, caption: str, plot: Callable[..., Any], *args, **kw
 ) -> None:
     """Draw ``plot(*args, **kw)`` into ``section`` when the report has figures; a plot
-    that raises becomes a plain sentence, so one odd flight does not lose the report."""
+    that raises becomes a plain sentence, so one odd flight does not lose the report.
+    Inside :func:`build_document` the figure is only requested here and drawn with the
+    others when the layout is done (:mod:`.figjobs`)."""
     if not assessment.config.figures:
+        return
+    batch = current_batch()
+    if batch is not None:
+        batch.request(section, caption, FigureJob(plot, args, kw))
         return
     try:
         fig = plot(*args, **kw)
@@ -327,15 +322,16 @@ def _detector_run(assessment: Any, sub: Section, tables: Tables, ds: Any, r: Any
         if hit is not None:
             picks.append(hit)
     onsets = {f.name: f.meta.get("fault_onset_s") for f in ds.flights if f.label != "healthy"}
-    for name in picks[: assessment.config.max_timelines]:
+    picks = picks[: assessment.config.max_timelines]
+    if picks:
         _figure(
             assessment,
             sub,
-            f"Online monitoring of {name} by {r.name}",
-            figures.plot_monitoring_timeline,
-            tl[tl["flight"] == name],
-            title=f"{r.name}: {name}",
-            onset_s=onsets.get(name),
+            f"Online monitoring by {r.name}: " + ", ".join(picks),
+            figures.plot_monitoring_timelines,
+            [tl[tl["flight"] == name] for name in picks],
+            titles=[f"{r.name}: {name}" for name in picks],
+            onsets=[onsets.get(name) for name in picks],
         )
 
 
@@ -548,13 +544,16 @@ SECTIONS: tuple[Callable[[Any, Tables], Section], ...] = (
 )
 
 
-def build_document(assessment: Any) -> tuple[Document, Tables]:
+def build_document(assessment: Any, *, n_jobs: int = 1) -> tuple[Document, Tables]:
     """Lay out an assessment as one :class:`Document`, in the order of :data:`SECTIONS`.
 
     Parameters
     ----------
     assessment : Assessment
         The results (its ``document`` and ``tables`` are ignored).
+    n_jobs : int, default=1
+        Worker processes that draw the figures once the layout is done (1: in this
+        process); the figures are the same bytes for any count.
 
     Returns
     -------
@@ -568,5 +567,6 @@ def build_document(assessment: Any) -> tuple[Document, Tables]:
     names = ", ".join(d.name for d in assessment.datasets)
     doc = Document(cfg.title, f"multirotor-fdi assessment of {names}; seed {cfg.seed}")
     tables: Tables = {}
-    doc.sections.extend(section(assessment, tables) for section in SECTIONS)
+    with figure_batch(n_jobs):
+        doc.sections.extend(section(assessment, tables) for section in SECTIONS)
     return doc.check(), tables

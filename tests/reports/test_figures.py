@@ -12,6 +12,7 @@ import pytest
 from _assess_helpers import synth_flight
 
 from reports import figures
+from reports.render.figjobs import FigureJob, draw_all, figure_batch, to_png
 from reports.render.sections import DPI, _png
 
 
@@ -109,13 +110,146 @@ def test_confusion_cells_show_count_and_share_of_the_row():
     assert texts == expect
 
 
-def test_report_figures_are_drawn_at_200_dpi():
+def test_report_figures_are_drawn_at_the_report_dpi_as_opaque_rgb():
     f = synth_flight(0, name="f")
     fig = figures.plot_time_history(f)
     png = _png(fig)
+    from PIL import Image
+
     from reports.render.html import png_size
 
-    w, _h = png_size(png)
-    assert DPI >= 200
-    assert w == pytest.approx(fig.get_figwidth() * DPI, abs=2)
+    w, h = png_size(png)
+    assert DPI == 150
+    assert (w, h) == (round(fig.get_figwidth() * DPI), round(fig.get_figheight() * DPI))
     assert io.BytesIO(png).read(8) == b"\x89PNG\r\n\x1a\n"
+    im = Image.open(io.BytesIO(png))
+    # PNG stores pixels per metre: the dpi read back is rounded
+    assert im.mode == "RGB" and im.info["dpi"] == pytest.approx((DPI, DPI), abs=0.05)
+    # the same pixels as matplotlib's own PNG writer, without its alpha channel
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    ref = np.asarray(Image.open(io.BytesIO(buf.getvalue())))
+    assert (ref[..., 3] == 255).all()
+    np.testing.assert_array_equal(np.asarray(im), ref[..., :3])
+
+
+def _timeline(name: str, n: int, faulty_from: int | None = None, stat: bool = True):
+    t_end = np.arange(1, n + 1, dtype=float)
+    truth = np.array(["healthy"] * n, dtype=object)
+    if faulty_from is not None:
+        truth[faulty_from:] = "rotor1"
+    rng = np.random.default_rng(n)
+    tl = pd.DataFrame({"flight": name, "t_end": t_end, "truth": truth,
+                       "decision": truth.copy()})  # fmt: skip
+    if stat:
+        tl["statistic"] = rng.chisquare(3, n) * np.where(truth == "healthy", 1.0, 8.0)
+        tl["threshold"] = 7.8
+        tl["decision"] = np.where(tl["statistic"] > 7.8, "fault", "healthy")
+    return tl
+
+
+def _figures() -> dict[str, object]:
+    """One figure of every kind the report draws."""
+    f = synth_flight(0, name="f", onset_s=4.0)
+    conf = pd.DataFrame([[8, 2, 0], [1, 9, 3], [0, 1, 7]], index=["healthy", "broken15",
+                        "broken5"], columns=["healthy", "broken15", "broken5"])  # fmt: skip
+    tls = [_timeline("a", 20), _timeline("b", 30, 10), _timeline("c", 12, 4, stat=False)]
+    return {
+        "time history": figures.plot_time_history(f),
+        "confusion": figures.plot_confusion_matrix(conf, title="wavelet_lstm[x+y+z] on d"),
+        "comparison": figures.plot_detector_comparison(_rows(), title="Dataset d"),
+        "timelines": figures.plot_monitoring_timelines(
+            tls, titles=["chi2: a", "chi2: b", "c"], onsets=[None, 10.0, 4.0]
+        ),  # fmt: skip
+        "timeline": figures.plot_monitoring_timeline(tls[1], title="chi2: b", onset_s=10.0),
+    }
+
+
+@pytest.mark.parametrize("kind", ["time history", "confusion", "comparison", "timelines",
+                                  "timeline"])  # fmt: skip
+def test_fixed_layouts_keep_every_text_inside_the_figure(kind):
+    fig = _figures()[kind]
+    assert fig.get_layout_engine() is None  # fixed margins, no constrained layout
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    # everything drawn (tick labels, axis labels, titles, legends) inside the figure ...
+    tight = fig.get_tightbbox(renderer)  # inches
+    W, H = fig.get_size_inches()
+    assert tight.x0 >= 0 and tight.y0 >= 0 and tight.x1 <= W and tight.y1 <= H, (tight, W, H)
+    # ... and no panel's labels, title or legend reaching into another panel's
+    boxes = [a.get_tightbbox(renderer).shrunk(0.98, 0.98) for a in fig.axes]
+    for i in range(len(boxes)):
+        for j in range(i + 1, len(boxes)):
+            assert not boxes[i].overlaps(boxes[j]), (kind, i, j)
+
+
+def test_monitoring_timelines_draw_each_flight_as_the_single_timeline_does():
+    tls = [_timeline("a", 20), _timeline("b", 30, 10)]
+    fig = figures.plot_monitoring_timelines(tls, titles=["a", "b"], onsets=[None, 10.0])
+    assert len(fig.axes) == 2
+    for ax, tl in zip(fig.axes, tls):
+        one = figures.plot_monitoring_timeline(tl, onset_s=10.0 if tl is tls[1] else None)
+        ref = one.axes[0]
+        assert [ln.get_label() for ln in ax.lines] == [ln.get_label() for ln in ref.lines]
+        for a, b in zip(ax.lines, ref.lines):
+            np.testing.assert_array_equal(a.get_xydata(), b.get_xydata())
+    assert [a.get_title(loc="left") for a in fig.axes] == ["a", "b"]
+    assert fig.axes[0].get_xlabel() == "" and fig.axes[1].get_xlabel()  # x label once
+
+
+def _jobs() -> list[FigureJob]:
+    f = synth_flight(0, name="f", onset_s=4.0)
+    conf = pd.DataFrame([[8, 2], [1, 9]], index=["healthy", "cut"], columns=["healthy", "cut"])
+    tls = [_timeline("a", 20), _timeline("b", 30, 10)]
+    return [
+        FigureJob(figures.plot_time_history, (f,), {"max_seconds": 8.0}),
+        FigureJob(figures.plot_confusion_matrix, (conf,), {"title": "t"}),
+        FigureJob(figures.plot_monitoring_timelines, (tls,), {"onsets": [None, 10.0]}),
+        FigureJob(figures.plot_detector_comparison, (_rows().iloc[3:],)),  # raises: no run
+        FigureJob(figures.plot_detector_comparison, (_rows(),), {"title": "d"}),
+    ]
+
+
+def test_figures_drawn_by_workers_are_the_bytes_drawn_here():
+    jobs = _jobs()
+    serial = draw_all(jobs, n_jobs=1)
+    parallel = draw_all(jobs, n_jobs=2)
+    assert [k for k, _ in serial] == ["png", "png", "png", "error", "png"]
+    assert serial[3][1].startswith("FDIError: no finished detector run")
+    assert parallel == serial  # same kinds, same PNG bytes, same messages, same order
+    # and the same as drawing each figure directly
+    direct = to_png(jobs[1].plot(*jobs[1].args, **jobs[1].kwargs))
+    assert serial[1][1] == direct
+
+
+def test_workers_draw_with_the_parents_matplotlib_settings():
+    import matplotlib as mpl
+
+    jobs = _jobs()[:2]
+    plain = draw_all(jobs, n_jobs=1)
+    with mpl.rc_context({"lines.linewidth": 3.0, "axes.facecolor": "#eeeeee"}):
+        serial = draw_all(jobs, n_jobs=1)
+        parallel = draw_all(jobs, n_jobs=2)
+    assert serial != plain  # the settings change the pixels ...
+    assert parallel == serial  # ... in the workers too
+
+
+def test_a_figure_batch_fills_each_placeholder_in_order():
+    from reports.render.document import Figure, Paragraph, Section
+
+    jobs = _jobs()
+    s = Section("s", "S")
+    with figure_batch(n_jobs=1) as batch:
+        for k, job in enumerate(jobs):
+            s.text(f"before {k}")
+            batch.request(s, f"figure {k}", job)
+        assert [type(b) for b in s.blocks[1::2]] == [Paragraph] * len(jobs)  # placeholders
+    kinds = [type(b) for b in s.blocks]
+    assert kinds == [Paragraph, Figure] * 3 + [Paragraph, Paragraph, Paragraph, Figure]
+    assert [b.caption for b in s.blocks if isinstance(b, Figure)] == [
+        "figure 0", "figure 1", "figure 2", "figure 4"]  # fmt: skip
+    assert s.blocks[7].text.startswith("(Figure not available: figure 3: FDIError")
+    ref = draw_all(jobs)
+    assert [b.png for b in s.blocks if isinstance(b, Figure)] == [
+        v for k, v in ref if k == "png"]  # fmt: skip
+    assert all(b.dpi == DPI for b in s.blocks if isinstance(b, Figure))

@@ -13,6 +13,7 @@ from _assess_helpers import synth_flight, tiny_assessment
 
 from reports import assess
 from reports.render.document import Document, Section
+from reports.render.figjobs import DPI
 from reports.render.html import render_html
 
 SECTIONS = (
@@ -223,4 +224,4 @@ def test_figures_are_shown_at_their_natural_size(html):
 
     for m in re.finditer(r'style="width: ([0-9]+)px;" src="data:image/png;base64,([^"]+)"', html):
         w_px, _ = png_size(base64.b64decode(m.group(2)))
-        assert int(m.group(1)) == round(w_px * 96 / 200)
+        assert int(m.group(1)) == round(w_px * 96 / DPI)
