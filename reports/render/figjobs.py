@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import io
 import sys
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from contextvars import ContextVar
@@ -169,8 +170,18 @@ def draw_all(jobs: Sequence[FigureJob], *, dpi: float = DPI, n_jobs: int = 1) ->
     k = min(len(jobs), 3 * n_jobs)
     chunks = [jobs[i::k] for i in range(k)]
     rc = _rc_changes()
-    with parallel_config(backend="loky", inner_max_num_threads=threads()):
-        drawn = Parallel(n_jobs=min(n_jobs, k))(delayed(_draw_chunk)(c, dpi, rc) for c in chunks)
+    try:
+        with parallel_config(backend="loky", inner_max_num_threads=threads()):
+            run = Parallel(n_jobs=min(n_jobs, k))
+            drawn = run(delayed(_draw_chunk)(c, dpi, rc) for c in chunks)
+    except Exception as exc:  # a worker that died or arguments that do not pickle
+        warnings.warn(
+            f"drawing the report's figures in {n_jobs} worker processes failed "
+            f"({type(exc).__name__}: {exc}); drawing them in this process",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+        return [_draw(j, dpi) for j in jobs]
     out: list = [None] * len(jobs)
     for i, part in enumerate(drawn):
         out[i::k] = part

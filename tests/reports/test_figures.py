@@ -253,3 +253,15 @@ def test_a_figure_batch_fills_each_placeholder_in_order():
     assert [b.png for b in s.blocks if isinstance(b, Figure)] == [
         v for k, v in ref if k == "png"]  # fmt: skip
     assert all(b.dpi == DPI for b in s.blocks if isinstance(b, Figure))
+
+
+def test_arguments_that_do_not_pickle_fall_back_to_drawing_here():
+    import threading
+
+    jobs = _jobs()[:2]
+    jobs.append(FigureJob(figures.plot_confusion_matrix, (jobs[1].args[0],),
+                          {"title": "t", "normalize": threading.Lock()}))  # fmt: skip
+    serial = draw_all(jobs, n_jobs=1)
+    with pytest.warns(RuntimeWarning, match="drawing them in this process"):
+        parallel = draw_all(jobs, n_jobs=2)
+    assert parallel == serial
