@@ -4,13 +4,14 @@ PyTorch on the CPU, seeded and deterministic, with early stopping on a validatio
 drawn from the training data, scikit-learn's classifier API and pickle-free persistence
 (the ``state_dict`` as float64 arrays in the model file's ``.npz``, plus JSON).
 torch is imported on first use, so ``import classify`` stays fast.
+
+This module holds the estimator (parameters, checks, predict, the model file); the
+sequences of windows are cut in :mod:`classify._sequences`, the network is built in
+:mod:`classify._lstm_net` and trained in :mod:`classify._lstm_train`.
 """
 
 from __future__ import annotations
 
-import contextlib
-import copy
-from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,9 @@ from flightdata import ClassificationError
 from flightdata._modelfile import Bool, Int, Labels, Real, read_model, write_model
 from flightdata._validation import check_is_fitted
 
+from ._lstm_net import build_net, torch_context, torch_module
+from ._lstm_train import train_lstm, validation_split
+from ._sequences import make_sequences, sequence_steps
 from ._validation import check_int, check_positive, check_X, check_y
 
 __all__ = ["WaveletLSTM", "make_sequences"]
@@ -51,173 +55,6 @@ _SPEC = {
     "n_features_in": Int(1),
     "best_epoch": Int(0),
 }
-
-
-def make_sequences(X: Any, seq_len: int, groups: Any = None) -> tuple[np.ndarray, np.ndarray]:
-    """Stack each row with the (at most) ``seq_len - 1`` rows before it in the same group.
-
-    Parameters
-    ----------
-    X : array_like of shape (N, p)
-        Feature vectors of consecutive windows, in time order within each group.
-    seq_len : int
-        Sequence length ``T`` (1 gives ``X[:, None, :]``).
-    groups : array_like of shape (N,), optional
-        Group (flight) of each row; sequences never cross a group boundary. Default: all
-        rows form one group.
-
-    Returns
-    -------
-    sequences : ndarray of shape (N, T, p)
-        Row ``i`` holds ``lengths[i]`` windows ending with ``X[i]``, oldest first; the
-        steps after them are zeros (padding the LSTM does not read).
-    lengths : ndarray of int, shape (N,)
-        Windows in each sequence: ``T``, or fewer for the first ``T - 1`` rows of a group,
-        which have only that much history.
-
-    Raises
-    ------
-    ClassificationError
-        If a group has fewer than ``seq_len`` rows (a sequence longer than the flight).
-    """
-    X = np.asarray(X, dtype=np.float64)
-    T = check_int(seq_len, "seq_len", owner="make_sequences", minimum=1)
-    N = X.shape[0]
-    g = np.zeros(N, dtype=np.int64) if groups is None else np.asarray(groups)
-    if g.shape != (N,):
-        raise ClassificationError(
-            f"groups has shape {g.shape}, expected ({N},): one group id per row of X"
-        )
-    uniq, inverse, counts = np.unique(g, return_inverse=True, return_counts=True)
-    short = [(str(u), int(c)) for u, c in zip(uniq, counts) if c < T]
-    if short:
-        raise ClassificationError(
-            f"seq_len={T} windows is longer than {len(short)} group(s) (group, windows): "
-            f"{sorted(short)[:5]}; use a smaller seq_len or longer flights"
-        )
-    # position of each row inside its group (rows of a group keep their order)
-    order = np.argsort(inverse, kind="stable")
-    starts = np.r_[0, np.cumsum(counts)[:-1]]
-    pos = np.empty(N, dtype=np.int64)
-    pos[order] = np.arange(N) - np.repeat(starts, counts)
-    lengths = np.minimum(pos + 1, T)
-    # step k of row i is the row k - lengths[i] + 1 places before it in its group
-    back = lengths[:, None] - 1 - np.arange(T)[None, :]
-    valid = back >= 0
-    rank = np.empty(N, dtype=np.int64)
-    rank[order] = np.arange(N)  # row index -> place in the group-sorted order
-    src = order[np.where(valid, rank[:, None] - back, 0)]
-    S = np.where(valid[:, :, None], X[src], 0.0)
-    return S, lengths
-
-
-def _steps(lengths: np.ndarray, T: int) -> np.ndarray:
-    """Boolean mask (N, T) of the steps each sequence holds (the rest is padding)."""
-    return np.arange(T)[None, :] < lengths[:, None]
-
-
-def _validation_split(yi: np.ndarray, groups: Any, fraction: float, rng) -> np.ndarray:
-    """Boolean mask of validation rows: ``fraction`` of each class, whole flights if possible.
-
-    With ``groups``, the rows of one (flight, class) pair go to validation together, so
-    overlapping windows of one flight never sit on both sides; a class found in a single
-    flight falls back to a random share of its rows.
-    """
-    N = yi.shape[0]
-    val = np.zeros(N, dtype=bool)
-    if fraction <= 0:
-        return val
-    g = None if groups is None else np.asarray(groups)
-    for k in np.unique(yi):
-        rows = np.flatnonzero(yi == k)
-        n_val = int(round(fraction * rows.size))
-        if n_val < 1 or rows.size - n_val < 1:
-            continue
-        units = [] if g is None else [rows[g[rows] == u] for u in np.unique(g[rows])]
-        if len(units) >= 2:
-            taken = 0
-            for j in rng.permutation(len(units)):
-                if taken >= n_val or rows.size - taken - units[j].size < 1:
-                    continue
-                val[units[j]] = True
-                taken += units[j].size
-        else:
-            val[rng.choice(rows, n_val, replace=False)] = True
-    return val
-
-
-def _torch() -> Any:
-    import torch
-
-    return torch
-
-
-_NET_CLASS: Any = None
-
-
-def _net_class() -> Any:
-    """The torch module class (built on first use so that torch loads lazily)."""
-    global _NET_CLASS
-    if _NET_CLASS is None:
-        nn = _torch().nn
-
-        class _Net(nn.Module):
-            def __init__(
-                self, n_features: int, hidden: int, layers: int, dropout: float, n_classes: int
-            ) -> None:
-                super().__init__()
-                self.lstm = nn.LSTM(
-                    n_features,
-                    hidden,
-                    num_layers=layers,
-                    batch_first=True,
-                    dropout=dropout if layers > 1 else 0.0,
-                )
-                self.out = nn.Linear(hidden, n_classes)
-
-            def forward(self, x, lengths=None):
-                if lengths is None or bool((lengths == x.shape[1]).all()):
-                    h, _ = self.lstm(x)
-                    return self.out(h[:, -1, :])
-                # shorter sequences (a flight's first windows) end before the padding
-                packed = nn.utils.rnn.pack_padded_sequence(
-                    x, lengths, batch_first=True, enforce_sorted=False
-                )
-                _, (h_n, _) = self.lstm(packed)
-                return self.out(h_n[-1])
-
-        _Net.__module__ = __name__
-        _Net.__qualname__ = "_Net"
-        _NET_CLASS = _Net
-    return _NET_CLASS
-
-
-def __getattr__(name: str) -> Any:
-    # lets pickle (e.g. joblib workers) find the lazily built module class
-    if name == "_Net":
-        return _net_class()
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-def _build_net(n_features: int, hidden: int, layers: int, dropout: float, n_classes: int):
-    return _net_class()(n_features, hidden, layers, dropout, n_classes)
-
-
-@contextlib.contextmanager
-def _torch_context(seed: int, n_threads: int) -> Iterator[Any]:
-    """Seeded, deterministic, ``n_threads``-thread torch; global state restored after."""
-    torch = _torch()
-    threads = torch.get_num_threads()
-    det = torch.are_deterministic_algorithms_enabled()
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        torch.set_num_threads(n_threads)
-        torch.use_deterministic_algorithms(True)
-        try:
-            yield torch
-        finally:
-            torch.use_deterministic_algorithms(det)
-            torch.set_num_threads(threads)
 
 
 class WaveletLSTM(ClassifierMixin, BaseEstimator):
@@ -410,7 +247,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
 
     def _scaled(self, S: np.ndarray, lengths: np.ndarray) -> np.ndarray:
         """Standardised sequences; the padding after each sequence's length stays 0."""
-        keep = _steps(lengths, S.shape[1])[:, :, None]
+        keep = sequence_steps(lengths, S.shape[1])[:, :, None]
         return np.where(keep, (S - self.mean_) / self.scale_, 0.0)
 
     # ------------------------------------------------------------------ fit
@@ -438,8 +275,6 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             On a bad parameter, non-finite features, fewer than two classes, or a flight
             with fewer windows than ``seq_len``.
         """
-        from tqdm.auto import tqdm
-
         self._check_params()
         S, lengths = self._sequences(X, groups, None)
         y = check_y(y, S.shape[0], type(self).__name__)
@@ -448,9 +283,9 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         self.n_features_in_ = p
         rng = np.random.default_rng(self.seed)
 
-        val = _validation_split(yi, groups, float(self.validation_fraction), rng)
+        val = validation_split(yi, groups, float(self.validation_fraction), rng)
         tr = ~val
-        flat = S[tr][_steps(lengths[tr], S.shape[1])]
+        flat = S[tr][sequence_steps(lengths[tr], S.shape[1])]
         if self.standardize:
             self.mean_ = flat.mean(axis=0)
             sd = flat.std(axis=0)
@@ -459,71 +294,29 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             self.mean_, self.scale_ = np.zeros(p), np.ones(p)
         Z = self._scaled(S, lengths)
 
-        hist: dict[str, list[float]] = {"train_loss": [], "val_loss": [], "val_accuracy": []}
-        with _torch_context(int(self.seed), int(self.n_threads)) as torch:
-            net = _build_net(
-                p,
-                int(self.hidden_size),
-                int(self.num_layers),
-                float(self.dropout),
-                self.classes_.size,
-            ).double()
-            opt = torch.optim.Adam(
-                net.parameters(), lr=float(self.lr), weight_decay=float(self.weight_decay)
-            )
-            loss_fn = torch.nn.CrossEntropyLoss()
-            Xtr = torch.from_numpy(Z[tr])
-            ytr = torch.from_numpy(yi[tr].astype(np.int64))
-            Ltr = torch.from_numpy(lengths[tr])
-            Xva = torch.from_numpy(Z[val])
-            yva = torch.from_numpy(yi[val].astype(np.int64))
-            Lva = torch.from_numpy(lengths[val])
-            gen = torch.Generator().manual_seed(int(self.seed))
-            bs = int(self.batch_size)
-            best = (np.inf, 0, copy.deepcopy(net.state_dict()))
-            bar = tqdm(
-                range(int(self.max_epochs)),
-                disable=not self.verbose,
-                desc="WaveletLSTM",
-                unit="epoch",
-            )
-            for epoch in bar:
-                net.train()
-                order = torch.randperm(Xtr.shape[0], generator=gen)
-                total = 0.0
-                for i0 in range(0, Xtr.shape[0], bs):
-                    b = order[i0 : i0 + bs]
-                    opt.zero_grad()
-                    loss = loss_fn(net(Xtr[b], Ltr[b]), ytr[b])
-                    loss.backward()
-                    opt.step()
-                    total += float(loss.detach()) * b.numel()
-                hist["train_loss"].append(total / Xtr.shape[0])
-                if Xva.shape[0]:
-                    net.eval()
-                    with torch.no_grad():
-                        out = net(Xva, Lva)
-                        vl = float(loss_fn(out, yva))
-                        va = float((out.argmax(dim=1) == yva).double().mean())
-                else:
-                    vl, va = hist["train_loss"][-1], float("nan")
-                hist["val_loss"].append(vl if Xva.shape[0] else float("nan"))
-                hist["val_accuracy"].append(va)
-                if vl < best[0] - float(self.tol):
-                    best = (vl, epoch, copy.deepcopy(net.state_dict()))
-                bar.set_postfix(train=f"{hist['train_loss'][-1]:.3f}", val=f"{vl:.3f}")
-                if Xva.shape[0] and epoch - best[1] >= int(self.patience):
-                    break
-            bar.close()
-            if Xva.shape[0]:
-                net.load_state_dict(best[2])
-                self.best_epoch_ = int(best[1])
-            else:
-                self.best_epoch_ = len(hist["train_loss"]) - 1
-            net.eval()
-        self.net_ = net
-        self.history_ = hist
-        self.n_epochs_ = len(hist["train_loss"])
+        run = train_lstm(
+            Z,
+            yi,
+            lengths,
+            val,
+            n_classes=self.classes_.size,
+            hidden_size=self.hidden_size,
+            num_layers=self.num_layers,
+            dropout=self.dropout,
+            lr=self.lr,
+            weight_decay=self.weight_decay,
+            batch_size=self.batch_size,
+            max_epochs=self.max_epochs,
+            patience=self.patience,
+            tol=self.tol,
+            seed=self.seed,
+            n_threads=self.n_threads,
+            verbose=self.verbose,
+        )
+        self.best_epoch_ = run.best_epoch
+        self.net_ = run.net
+        self.history_ = run.history
+        self.n_epochs_ = len(run.history["train_loss"])
         return self
 
     # ------------------------------------------------------------------ predict
@@ -548,7 +341,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         check_is_fitted(self, "net_")
         S, lengths = self._sequences(X, groups, self.n_features_in_, lengths)
         Z = self._scaled(S, lengths)
-        with _torch_context(int(self.seed), int(self.n_threads)) as torch:
+        with torch_context(int(self.seed), int(self.n_threads)) as torch:
             with torch.no_grad():
                 logits = self.net_(torch.from_numpy(Z), torch.from_numpy(lengths))
                 P = torch.softmax(logits, dim=1).numpy()
@@ -616,7 +409,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
             and distinct, weights other than the network the parameters describe,
             non-finite weights or standardisation).
         """
-        torch = _torch()
+        torch = torch_module()
         mf = read_model(path, SCHEMA, arrays=True)
         doc = mf.fields(_SPEC)
         est = cls(**doc["params"])
@@ -625,7 +418,7 @@ class WaveletLSTM(ClassifierMixin, BaseEstimator):
         except ClassificationError as exc:
             raise mf.error(str(exc)) from None
         p, K = doc["n_features_in"], len(doc["classes"])
-        net = _build_net(
+        net = build_net(
             p, int(est.hidden_size), int(est.num_layers), float(est.dropout), K
         ).double()
         shapes: dict[str, tuple[int | None, ...]] = {

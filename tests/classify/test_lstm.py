@@ -278,17 +278,17 @@ def test_sklearn_check_estimator():
 
 
 def test_validation_split_takes_whole_flights_when_it_can():
-    from classify._lstm import _validation_split
+    from classify._lstm_train import validation_split
 
     yi = np.repeat([0, 0, 0, 1, 1, 1], 10)
     groups = np.repeat(np.arange(6), 10)
-    val = _validation_split(yi, groups, 0.34, np.random.default_rng(0))
+    val = validation_split(yi, groups, 0.34, np.random.default_rng(0))
     for g in range(6):
         assert len(set(val[groups == g])) == 1  # a flight is all-train or all-validation
     for k in (0, 1):
         assert val[yi == k].sum() == 10  # one of three flights per class
     # a class held by one flight falls back to a random share of its rows
-    val1 = _validation_split(yi, np.zeros(60), 0.2, np.random.default_rng(0))
+    val1 = validation_split(yi, np.zeros(60), 0.2, np.random.default_rng(0))
     assert val1[yi == 0].sum() == 6 and val1[yi == 1].sum() == 6
 
 
