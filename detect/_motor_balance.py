@@ -1,10 +1,6 @@
 """Motor balance: a Hotelling T² test on the motor-command trim pattern, with the rotor
-named from the airframe's mixer and the thrust deficit it implies.
-
-The detector class; its parts live in :mod:`detect._motor_features` (the window
-features), :mod:`detect._motor_covariance` (the healthy mean and covariance, the
-effective sample size of overlapping windows), :mod:`detect._motor_naming` (naming the
-rotor) and :mod:`detect._motor_inputs` (commands on one scale, mixers)."""
+named from the airframe's mixer and the thrust deficit it implies (the class; its parts
+are ``_motor_features``, ``_motor_covariance``, ``_motor_evidence``, ``_motor_naming``)."""
 
 from __future__ import annotations
 
@@ -13,16 +9,23 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 from flightdata import FAULT, HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
-from ._motor_covariance import Whitener, effective_sample_size, fit_reference, held_out_t2
+from ._motor_covariance import (
+    Whitener,
+    effective_sample_size,
+    f_pvalue,
+    f_threshold,
+    fit_reference,
+    held_out_t2,
+)
+from ._motor_evidence import EVIDENCE, flight_t2, new_flight
 from ._motor_features import FEATURES as _FEATURES
 from ._motor_features import motor_balance_features
-from ._motor_inputs import frame_of, input_map, mixer, motor_commands, weak_rotor_patterns
-from ._motor_naming import identify_rotor
+from ._motor_inputs import input_map, mixer, motor_commands, weak_rotor_patterns
+from ._motor_naming import identify_rotor, resolve_frame
 from ._threshold import THRESHOLD_KINDS, atomic_fit, empirical_p_value, empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
 
@@ -109,6 +112,12 @@ class MotorBalanceDetector(Detector):
     label : {"fault", "rotor"}, default="fault"
         Label of a faulty window: the generic ``"fault"`` or ``"rotor<k>"``; the rotor is
         in ``extras["rotor"]`` either way.
+    evidence : {"window", "flight"}, default="window"
+        ``"window"``: T² of each window alone. ``"flight"``: T² of the mean of the
+        flight's windows so far (since :meth:`reset`; a window starting before the
+        previous one starts a new flight), on the same null distribution
+        (:mod:`detect._motor_evidence`); the detector is then sequential. The rotor is
+        named from the window either way.
 
     Attributes
     ----------
@@ -175,6 +184,11 @@ class MotorBalanceDetector(Detector):
     README 2c), in either direction, so the GLR's "rises most" rule does not apply; the
     stuck motor with the longest constant run is named (``extras["mode"] = "stuck"``).
 
+    Choice: persistence. A rotor fault lasts, healthy trim excursions pass (manoeuvres,
+    gusts); ``evidence="flight"`` weighs the flight so far (the two-sample T² of its
+    mean trim), which is the test for a fault present from take-off, at the cost of a
+    slower response to a fault that starts in flight (diluted by the healthy part).
+
     Choice: the log rate. ArduPilot logs RCOU and RATE at 10 Hz and CrazyPAD at 100 Hz;
     the rotor's 1P line (about 100 Hz on a 10-inch quad, several hundred Hz on a
     Crazyflie) is far above Nyquist, so no rotor-frequency band is observable and
@@ -219,6 +233,7 @@ class MotorBalanceDetector(Detector):
         stuck_z: float = 5.0,
         thrust_exponent: float = 2.0,
         label: str = "fault",
+        evidence: str = "window",
     ) -> None:
         self.alpha = alpha
         self.features = features
@@ -232,6 +247,7 @@ class MotorBalanceDetector(Detector):
         self.stuck_z = stuck_z
         self.thrust_exponent = thrust_exponent
         self.label = label
+        self.evidence = evidence
 
     # ------------------------------------------------------------------ set-up
     def _check_params(self) -> tuple[str, ...]:
@@ -241,6 +257,7 @@ class MotorBalanceDetector(Detector):
         check_option(self.reference, "reference", _REFERENCES, owner=owner)
         check_option(self.calibration, "calibration", _CALIBRATIONS, owner=owner)
         check_option(self.label, "label", _LABELS, owner=owner)
+        check_option(self.evidence, "evidence", EVIDENCE, owner=owner)
         check_positive(self.window_s, "window_s", owner=owner)
         if self.step_s is not None:
             check_positive(self.step_s, "step_s", owner=owner)
@@ -255,25 +272,6 @@ class MotorBalanceDetector(Detector):
                 f"{sorted(_FEATURES)} including 'trim', got {list(feats)!r}"
             )
         return tuple(f for f in _FEATURES if f in feats)
-
-    def _resolve_frame(self, f: Flight, n: int) -> str:
-        owner = type(self).__name__
-        frame = frame_of(f.meta, f.u_names) if self.frame == "auto" else str(self.frame)
-        if frame is None:
-            if n != 4:
-                raise DetectionError(
-                    f"{owner}: flight {f.name!r} has {n} motors and its metadata names no "
-                    "frame; pass frame='hexa-x' (or another of detect._motor_inputs.FRAMES)"
-                )
-            frame = "quad-x"
-        M = mixer(frame)
-        if M.shape[0] != n:
-            raise DetectionError(
-                f"{owner}: frame {frame!r} has {M.shape[0]} motors but flight {f.name!r} has "
-                f"{n} motor inputs {f.u_names}; pass the right frame or select the motor "
-                "channels"
-            )
-        return frame
 
     def _group(self, meta: dict[str, Any] | None) -> str:
         if self.reference == "pooled" or meta is None:
@@ -331,7 +329,7 @@ class MotorBalanceDetector(Detector):
                 f"{owner} needs the commands of at least 3 motors, flight {ref.name!r} has "
                 f"inputs {ref.u_names}"
             )
-        self.frame_ = self._resolve_frame(ref, n)
+        self.frame_ = resolve_frame(self.frame, ref, n, owner=owner)
         self.mixer_ = mixer(self.frame_)
         self.patterns_ = weak_rotor_patterns(self.mixer_)
         self.scale_ = input_map(ref.meta, ref.u_names)
@@ -378,10 +376,15 @@ class MotorBalanceDetector(Detector):
         self.fs_ = float(ref.fs)
         self.u_names_, self.y_names_ = list(ref.u_names), list(ref.y_names)
         # calibration statistics
+        run = None if self.evidence == "window" else (self.window_s, step)
         if self.calibration == "cross" and len(Xs) >= 2:
-            q = np.concatenate([held_out_t2(Xs, groups, i, overlap) for i in range(len(Xs))])
-        else:
+            q = np.concatenate(
+                [held_out_t2(Xs, groups, i, overlap, run=run) for i in range(len(Xs))]
+            )
+        elif run is None:
             q = np.concatenate([self._t2(X, g) for X, g in zip(Xs, groups)])
+        else:
+            q = np.concatenate([self._flight_t2(X, g) for X, g in zip(Xs, groups)])
         self.calibration_statistics_ = np.sort(q)
         self.threshold_kind_ = self.threshold
         if self.threshold == "empirical":
@@ -437,17 +440,11 @@ class MotorBalanceDetector(Detector):
 
     # ------------------------------------------------------------------ statistics
     def _f_threshold(self, group: str) -> float:
-        p, d2 = self.df_
         n_g = self._n_eff_group.get(group, self.n_eff_)
-        # T2 / (1 + 1/N) ~ nu p / (nu - p + 1) F(p, nu - p + 1)
-        scale = (1.0 + 1.0 / n_g) * self._nu * p / d2
-        return float(scale * stats.f.isf(float(self.alpha), p, d2))
+        return f_threshold(float(self.alpha), self.df_, self._nu, n_g)
 
     def _f_pvalue(self, q: np.ndarray, group: str) -> np.ndarray:
-        p, d2 = self.df_
-        n_g = self._n_eff_group.get(group, self.n_eff_)
-        scale = (1.0 + 1.0 / n_g) * self._nu * p / d2
-        return stats.f.sf(q / scale, p, d2)
+        return f_pvalue(q, self.df_, self._nu, self._n_eff_group.get(group, self.n_eff_))
 
     def _mu(self, group: str) -> tuple[np.ndarray, str]:
         if group in self.references_:
@@ -456,6 +453,32 @@ class MotorBalanceDetector(Detector):
 
     def _t2(self, X: np.ndarray, group: str) -> np.ndarray:
         return self._white.quad(X - self._mu(group)[0])
+
+    def _flight_t2(self, X: np.ndarray, group: str, windows: Windows | None = None) -> np.ndarray:
+        """Flight-so-far T²; given the ``windows``, continuing and updating the state."""
+        run = None if windows is None else getattr(self, "_run", None)
+        fresh = None
+        if windows is not None:
+            ts = np.asarray(windows.t_start, dtype=np.float64)
+            fresh = new_flight(ts, None if run is None else run[0])
+        step = self.window_s if self.step_s is None else self.step_s
+        N, mu = self._n_eff_group.get(group, self.n_eff_), self._mu(group)[0]
+        q, state = flight_t2(
+            X, mu, self._white, N, self.window_s, step, fresh=fresh, state=run and run[1]
+        )
+        if windows is not None:
+            self._run = (float(ts[-1]), state)
+        return q
+
+    @property
+    def sequential(self) -> bool:  # type: ignore[override]
+        """True with ``evidence="flight"`` (decisions depend on the flight's earlier windows)."""
+        return getattr(self, "evidence", "window") == "flight"
+
+    def reset(self) -> MotorBalanceDetector:
+        """Forget the flight so far (``evidence="flight"``); call at each new flight."""
+        self._run: tuple[float, Any] | None = None
+        return self
 
     def _check(self, windows: Windows) -> None:
         owner = type(self).__name__
@@ -479,7 +502,8 @@ class MotorBalanceDetector(Detector):
         return X, c, self._group(meta), scale
 
     def statistic(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
-        """Hotelling T² of each window, without deciding.
+        """Hotelling T² of each window alone, without deciding (with
+        ``evidence="flight"`` the decisions weigh the flight so far instead).
 
         Parameters
         ----------
@@ -533,7 +557,10 @@ class MotorBalanceDetector(Detector):
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         X, c, group, scale = self._prepare(windows)
-        q = self._t2(X, group)
+        if self.evidence == "flight":
+            q = self._flight_t2(X, group, windows)
+        else:
+            q = self._t2(X, group)
         if self.threshold_kind_ == "empirical":
             thr = self.threshold_
             p = empirical_p_value(q, self.calibration_statistics_)

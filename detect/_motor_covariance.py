@@ -7,8 +7,19 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+from scipy import stats
 
-__all__ = ["RANK_TOL", "Whitener", "effective_sample_size", "fit_reference", "held_out_t2"]
+from ._motor_evidence import flight_t2
+
+__all__ = [
+    "RANK_TOL",
+    "Whitener",
+    "effective_sample_size",
+    "f_pvalue",
+    "f_threshold",
+    "fit_reference",
+    "held_out_t2",
+]
 
 #: Relative eigenvalue below which a direction of the healthy covariance is dropped.
 RANK_TOL = 1e-10
@@ -86,6 +97,19 @@ class Whitener:
         return np.einsum("wp,wp->w", Z, Z)
 
 
+def f_threshold(alpha: float, df: tuple[int, float], nu: float, n: float) -> float:
+    r"""Threshold on T² from :math:`T^2 / (1 + 1/N) \sim \frac{\nu p}{\nu - p + 1}
+    F(p, \nu - p + 1)` (Hotelling 1931), ``df = (p, nu - p + 1)``, ``n`` = N."""
+    p, d2 = df
+    return float((1.0 + 1.0 / n) * nu * p / d2 * stats.f.isf(alpha, p, d2))
+
+
+def f_pvalue(q: np.ndarray, df: tuple[int, float], nu: float, n: float) -> np.ndarray:
+    """P-values of T² statistics ``q`` under the law of :func:`f_threshold`."""
+    p, d2 = df
+    return stats.f.sf(q / ((1.0 + 1.0 / n) * nu * p / d2), p, d2)
+
+
 def fit_reference(Xs: list[np.ndarray], groups: list[str], overlap: int) -> dict[str, Any]:
     r"""Group means, the pooled covariance about them and effective sample sizes.
 
@@ -129,9 +153,18 @@ def fit_reference(Xs: list[np.ndarray], groups: list[str], overlap: int) -> dict
     }
 
 
-def held_out_t2(Xs: list[np.ndarray], groups: list[str], i: int, overlap: int) -> np.ndarray:
+def held_out_t2(
+    Xs: list[np.ndarray],
+    groups: list[str],
+    i: int,
+    overlap: int,
+    *,
+    run: tuple[float, float] | None = None,
+) -> np.ndarray:
     """T² of flight ``i``'s windows against a reference fitted without it (the
-    ``calibration="cross"`` statistics; arguments as :func:`fit_reference`)."""
+    ``calibration="cross"`` statistics; arguments as :func:`fit_reference`); with
+    ``run = (window_s, step_s)`` the flight-so-far statistic of
+    :func:`detect._motor_evidence.flight_t2`."""
     rest = [X for j, X in enumerate(Xs) if j != i]
     rest_g = [g for j, g in enumerate(groups) if j != i]
     fit = fit_reference(rest, rest_g, overlap)
@@ -139,4 +172,8 @@ def held_out_t2(Xs: list[np.ndarray], groups: list[str], i: int, overlap: int) -
         mu = fit["refs"][groups[i]]
     else:  # the flight is its aircraft's only reference: its own mean, as at decision time
         mu = Xs[i].mean(axis=0)
-    return Whitener(fit["S"]).quad(Xs[i] - mu)
+    white = Whitener(fit["S"])
+    if run is None:
+        return white.quad(Xs[i] - mu)
+    N = fit["n_eff_group"].get(groups[i], fit["n_eff"])
+    return flight_t2(Xs[i], mu, white, N, *run)[0]

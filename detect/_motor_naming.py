@@ -7,9 +7,40 @@ from typing import Any
 
 import numpy as np
 
-from ._motor_inputs import helmert
+from flightdata import DetectionError, Flight
 
-__all__ = ["identify_rotor", "trailing_run"]
+from ._motor_inputs import frame_of, helmert, mixer
+
+__all__ = ["identify_rotor", "resolve_frame", "trailing_run"]
+
+
+def resolve_frame(frame: str, f: Flight, n: int, *, owner: str) -> str:
+    """The mixer geometry of a detector's ``frame`` parameter for flight ``f`` with ``n``
+    motors: ``"auto"`` reads it from the metadata (:func:`detect._motor_inputs.frame_of`)
+    and takes a quad-X for four unnamed motors (P = I for any quad layout).
+
+    Raises
+    ------
+    DetectionError
+        When the metadata names no frame for other than four motors, or the frame's motor
+        count differs from the flight's.
+    """
+    name = frame_of(f.meta, f.u_names) if frame == "auto" else str(frame)
+    if name is None:
+        if n != 4:
+            raise DetectionError(
+                f"{owner}: flight {f.name!r} has {n} motors and its metadata names no "
+                "frame; pass frame='hexa-x' (or another of detect._motor_inputs.FRAMES)"
+            )
+        name = "quad-x"
+    M = mixer(name)
+    if M.shape[0] != n:
+        raise DetectionError(
+            f"{owner}: frame {name!r} has {M.shape[0]} motors but flight {f.name!r} has "
+            f"{n} motor inputs {f.u_names}; pass the right frame or select the motor "
+            "channels"
+        )
+    return name
 
 
 def trailing_run(c: np.ndarray, tol: float) -> np.ndarray:

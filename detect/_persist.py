@@ -104,6 +104,7 @@ def _restore_motor_balance(det: Any) -> None:
     det.mixer_ = mixer(det.frame_)
     det.patterns_ = weak_rotor_patterns(det.mixer_)
     det._white = Whitener(det.covariance_)
+    det.reset()  # a loaded detector starts a new flight (evidence="flight")
     if isinstance(det.df_, list):
         det.df_ = (int(det.df_[0]), float(det.df_[1]))
 
@@ -117,7 +118,7 @@ def _motor_balance_arrays(det: Any) -> dict[str, tuple[int | None, ...]]:
 
 
 #: Attributes rebuilt on load, never stored (generic layouts).
-_DERIVED = ("features_", "mixer_", "patterns_", "_white")
+_DERIVED = ("features_", "mixer_", "patterns_", "_white", "_run")
 
 
 def _fitted_names(det: Any, layout: _Layout) -> list[str]:

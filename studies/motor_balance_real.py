@@ -54,6 +54,10 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
             lambda: L.build("motor_balance", {"alpha": 0.03, **w}, None),
             True,
         ),
+        "motor_balance (F, flight)": (
+            lambda: L.build("motor_balance", {"alpha": 0.03, "evidence": "flight", **w}, None),
+            True,
+        ),
         "motor_balance (emp, acft)": (
             lambda: L.build(
                 "motor_balance",

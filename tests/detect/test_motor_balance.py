@@ -11,7 +11,7 @@ import pytest
 from _detect_helpers import one_blas_thread  # noqa: F401
 from scipy import linalg, stats
 
-from detect import MotorBalanceDetector
+from detect import MotorBalanceDetector, load_detector
 from detect._motor_balance import effective_sample_size
 from detect._motor_inputs import crazyflie_motors, helmert, mixer, weak_rotor_patterns
 from detect.registry import get
@@ -60,6 +60,67 @@ def test_theoretical_false_alarms_within_a_binomial_bound():
     n = sum(len(x) for x in w)
     lo, hi = stats.binom.interval(0.999, n, 0.05)
     assert lo <= fa <= hi, (fa, n)
+
+
+def test_flight_evidence_matches_a_running_two_sample_t2():
+    """evidence="flight": the T² of the flight-so-far mean, n N / (n + N) (x_k - mu)'
+    S^-1 (x_k - mu) (Hotelling's two-sample form), here from np.cumsum and
+    np.linalg.inv, on the one-window scale (divided by N / (1 + N)); one call or one
+    window per call give the same, and a window starting earlier starts a new flight."""
+    healthy = [_gauss_flight(s, T=200.0) for s in (1, 2)]
+    kw = {"alpha": 0.05, "window_s": 1.0}
+    win = MotorBalanceDetector(**kw).fit(healthy)
+    det = MotorBalanceDetector(**kw, evidence="flight").fit(healthy)
+    assert det.sequential and not win.sequential
+    assert det.threshold_ == win.threshold_ and det.n_eff_ == win.n_eff_
+    test = _gauss_flight(3, T=30.0, mean=np.array([3.0, 0, 0, 0]))
+    w = test.window_array(1.0)
+    B = helmert(4).T
+    feats = lambda f: ((f.u - 1000.0) / 1000.0).reshape(-1, 10, 4).mean(axis=1) @ B  # noqa: E731
+    X = np.vstack([feats(f) for f in healthy])
+    Sinv = np.linalg.inv(np.cov(X.T))
+    x = feats(test)
+    k = np.arange(1, len(x) + 1)[:, None]
+    D = np.cumsum(x, axis=0) / k - X.mean(axis=0)
+    N = det.n_eff_
+    n = k[:, 0].astype(float)  # non-overlapping windows: n_k = k
+    ref = np.einsum("wi,ij,wj->w", D, Sinv, D) * (n * N / (n + N)) * (1 + N) / N
+    q = np.array([d.statistic for d in det.reset().decide_batch(w)])
+    np.testing.assert_allclose(q, ref, rtol=1e-8)
+    one = [det.decide_batch(w.batch_of(i))[0].statistic for i in range(len(w))]
+    np.testing.assert_allclose(one, q, rtol=1e-12)  # continues from the last call
+    # the same flight again, without reset: its first window starts a new run
+    again = det.decide_batch(w)
+    np.testing.assert_allclose([d.statistic for d in again], q, rtol=1e-12)
+    assert q[0] == pytest.approx(win.decide_batch(w)[0].statistic, rel=1e-12)
+    # a small lasting offset: single windows rarely see it, the flight so far does
+    long = _gauss_flight(4, T=200.0, mean=np.array([3.0, -3.0, 0, 0]))
+    lw = long.window_array(1.0)
+    single = np.mean([d.is_fault for d in win.decide_batch(lw)])
+    flight = [d.is_fault for d in det.reset().decide_batch(lw)]
+    # single windows: noncentrality 18 us^2 / (10 us^2) = 1.8, power about 0.19 (chi-square)
+    assert single < 0.3 and all(flight[100:]), (single, np.mean(flight))
+    # under H0 the flight-so-far statistic keeps the one-window law: its 20th window
+    # alarms in alpha of independent healthy flights (binomial bound)
+    last = [
+        det.reset().decide_batch(_gauss_flight(s, T=20.0).window_array(1.0))[-1]
+        for s in range(100, 500)
+    ]
+    lo, hi = stats.binom.interval(0.999, len(last), 0.05)
+    assert lo <= sum(d.is_fault for d in last) <= hi
+    with pytest.raises(DetectionError, match="'evidence'"):
+        MotorBalanceDetector(evidence="session").fit(healthy)
+
+
+def test_flight_evidence_saved_and_loaded(tmp_path):
+    """A loaded detector keeps evidence="flight" and starts a new flight (no state saved)."""
+    det = MotorBalanceDetector(window_s=1.0, evidence="flight").fit([_gauss_flight(1, T=100.0)])
+    w = _gauss_flight(2, T=20.0, mean=np.array([3.0, 0, 0, 0])).window_array(1.0)
+    det.decide_batch(w)  # leaves a flight in progress
+    back = load_detector(det.save(tmp_path / "mb.json"))
+    assert back.evidence == "flight" and back.sequential
+    ref = [d.statistic for d in det.reset().decide_batch(w)]
+    assert [d.statistic for d in back.decide_batch(w)] == pytest.approx(ref, rel=1e-12)
 
 
 def test_effective_sample_size_counts_overlap():
