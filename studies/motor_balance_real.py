@@ -58,6 +58,14 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
             lambda: L.build("motor_balance", {"alpha": 0.03, "evidence": "flight", **w}, None),
             True,
         ),
+        "motor_balance (flt, acft)": (
+            lambda: L.build(
+                "motor_balance",
+                {"alpha": 0.03, "evidence": "flight", "reference": "aircraft", **w},
+                None,
+            ),
+            True,
+        ),
         "motor_balance (emp, acft)": (
             lambda: L.build(
                 "motor_balance",
