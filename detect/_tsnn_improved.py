@@ -1,5 +1,6 @@
 """The improved TSNN recipe as a detector: inputs on the actuator range, moments beside the
-correlations, no cross-fitting (the recipe of ``studies/tsnn_real_and_sim.py``)."""
+correlations, no cross-fitting (the recipe of ``studies/tsnn_real_and_sim.py``), and a
+decision on the mean class probability of the last windows (:mod:`detect._persistence`)."""
 
 from __future__ import annotations
 
@@ -11,8 +12,9 @@ import numpy as np
 from flightdata import Flight, FlightDataError, Windows
 from flightdata._modelfile import AnyJSON
 
-from ._base import as_windows, check_flights, check_is_fitted, is_fitted_model
+from ._base import Decision, as_windows, check_flights, check_is_fitted, is_fitted_model
 from ._motor_inputs import input_range
+from ._persistence import moving_mean_scores, persistence_windows
 from ._tsnn import TSNNDetector
 
 __all__ = ["TSNNImprovedDetector", "scale_inputs"]
@@ -51,7 +53,8 @@ def _scaled_flight(f: Flight) -> Flight:
 
 
 class TSNNImprovedDetector(TSNNDetector):
-    r"""The TSNN of :class:`TSNNDetector` on inputs normalised to the actuator range.
+    r"""The TSNN of :class:`TSNNDetector` on inputs normalised to the actuator range, deciding
+    on the evidence of the last ``persist_windows`` windows.
 
     Every input is put on 0..1 (signed commands on -1..1) as ``Flight.normalised()`` does,
     from the readers' actuator ranges (ArduPilot ``MOT_PWM_MIN/MAX`` or ``RC3_MIN/MAX``;
@@ -61,24 +64,109 @@ class TSNNImprovedDetector(TSNNDetector):
     fixes the rest of the recipe: ``extra="moments_all"`` (window mean and log-variance of
     every residual and input beside the correlations) and ``cross_fit=False``.
 
+    Each window's class probabilities :math:`p_t` (the network's outputs, as
+    :meth:`predict_proba` returns them) are averaged over the last :math:`k` windows of the
+    flight, :math:`\bar p_t = \frac{1}{n_t}\sum_{j=t-n_t+1}^{t} p_j`, :math:`n_t = \min(k, t)`
+    (:func:`detect._persistence.moving_mean_scores`), and the decision is
+    :math:`\arg\max_c \bar p_{t,c}` (ties to ``"healthy"``). A propeller does not heal in
+    flight, while the trim it causes hides during a climb or a descent for a few windows;
+    the mean keeps the fault through them and drops short false alarms. It adds
+    :math:`\lfloor k/2 \rfloor` windows of delay after a change of class
+    (:func:`detect._persistence.added_delay_windows`; 5 s for 10 s windows stepped 1 s).
+
     Parameters
     ----------
-    See :class:`TSNNDetector`; the parameters are the same.
+    persist_windows : int or "auto", default="auto"
+        :math:`k`, windows per decision (1: each window alone). ``"auto"``:
+        ``round(window_s / step_s)``, the windows that overlap the newest one (10 for
+        10 s windows stepped 1 s, 1 for windows that do not overlap); see
+        :func:`detect._persistence.persistence_windows`.
+    **others
+        See :class:`TSNNDetector`; the other parameters are the same.
 
     Attributes
     ----------
     scale_ : (tuple of float, tuple of float) or None
         Per-channel ``(offset, scale)`` of the first training flight (used for windows
         that carry no flight); None when nothing is normalised.
+    persist_windows_ : int
+        :math:`k` in use.
+    sequential : bool
+        True when :math:`k > 1`: decisions depend on the earlier windows of the flight
+        since :meth:`reset` (``fdi monitor`` and ``fdi assess`` reset at each flight).
 
     Notes
     -----
+    Measured in ``studies/motor_balance_real.py`` (ArduPilot quad, leave-one-log-out,
+    10 s windows stepped 1 s): the errors of single windows sit in runs, at the end of
+    the 5 mm hover flights (the descent) and in the straight leg of the straight-line
+    flights; the 10-window mean removes most of them (see the study's table).
+
+    Choice: the mean of probabilities rather than a majority vote of window decisions
+    (which ignores how sure each window is) or a CUSUM (which needs a drift and a
+    threshold calibrated on healthy flights, and two healthy flights per regime are too
+    few to calibrate it). :meth:`predict_proba` stays per window.
+
     Choice: the inputs are normalised when the detector estimates the healthy model
     itself (``model`` unfitted: it is fitted on the normalised healthy flights). A fitted
     ``model`` is used as it is (the project's rule), on inputs in the units it was fitted
     on, so nothing is normalised then: fit it on normalised flights to get the whole
     recipe.
     """
+
+    def __init__(
+        self,
+        model: Any,
+        max_lag: int = 20,
+        hidden: int = 8,
+        *,
+        features: str = "residual",
+        extra: str = "none",
+        window_s: float = 1.0,
+        step_s: float = 1.0,
+        cross_fit: bool = True,
+        model_flights: Sequence[Flight] | None = None,
+        n_restarts: int = 3,
+        max_iter: int = 100,
+        class_weight: str | None = "balanced",
+        seed: int = 0,
+        persist_windows: int | str = "auto",
+    ) -> None:
+        super().__init__(
+            model,
+            max_lag,
+            hidden,
+            features=features,
+            extra=extra,
+            window_s=window_s,
+            step_s=step_s,
+            cross_fit=cross_fit,
+            model_flights=model_flights,
+            n_restarts=n_restarts,
+            max_iter=max_iter,
+            class_weight=class_weight,
+            seed=seed,
+        )
+        self.persist_windows = persist_windows
+
+    def _check_params(self) -> None:
+        super()._check_params()
+        self.persist_windows_ = persistence_windows(
+            self.persist_windows, self.window_s, self.step_s, owner=type(self).__name__
+        )
+
+    @property
+    def sequential(self) -> bool:  # type: ignore[override]
+        """True when decisions average more than one window (``persist_windows_ > 1``)."""
+        k = getattr(self, "persist_windows_", None)
+        if k is None:
+            k = persistence_windows(self.persist_windows, self.window_s, self.step_s)
+        return k > 1
+
+    def reset(self) -> TSNNImprovedDetector:
+        """Forget the earlier windows of the flight (call at the start of each flight)."""
+        self._history: np.ndarray | None = None
+        return self
 
     def fit(
         self,
@@ -95,7 +183,28 @@ class TSNNImprovedDetector(TSNNDetector):
         super().fit(raw, faulty)
         first = check_flights(healthy_flights, "healthy_flights")[0]
         self.scale_ = _input_scale(first) if normalise else None
-        return self
+        return self.reset()
+
+    def _decide_windows(self, windows: Windows) -> list[Decision]:
+        P = self.predict_proba(windows)
+        k = self.persist_windows_
+        S, self._history = moving_mean_scores(P, k, getattr(self, "_history", None))
+        out = []
+        for p, s in zip(P, S):
+            c = int(np.argmax(s))  # the first maximum: a tie goes to "healthy"
+            out.append(
+                Decision(
+                    label=self.classes_[c],
+                    statistic=float(s[c]),
+                    score=float(s[c]),
+                    extras={
+                        "proba": dict(zip(self.classes_, map(float, s))),
+                        "proba_window": dict(zip(self.classes_, map(float, p))),
+                        "persist_windows": k,
+                    },
+                )
+            )
+        return out
 
     # ------------------------------------------------------------------ files
     _schema = "multirotor-fdi/tsnn-improved-detector"
@@ -136,6 +245,7 @@ class TSNNImprovedDetector(TSNNDetector):
                 f"finite number per input and positive scales, got {scale!r}"
             )
         self.scale_ = None if scale is None else (tuple(scale["offset"]), tuple(scale["scale"]))
+        self.reset()
 
     def predict_proba(self, windows: Windows | Sequence[Flight]) -> np.ndarray:
         """Class probabilities of windows whose inputs are normalised first (when the

@@ -150,7 +150,8 @@ DETECTORS: dict[str, DetectorType] = {
     "tsnn_improved": DetectorType(
         TSNNImprovedDetector,
         "learned",
-        "TSNN on normalised inputs, residual and input moments, no cross-fitting",
+        "TSNN on normalised inputs, residual and input moments, no cross-fitting; decides "
+        "on the mean probability of the last window_s/step_s windows",
         needs_model=True,
         fixed={"extra": "moments_all", "cross_fit": False},
     ),

@@ -68,7 +68,7 @@ SCHEMAS: dict[str, tuple[int, str]] = {
     "multirotor-fdi/bpnet": (2, "classify.BPNet"),
     "multirotor-fdi/wavelet-lstm": (2, "classify.WaveletLSTM"),
     "multirotor-fdi/tsnn-detector": (2, "detect.TSNNDetector"),
-    "multirotor-fdi/tsnn-improved-detector": (2, "detect.TSNNImprovedDetector"),
+    "multirotor-fdi/tsnn-improved-detector": (3, "detect.TSNNImprovedDetector"),
     "multirotor-fdi/wavelet-lstm-detector": (2, "detect.WaveletLSTMDetector"),
     "multirotor-fdi/bp-detector": (2, "detect.BPDetector"),
     "multirotor-fdi/statistical-detector": (1, "detect.load_detector"),

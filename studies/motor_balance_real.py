@@ -37,6 +37,66 @@ import _lofo as L
 from flightdata import HEALTHY
 
 
+class _NestedK:
+    """``tsnn_improved`` whose window count k is chosen inside the training folds (a check
+    that the default k = window_s/step_s is not tuned on the held-out log).
+
+    ``fit`` runs leave-one-log-out over the training logs with one window per decision,
+    smooths each inner held-out log's probabilities for k = 1..20
+    (:func:`detect._persistence.moving_mean_scores`), keeps the k with the most windows
+    right (the smallest on ties, the least delay), then fits on all training logs with it.
+    Inner folds without a healthy or a faulty training log are skipped.
+    """
+
+    GRID = range(1, 21)
+
+    def __init__(self, params: dict[str, Any], orders) -> None:
+        self.params, self.orders = params, orders
+
+    def fit(self, healthy, faulty):
+        from detect._persistence import moving_mean_scores
+
+        flights = [*healthy, *(faulty or [])]
+        logs = sorted({f.meta.get("log", f.name) for f in flights})
+        held = []  # (truth labels, probabilities, classes) of every inner held-out log
+        for g in logs:
+            train = [f for f in flights if f.meta.get("log", f.name) != g]
+            h = [f for f in train if f.label == HEALTHY]
+            x = [f for f in train if f.label != HEALTHY]
+            if not h or not x:
+                continue
+            det = L.build("tsnn_improved", {**self.params, "persist_windows": 1}, self.orders)
+            det.fit(h, x)
+            for f in flights:
+                if f.meta.get("log", f.name) == g:
+                    w = f.window_array(self.params["window_s"], self.params["step_s"])
+                    if len(w):
+                        held.append((np.asarray(w.labels), det.predict_proba(w), det.classes_))
+        right = []
+        for k in self.GRID:
+            n = 0
+            for truth, P, classes in held:
+                S, _ = moving_mean_scores(P, k)
+                n += int(np.sum(np.asarray(classes, dtype=object)[S.argmax(axis=1)] == truth))
+            right.append(n)
+        self.k_ = list(self.GRID)[int(np.argmax(right))]
+        self.det_ = L.build(
+            "tsnn_improved", {**self.params, "persist_windows": self.k_}, self.orders
+        ).fit(healthy, faulty)
+        return self
+
+    @property
+    def sequential(self) -> bool:
+        return self.det_.sequential
+
+    def reset(self):
+        self.det_.reset()
+        return self
+
+    def decide_batch(self, windows):
+        return self.det_.decide_batch(windows)
+
+
 def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, quick: bool):
     """name -> (factory, healthy_only) for every detector of a table."""
     w = {"window_s": window_s, "step_s": step_s}
@@ -90,6 +150,13 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
     if not quick:
         out["tsnn"] = (lambda: L.build("tsnn", tsnn, orders), False)
         out["tsnn_improved"] = (lambda: L.build("tsnn_improved", tsnn, orders), False)
+        if window_s > step_s:  # overlapping windows: the default decides on the last 10
+            one = {**tsnn, "persist_windows": 1}
+            out["tsnn_improved (1 window)"] = (
+                lambda: L.build("tsnn_improved", one, orders),
+                False,
+            )
+            out["tsnn_improved (nested k)"] = (lambda: _NestedK(tsnn, orders), False)
         out["multiple_model"] = (lambda: L.build("multiple_model", stat, orders), False)
     return out
 
@@ -125,6 +192,26 @@ def _rotor_summary(runs, rotor: int) -> None:
             print(f"  {r.name}: rotor {rotor} named on {share:.1f} % of {len(named)} alarms")
 
 
+def _persistence_note(runs) -> None:
+    """Where the window errors sit per flight (x = wrong), for the k-window decision and
+    the single-window one, and the delay the k-window mean adds."""
+    from detect._persistence import added_delay_windows
+
+    for r in runs:
+        if not r.name.startswith("tsnn_improved") or r.error:
+            continue
+        ks = sorted({int(e.get("persist_windows", 1)) for e in r.extras})
+        delay = ", ".join(str(added_delay_windows(k)) for k in ks)
+        print(f"  {r.name}: k = {ks} windows (per fold), +{delay} windows after a change")
+        fl = np.asarray(r.flight, dtype=object)
+        wrong = (np.asarray(r.truth) == HEALTHY) != (np.asarray(r.decision) == HEALTHY)
+        for name in dict.fromkeys(r.flight):
+            sel = fl == name
+            if wrong[sel].any():
+                marks = "".join("x" if e else "." for e in wrong[sel])
+                print(f"      {name:<22s} {int(wrong[sel].sum()):3d} wrong  {marks}")
+
+
 def part_crazypad(quick: bool) -> None:
     t0 = time.perf_counter()
     flights = L.crazypad()
@@ -154,9 +241,11 @@ def part_ardupilot(regime: str, quick: bool) -> None:
     print(f"ArduPilot {regime} detection, leave-one-flight-out:")
     runs = _run_all(L.relabel(flights, "cut"), makers, 10.0, 1.0)
     L.table(f"ArduPilot {regime}, healthy vs cut, 10 flights, 10 s windows stepped 1 s", runs)
+    _persistence_note(runs)
     if regime == "hover":
         print("ArduPilot hover severity (5 classes), leave-one-flight-out:")
-        runs = _run_all(flights, makers, 10.0, 1.0)
+        severity = {k: v for k, v in makers.items() if "nested" not in k}  # detection only
+        runs = _run_all(flights, severity, 10.0, 1.0)
         L.table("ArduPilot hover, severity good/5/10/20/25 mm (statistical: detection)", runs)
     print(f"  [ArduPilot {regime} {time.perf_counter() - t0:.0f} s]")
 
