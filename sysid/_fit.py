@@ -34,6 +34,7 @@ from ._regressors import (
     check_inputs_vary,
     column_labels,
     input_bounds,
+    max_lag,
     regressor_blocks,
 )
 
@@ -43,6 +44,7 @@ __all__ = [
     "fit_folds",
     "information_criteria",
     "samples_per_parameter",
+    "set_fitted",
 ]
 
 
@@ -280,7 +282,56 @@ def _finish(
         YtY = np.sum(_sum_squares(segs, p), axis=0)
     # (Phi' W Phi)^{-1} = R^{-1} R^{-T}; its diagonal gives the standard errors
     gram_inv_diag = gram_inverse_diagonal(R[:k, :k])
-    model._set_fitted(Theta, S, E, w, gram_inv_diag, segs, YtY, N_eff, k, method)
+    set_fitted(model, Theta, S, E, w, gram_inv_diag, segs, YtY, N_eff, k, method)
+
+
+def set_fitted(
+    model: Any,
+    Theta: np.ndarray,
+    S: np.ndarray,
+    E: np.ndarray,
+    w: np.ndarray,
+    gram_inv_diag: np.ndarray,
+    segs: Segments,
+    YtY: np.ndarray,
+    N_eff: int,
+    k: int,
+    method: str,
+) -> None:
+    """Store a fit's results on ``model``: coefficients, ``sigma_``, standard errors,
+    sizes (``n_params_``, ``spp_``), criteria (``bic_``, ``rss_sss_``) and channels."""
+    na, nb = int(model.na), int(model.nb)
+    m, n = segs.m, segs.n
+    model.A_ = Theta[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
+    model.B_ = Theta[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
+    model.c_ = Theta[-1].copy() if model.trend == "c" else np.zeros(m)
+    model.sigma_ = S / (N_eff - k)
+    model.sigma_ml_ = S / N_eff
+    # SE(theta_ji) = sqrt(sigma_ii [(Phi' W Phi)^{-1}]_jj)
+    se = np.sqrt(np.outer(gram_inv_diag, np.diag(model.sigma_)))
+    model.stderr_A_ = se[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
+    model.stderr_B_ = se[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
+    model.stderr_c_ = se[-1].copy() if model.trend == "c" else np.zeros(m)
+    model.residuals_ = E
+    model.weights_ = w
+    # d = m (m na + n nb) (+ m for an intercept)
+    d = m * k
+    model.n_params_ = int(d)
+    model.n_obs_ = int(N_eff)
+    model.n_samples_ = int(segs.n_samples)
+    model.n_outputs_ = int(m)
+    model.n_inputs_ = int(n)
+    model.spp_ = samples_per_parameter(segs.n_samples, m, n if nb > 0 else 0, d)
+    crit = information_criteria(E.T @ E, YtY, N_eff, d)
+    model.bic_ = float(crit["bic"])
+    model.bic_det_ = float(crit["bic_det"])
+    model.aic_ = float(crit["aic"])
+    model.rss_sss_ = float(crit["rss_sss"])
+    model.y_names_ = list(segs.y_names)
+    model.u_names_ = list(segs.u_names)
+    model.max_lag_ = int(max_lag(na, nb, int(model.nk)))
+    model.fs_ = float(segs.fs)
+    model.method_ = method
 
 
 def fit_factor(

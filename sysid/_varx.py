@@ -5,6 +5,10 @@
     y[t] = \\sum_{i=1}^{n_a} A_i\\, y[t-i]
            + \\sum_{i=0}^{n_b-1} B_i\\, u[t-i-n_k] + c + e[t],
     \\qquad e[t] \\sim \\mathrm{iid}\\; N(0, \\Sigma)
+
+This module is the estimator (parameters, fit, the public methods); the fit is computed in
+:mod:`sysid._fit`, the fitted model is run on data in :mod:`sysid._predict`, and
+:meth:`VARX.summary` is written by :mod:`sysid._varx_summary`.
 """
 
 from __future__ import annotations
@@ -19,11 +23,14 @@ from sklearn.base import BaseEstimator
 from flightdata import Flight, IdentificationError, Summary, Windows
 from flightdata._validation import check_is_fitted
 
+from . import _predict
 from ._channels import check_flight, fitted_on
 from ._fit import _fold_sets, fit_data, fit_folds, information_criteria, samples_per_parameter
 from ._fit import residuals as _stacked_residuals
-from ._regressors import Segments, as_segments, max_lag
+from ._predict import one_segment
+from ._regressors import as_segments, max_lag
 from ._validation import check_option, check_order
+from ._varx_summary import varx_summary
 
 __all__ = ["VARX", "information_criteria", "samples_per_parameter"]
 
@@ -317,91 +324,7 @@ class VARX(BaseEstimator):
             model._record_fitted_on([flights[i] for i in idx])
         return models
 
-    def _set_fitted(
-        self,
-        Theta: np.ndarray,
-        S: np.ndarray,
-        E: np.ndarray,
-        w: np.ndarray,
-        gram_inv_diag: np.ndarray,
-        segs: Segments,
-        YtY: np.ndarray,
-        N_eff: int,
-        k: int,
-        method: str,
-    ) -> None:
-        na, nb = int(self.na), int(self.nb)
-        m, n = segs.m, segs.n
-        self.A_ = Theta[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
-        self.B_ = Theta[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
-        self.c_ = Theta[-1].copy() if self.trend == "c" else np.zeros(m)
-        self.sigma_ = S / (N_eff - k)
-        self.sigma_ml_ = S / N_eff
-        # SE(theta_ji) = sqrt(sigma_ii [(Phi' W Phi)^{-1}]_jj)
-        se = np.sqrt(np.outer(gram_inv_diag, np.diag(self.sigma_)))
-        self.stderr_A_ = se[: m * na].reshape(na, m, m).transpose(0, 2, 1).copy()
-        self.stderr_B_ = se[m * na : m * na + n * nb].reshape(nb, n, m).transpose(0, 2, 1).copy()
-        self.stderr_c_ = se[-1].copy() if self.trend == "c" else np.zeros(m)
-        self.residuals_ = E
-        self.weights_ = w
-        # d = m (m na + n nb) (+ m for an intercept)
-        d = m * k
-        self.n_params_ = int(d)
-        self.n_obs_ = int(N_eff)
-        self.n_samples_ = int(segs.n_samples)
-        self.n_outputs_ = int(m)
-        self.n_inputs_ = int(n)
-        self.spp_ = samples_per_parameter(segs.n_samples, m, n if nb > 0 else 0, d)
-        crit = information_criteria(E.T @ E, YtY, N_eff, d)
-        self.bic_ = float(crit["bic"])
-        self.bic_det_ = float(crit["bic_det"])
-        self.aic_ = float(crit["aic"])
-        self.rss_sss_ = float(crit["rss_sss"])
-        self.y_names_ = list(segs.y_names)
-        self.u_names_ = list(segs.u_names)
-        self.max_lag_ = int(max_lag(na, nb, int(self.nk)))
-        self.fs_ = float(segs.fs)
-        self.method_ = method
-
     # ------------------------------------------------------------------ filtering
-    def _one_segment(self, data: Any, u: Any, owner: str) -> Segments:
-        self._check_fitted()
-        if isinstance(data, list | tuple) and not isinstance(data, Flight):
-            raise IdentificationError(
-                f"{owner} filters one flight at a time, got a {type(data).__name__} of "
-                f"{len(data)}; loop over the flights or use residuals_batch for windows"
-            )
-        if u is None and not isinstance(data, Flight) and self.n_inputs_ and self.nb:
-            raise IdentificationError(
-                f"{owner}: the model has {self.n_inputs_} inputs {self.u_names_}; pass u"
-            )
-        segs = as_segments(data, u, owner=owner)
-        if segs.n == 0 and self.n_inputs_ and not self.nb:
-            segs = Segments(
-                segs.y,
-                [np.zeros((segs.y[0].shape[0], self.n_inputs_))],
-                segs.y_names,
-                list(self.u_names_),
-                segs.fs,
-                segs.names,
-                segs.from_flights,
-            )
-        if segs.m != self.n_outputs_ or segs.n != self.n_inputs_:
-            raise IdentificationError(
-                f"{owner}: the data have {segs.m} outputs and {segs.n} inputs but the model "
-                f"was fitted with {self.n_outputs_} outputs {self.y_names_} and "
-                f"{self.n_inputs_} inputs {self.u_names_}; select the same channels"
-            )
-        if segs.from_flights and (segs.y_names != self.y_names_ or segs.u_names != self.u_names_):
-            fitted_on_arrays = self.y_names_ == [f"y{i}" for i in range(self.n_outputs_)]
-            if not fitted_on_arrays:
-                raise IdentificationError(
-                    f"{owner}: the flight has channels y={segs.y_names}, u={segs.u_names} "
-                    f"but the model expects y={self.y_names_}, u={self.u_names_}; "
-                    "reorder them with Flight.select"
-                )
-        return segs
-
     def residuals(self, data: Flight | np.ndarray, u: np.ndarray | None = None) -> np.ndarray:
         r"""One-step-ahead prediction errors of one flight.
 
@@ -419,7 +342,7 @@ class VARX(BaseEstimator):
         ndarray of shape (N - p, m)
             Residuals, ``p = max_lag_``, in the units of y.
         """
-        segs = self._one_segment(data, u, "VARX.residuals")
+        segs = one_segment(self, data, u, "VARX.residuals")
         return _stacked_residuals(self, segs, self._theta(), owner="residuals")
 
     def residuals_batch(self, Y: np.ndarray, U: np.ndarray | None = None) -> np.ndarray:
@@ -447,38 +370,7 @@ class VARX(BaseEstimator):
         IdentificationError
             If shapes disagree with the model or windows are not longer than ``p``.
         """
-        self._check_fitted()
-        Y = np.asarray(Y, dtype=np.float64)
-        m, n, p = self.n_outputs_, self.n_inputs_, self.max_lag_
-        if Y.ndim != 3 or Y.shape[2] != m:
-            raise IdentificationError(
-                f"VARX.residuals_batch: Y must have shape (W, L, {m}), got {Y.shape}"
-            )
-        W, L = Y.shape[:2]
-        if U is None:
-            if self.nb and n:
-                raise IdentificationError(
-                    f"VARX.residuals_batch: the model has {n} inputs; pass U of shape (W, L, {n})"
-                )
-            U = np.zeros((W, L, n))
-        U = np.asarray(U, dtype=np.float64)
-        if U.shape != (W, L, n):
-            raise IdentificationError(
-                f"VARX.residuals_batch: U must have shape ({W}, {L}, {n}), got {U.shape}"
-            )
-        if L <= p:
-            raise IdentificationError(
-                f"VARX.residuals_batch: windows of {L} samples are too short for max_lag "
-                f"p = {p}; use windows of at least {p + 1} samples"
-            )
-        # e[t] = y[t] - sum_i A_i y[t-i] - sum_i B_i u[t-i-nk] - c, one matmul per lag
-        E = Y[:, p:] - self.c_
-        for i in range(1, int(self.na) + 1):
-            E -= Y[:, p - i : L - i] @ self.A_[i - 1].T
-        for i in range(int(self.nb)):
-            lag = i + int(self.nk)
-            E -= U[:, p - lag : L - lag] @ self.B_[i].T
-        return E
+        return _predict.residuals_batch(self, Y, U)
 
     def predict(
         self, data: Flight | np.ndarray, u: np.ndarray | None = None, horizon: int = 1
@@ -507,28 +399,7 @@ class VARX(BaseEstimator):
             Predictions of ``y[t]`` for ``t = p + h - 1 .. N - 1``; with h = 1 this is
             ``y[p:] - residuals(data)``.
         """
-        h = check_order(horizon, "horizon", owner="VARX.predict", minimum=1)
-        segs = self._one_segment(data, u, "VARX.predict")
-        y, uu = segs.y[0], segs.u[0]
-        N, p = y.shape[0], self.max_lag_
-        if N < p + h:
-            raise IdentificationError(
-                f"VARX.predict: {N} samples are too few for max_lag p = {p} and horizon "
-                f"{h}; it needs at least {p + h} samples"
-            )
-        exo = np.zeros((N, self.n_outputs_)) + self.c_
-        for i in range(int(self.nb)):
-            lag = i + int(self.nk)
-            exo[lag:] += uu[: N - lag] @ self.B_[i].T
-        # P[s][t] = prediction of y[t] from data up to t - s; P[0] = y
-        P = [y]
-        for s in range(1, h + 1):
-            Ps = exo.copy()
-            for i in range(1, int(self.na) + 1):
-                src = P[s - i] if i < s else y
-                Ps[i:] += src[: N - i] @ self.A_[i - 1].T
-            P.append(Ps)
-        return P[h][p + h - 1 :]
+        return _predict.predict(self, data, u, horizon)
 
     def simulate(
         self,
@@ -556,73 +427,13 @@ class VARX(BaseEstimator):
         ndarray of shape (N, m)
             Simulated outputs.
         """
-        self._check_fitted()
-        m, n = self.n_outputs_, self.n_inputs_
-        if isinstance(u, Flight):
-            u = u.u
-        if isinstance(u, int | np.integer) and not isinstance(u, bool):
-            N = check_order(u, "u", owner="VARX.simulate", minimum=1)
-            uu = np.zeros((N, n))
-            if self.nb and n:
-                raise IdentificationError(
-                    f"VARX.simulate: the model has {n} inputs; pass u of shape (N, {n})"
-                )
-        else:
-            uu = np.asarray(u, dtype=np.float64)
-            if uu.ndim == 1:
-                uu = uu[:, None]
-            if uu.ndim != 2 or uu.shape[1] != n:
-                raise IdentificationError(
-                    f"VARX.simulate: u must have shape (N, {n}), got {uu.shape}"
-                )
-            N = uu.shape[0]
-        if e is None:
-            rng = np.random.default_rng(seed)
-            L = np.linalg.cholesky(self.sigma_)
-            e = rng.standard_normal((N, m)) @ L.T
-        e = np.asarray(e, dtype=np.float64)
-        if e.shape != (N, m):
-            raise IdentificationError(
-                f"VARX.simulate: e must have shape ({N}, {m}), got {e.shape}"
-            )
-        x = e + self.c_
-        for i in range(int(self.nb)):
-            lag = i + int(self.nk)
-            x[lag:] += uu[: N - lag] @ self.B_[i].T
-        na = int(self.na)
-        if na == 0:
-            return x
-        # Ahat = [A_na ... A_1] so that Ahat @ vec(y[t-na .. t-1]) = sum_i A_i y[t-i]
-        Ahat = np.concatenate(list(self.A_[::-1]), axis=1)
-        ypad = np.zeros((N + na, m))
-        for t in range(N):
-            ypad[na + t] = x[t] + Ahat @ ypad[t : t + na].ravel()
-        return ypad[na:]
+        return _predict.simulate(self, u, e, seed)
 
     # ------------------------------------------------------------------ reading
     def summary(self) -> Summary:
         """A text summary: orders, sizes, criteria, Sigma and coefficients with standard
         errors. Identical inputs give identical text."""
-        self._check_fitted()
-        na, nb, nk = int(self.na), int(self.nb), int(self.nk)
-        lines = [
-            f"VARX(na={na}, nb={nb}, nk={nk}), trend={self.trend!r}, method={self.method_!r}",
-            f"  outputs y: {self.y_names_}",
-            f"  inputs u:  {self.u_names_}",
-            f"  N = {self.n_samples_} samples, N_eff = {self.n_obs_} rows, "
-            f"d = {self.n_params_} parameters, SPP = {self.spp_:.2f}",
-            f"  BIC (ln tr) = {self.bic_:.6f}   BIC (ln det) = {self.bic_det_:.6f}   "
-            f"AIC = {self.aic_:.6f}   RSS/SSS = {self.rss_sss_:.4f} %",
-            "  Sigma (dof-corrected):",
-        ]
-        lines += ["    " + "  ".join(f"{v: .6e}" for v in row) for row in self.sigma_]
-        for i in range(na):
-            lines.append(f"  A_{i + 1} (coefficient / standard error):")
-            lines += _matrix_lines(self.A_[i], self.stderr_A_[i])
-        for i in range(nb):
-            lines.append(f"  B_{i} (multiplies u[t-{i + nk}]):")
-            lines += _matrix_lines(self.B_[i], self.stderr_B_[i])
-        return Summary("\n".join(lines), "VARX")
+        return varx_summary(self)
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | Path) -> Path:
@@ -706,10 +517,3 @@ class VARX(BaseEstimator):
         """
         self._check_fitted()
         return check_flight(self, flight, channel_map)
-
-
-def _matrix_lines(M: np.ndarray, SE: np.ndarray) -> list[str]:
-    return [
-        "    " + "  ".join(f"{v: .4e} ({s:.1e})" for v, s in zip(row, srow))
-        for row, srow in zip(M, SE)
-    ]
