@@ -77,6 +77,8 @@ _DATASET_KEYS = (
     "airborne",
     "detectors",
     "flights",
+    "group",
+    "healthy_before_onset",
     "labels",
     "logs",
     "model",
@@ -91,7 +93,8 @@ _DATASET_KEYS = (
     "windows",
     "y",
 )
-_LOG_KEYS = ("glob", "label", "session", "split")
+_LOG_KEYS = ("aircraft", "glob", "label", "session", "split")
+_GROUPS = ("flight", "log")
 _LABEL_RULES = ("filename", "given")
 _WINDOW_KEYS = ("length_s", "step_s")
 _MODEL_KEYS = ("alpha", "criterion", "max_lag", "method", "na", "nb", "nk")
@@ -358,11 +361,19 @@ def _logs(
         elif lsplit is not None:
             _choice(lsplit, MARKS, f"{ikey}.split")
         session = _session(item.get("session"), f"{ikey}.session")
+        aircraft = item.get("aircraft")
+        if aircraft is not None and (not isinstance(aircraft, str) or not aircraft.strip()):
+            raise ConfigError(
+                f"configuration key '{ikey}.aircraft' must be a non-empty string naming the "
+                f'airframe the logs were flown on (e.g. "cf21_E8"), got {aircraft!r}'
+            )
         given = item.get("label")
         per_file = tuple(_file_label(p, given, labels, ikey) for p in paths)
         label = str(given) if given else per_file[0]
         specs.append(
-            LogSpec(ikey, pattern, label, lsplit, tuple(paths), (), "", session, per_file)
+            LogSpec(
+                ikey, pattern, label, lsplit, tuple(paths), (), "", session, per_file, aircraft
+            )
         )
     everything = [p for s in specs for p in s.paths]
     return tuple(
@@ -376,6 +387,7 @@ def _logs(
             _shown(s.glob, base, everything) if Path(s.glob).is_absolute() else s.glob,
             s.session,
             s.labels,
+            s.aircraft,
         )
         for s in specs
     )
@@ -395,6 +407,23 @@ def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
         return p.relative_to(common.parent).as_posix()
     except ValueError:
         return p.name
+
+
+def _pre_onset(raw: Mapping[str, Any], key: str) -> bool:
+    """``healthy_before_onset``: a boolean, and only with an ``onset`` rule."""
+    value = raw.get("healthy_before_onset", False)
+    if not isinstance(value, bool):
+        raise ConfigError(
+            f"configuration key '{key}.healthy_before_onset' must be true or false, got "
+            f"{value!r}"
+        )
+    if value and raw.get("onset") is None:
+        raise ConfigError(
+            f"configuration key '{key}.healthy_before_onset' needs '{key}.onset' (the rule "
+            "or time that says where each fault starts); add onset = 'parm:SERVO*_FUNCTION' "
+            "or seconds"
+        )
+    return value
 
 
 def _source(raw: Mapping[str, Any], key: str) -> str:
@@ -428,6 +457,7 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
     _check_keys(raw, _DATASET_KEYS, key)
     source = _source(raw, key)
     split = _choice(raw.get("split", "auto"), SPLITS, f"{key}.split")
+    pre_onset = _pre_onset(raw, key)
     scenario = None
     options = dict(_table(raw.get("options"), f"{key}.options"))
     default_windows: Mapping[str, Any] = {"length_s": 10.0, "step_s": 1.0}
@@ -452,7 +482,9 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
         logs = _logs(raw.get("logs"), f"{key}.logs", base, split, label_rule)
         labels = [lab for spec in logs for lab in spec.file_labels]
         marks = [spec.split for spec in logs for _ in spec.paths]
-        check_training(f"{key}.logs", split, labels, marks)
+        check_training(
+            f"{key}.logs", split, labels, marks, healthy_before_onset=pre_onset
+        )
     else:
         items = raw.get("flights")
         if not isinstance(items, list | tuple) or not items:
@@ -476,12 +508,23 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
             )
         marks = [f.meta.get("split") for f in flights]
         split = resolve_split(split, marks, key)
-        check_training(f"{key}.flights", split, [f.label for f in flights], marks)
+        check_training(
+            f"{key}.flights",
+            split,
+            [f.label for f in flights],
+            marks,
+            healthy_before_onset=pre_onset,
+        )
     resample = raw.get("resample_hz")
     resample_hz = None if resample is None else _positive(resample, f"{key}.resample_hz")
     airborne = raw.get("airborne", True)
-    if not isinstance(airborne, bool):
-        raise ConfigError(f"configuration key '{key}.airborne' must be true or false")
+    if not isinstance(airborne, bool) and airborne != "all":
+        raise ConfigError(
+            f"configuration key '{key}.airborne' must be true (the longest steady airborne "
+            "segment), false (the whole log) or 'all' (every airborne segment, one flight "
+            f"each), got {airborne!r}"
+        )
+    group = _choice(raw.get("group", "log"), _GROUPS, f"{key}.group")
     normalise = raw.get("normalise_inputs", False)
     if not isinstance(normalise, bool):
         raise ConfigError(
@@ -513,6 +556,8 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
         onset=_onset(raw.get("onset"), f"{key}.onset"),
         labels=str(raw.get("labels", "given")),
         normalise_inputs=normalise,
+        group=group,
+        healthy_before_onset=pre_onset,
     )
 
 

@@ -147,10 +147,13 @@ def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
                 meta = dict(f.meta)
                 meta["name"] = shown
                 meta["source"] = shown
+                meta["log"] = shown
                 if spec.split:
                     meta["split"] = spec.split
                 if spec.session is not None:
                     meta["session"] = spec.session
+                if spec.aircraft is not None:
+                    meta["aircraft"] = spec.aircraft
                 flights.append(f.replace(meta=meta, label=label))
     out = []
     for f in flights:
@@ -170,16 +173,64 @@ def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
                 f"flight {f.name!r} of dataset {ds.name!r} is not uniformly sampled; set "
                 f"'datasets.{ds.name}.resample_hz' (e.g. 10.0)"
             )
+        if ds.source == "logs" and ds.airborne == "all":
+            for k, seg in enumerate(f.airborne_segments()):
+                out.append(seg.replace(meta={**seg.meta, "name": f"{f.name}#{k}"}))
+            continue
         if ds.source == "logs" and ds.airborne:
             f = f.airborne()
         out.append(f)
     return out
 
 
+def _groups(ds: DatasetSpec, flights: Sequence[Flight]) -> list[str] | None:
+    """Each flight's fold group: its log file (``group = "log"``), or None (each flight
+    its own fold)."""
+    if ds.group != "log":
+        return None
+    return [str(f.meta.get("log", f.name)) for f in flights]
+
+
+def _before_onset(faulty: Sequence[Flight]) -> list[Flight]:
+    """The healthy part of each faulty flight: its samples up to the fault onset (truth;
+    ``healthy_before_onset``), as a healthy flight named ``<flight>#before-onset``."""
+    out = []
+    for f in faulty:
+        onset = f.meta.get("fault_onset_s")
+        if onset is None or float(onset) <= f.t[0]:
+            continue
+        meta = {k: v for k, v in f.meta.items() if not k.startswith("fault_")}
+        meta["name"] = f"{f.name}#before-onset"
+        out.append(f.slice_time(None, float(onset)).replace(label=HEALTHY, meta=meta))
+    return out
+
+
+def _single_log_classes(flights: Sequence[Flight], groups: Sequence[str] | None) -> list[str]:
+    """Fault classes with one log: held out, no detector trains on an example of them."""
+    keys = groups if groups is not None else [f.name for f in flights]
+    logs: dict[str, set] = {}
+    for f, g in zip(flights, keys):
+        if f.label not in (None, HEALTHY):
+            logs.setdefault(str(f.label), set()).add(g)
+    return sorted(c for c, g in logs.items() if len(g) == 1)
+
+
 # ---------------------------------------------------------------------- detectors
-def _timeline(det: Any, flight: Flight, ds: DatasetSpec) -> pd.DataFrame:
+def _geometry(spec: DetectorSpec, ds: DatasetSpec) -> tuple[float, float]:
+    """The windows a detector decides: its own ``window_s``/``step_s`` when the
+    configuration gives them (e.g. 2 s motor-balance windows beside 10 s windows, whose
+    few independent windows per flight cannot estimate a covariance), else the
+    dataset's."""
+    length = float(spec.params.get("window_s", ds.windows.length_s))
+    step = spec.params.get("step_s")
+    if step is None:
+        step = ds.windows.step_s if "window_s" not in spec.params else length
+    return length, float(step)
+
+
+def _timeline(det: Any, flight: Flight, geometry: tuple[float, float]) -> pd.DataFrame:
     det.reset()
-    tl = monitor(det, flight, window_s=ds.windows.length_s, step_s=ds.windows.step_s)
+    tl = monitor(det, flight, window_s=geometry[0], step_s=geometry[1])
     return pd.DataFrame(tl).copy()
 
 
@@ -220,6 +271,8 @@ def _fold(task: _Task) -> _FoldOut:
     plan = task.plan
     healthy = [f for f in task.train if f.label == HEALTHY]
     faulty = [f for f in task.train if f.label != HEALTHY]
+    if task.ds.healthy_before_onset:
+        healthy += _before_onset(faulty)
     kw = dict(task.params)
     if plan.entry.needs_model and "model_flights" in plan.accepted and "model_flights" not in kw:
         kw["model_flights"] = healthy  # the flights the fold's model was fitted on
@@ -232,7 +285,7 @@ def _fold(task: _Task) -> _FoldOut:
             det.fit(healthy, faulty)
             fit_s = time.perf_counter() - t0
             for f in task.test:
-                tl = _timeline(det, f, task.ds)
+                tl = _timeline(det, f, _geometry(plan.spec, task.ds))
                 tl.insert(0, "fold", task.fold)
                 tl.insert(0, "flight", f.name)
                 frames.append(tl)
@@ -344,11 +397,44 @@ def _prepare(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: Cloc
         flights = _load_flights(ds, cfg.seed)
         marks = [f.meta.get("split") for f in flights]
         split = resolve_split(ds.split, marks, f"datasets.{ds.name}")
-        check_training(f"datasets.{ds.name}", split, [f.label for f in flights], marks)
-        folds = make_folds(split, marks)
+        groups = _groups(ds, flights)
+        check_training(
+            f"datasets.{ds.name}",
+            split,
+            [f.label for f in flights],
+            marks,
+            groups=groups,
+            healthy_before_onset=ds.healthy_before_onset,
+        )
+        folds = make_folds(split, marks, groups)
     clock.tick(f"load: {ds.name}", 1, 1)
     if split != ds.split:
         notes.append(f"split {ds.split!r} resolved to {split!r}")
+    if split == "loo" and groups is not None and len(folds) < len(flights):
+        notes.append(
+            f"{len(flights)} flights from {len(folds)} logs: each fold holds out every "
+            "flight of one log (group = 'log')"
+        )
+    for plan in plans:
+        length, step = _geometry(plan.spec, ds)
+        if (length, step) != (ds.windows.length_s, ds.windows.step_s):
+            notes.append(
+                f"{plan.spec.name} decides its own windows, {length:g} s every {step:g} s "
+                f"(the dataset's: {ds.windows.length_s:g} s every {ds.windows.step_s:g} s); "
+                "paired comparisons use the windows both decided (same flight and end)"
+            )
+    if ds.healthy_before_onset:
+        notes.append(
+            "the part of each faulty training flight before its fault onset trains as a "
+            "healthy flight (healthy_before_onset; the onset is truth, never a detector input)"
+        )
+        single = _single_log_classes(flights, groups) if split == "loo" else []
+        if single:
+            notes.append(
+                f"class(es) {', '.join(single)} have one log each: when it is held out, no "
+                "detector has a training example of its class; the statistical tests name "
+                "the rotor from the mixer, the learned detectors cannot name it"
+            )
     clock.tick(f"identify: {ds.name}", 0, 1)
     if any(p.entry.needs_model for p in plans):
         model = identify(ds, flights, folds, clock)

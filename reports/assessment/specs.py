@@ -41,6 +41,9 @@ class LogSpec:
     labels : tuple of str
         The label of each file (``labels = "filename"`` gives each its own); empty means
         ``label`` for all.
+    aircraft : str or None
+        The airframe the logs were flown on (``meta["aircraft"]``: the per-aircraft
+        reference of ``motor_balance``/``window_features``); None when not given.
     """
 
     key: str
@@ -52,6 +55,7 @@ class LogSpec:
     glob_shown: str = ""
     session: str | None = None
     labels: tuple[str, ...] = ()
+    aircraft: str | None = None
 
     @property
     def file_labels(self) -> tuple[str, ...]:
@@ -124,6 +128,11 @@ class DatasetSpec:
     ``labels`` is ``"given"`` (each log entry's ``label``) or ``"filename"`` (entries
     without a ``label`` take the file name's: ``m3.bin`` -> ``rotor3``);
     ``normalise_inputs`` maps inputs to 0..1 (:meth:`flightdata.Flight.normalised`).
+    ``airborne``: True (the longest steady airborne segment of each log), False (the
+    whole log) or ``"all"`` (every airborne segment, one flight each, named
+    ``<log>#<k>``). ``group``: ``"log"`` (leave-one-out holds out every flight of one log
+    file together; the default) or ``"flight"``. ``healthy_before_onset``: the part of
+    each faulty training flight before its fault onset also trains as a healthy flight.
     """
 
     name: str
@@ -137,12 +146,14 @@ class DatasetSpec:
     logs: tuple[LogSpec, ...] = ()
     flights: tuple[Flight, ...] = ()
     resample_hz: float | None = None
-    airborne: bool = True
+    airborne: bool | str = True
     y: tuple[str, ...] | None = None
     u: tuple[str, ...] | None = None
     onset: float | str | None = None
     labels: str = "given"
     normalise_inputs: bool = False
+    group: str = "log"
+    healthy_before_onset: bool = False
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description without absolute paths (for the report)."""
@@ -155,6 +166,7 @@ class DatasetSpec:
             out["logs"] = [
                 {"glob": s.glob_shown, "label": s.label, "split": s.split, "files": list(s.shown)}
                 | ({"session": s.session} if s.session is not None else {})
+                | ({"aircraft": s.aircraft} if s.aircraft is not None else {})
                 for s in self.logs
             ]
         if self.flights:
@@ -167,6 +179,10 @@ class DatasetSpec:
                 out["labels"] = self.labels
         if self.onset is not None:
             out["onset"] = self.onset
+        if self.healthy_before_onset:
+            out["healthy_before_onset"] = True
+        if self.group != "log":
+            out["group"] = self.group
         if self.normalise_inputs:
             out["normalise_inputs"] = True
         if self.y:

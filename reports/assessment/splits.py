@@ -6,7 +6,9 @@ scenario's flights exist (after simulation).
 Splits, by name:
 
 ``"loo"``
-    Leave one flight out: one fold per flight, tested on it and trained on the others.
+    Leave one flight out: one fold per flight, tested on it and trained on the others;
+    with ``groups`` (the log file of each flight), one fold per log, so the airborne
+    segments of one log are held out together.
 ``"assigned"``
     User logs marked ``split = "train"`` or ``"test"`` per glob: one fold.
 ``"meta"``
@@ -20,6 +22,8 @@ Examples
 'meta'
 >>> make_folds("loo", [None, None, None])
 [((1, 2), (0,)), ((0, 2), (1,)), ((0, 1), (2,))]
+>>> make_folds("loo", [None, None, None], groups=["a.bin", "a.bin", "b.bin"])
+[((2,), (0, 1)), ((0, 1), (2,))]
 """
 
 from __future__ import annotations
@@ -72,7 +76,9 @@ def resolve_split(split: str, marks: Sequence[str | None], key: str) -> str:
     return "loo"
 
 
-def make_folds(split: str, marks: Sequence[str | None]) -> list[Fold]:
+def make_folds(
+    split: str, marks: Sequence[str | None], groups: Sequence[str] | None = None
+) -> list[Fold]:
     """The folds of a resolved split (``"loo"``, ``"assigned"`` or ``"meta"``).
 
     Parameters
@@ -82,6 +88,9 @@ def make_folds(split: str, marks: Sequence[str | None]) -> list[Fold]:
     marks : sequence of str or None
         Each flight's mark; flights marked neither ``"train"`` nor ``"test"`` are unused
         by a one-fold split.
+    groups : sequence of str, optional
+        Each flight's group (its log file): ``"loo"`` then holds out one group per fold,
+        in the order the groups first appear. Default: every flight its own group.
 
     Returns
     -------
@@ -93,11 +102,22 @@ def make_folds(split: str, marks: Sequence[str | None]) -> list[Fold]:
         train = tuple(i for i in idx if marks[i] == "train")
         test = tuple(i for i in idx if marks[i] == "test")
         return [(train, test)]
-    return [(tuple(j for j in idx if j != i), (i,)) for i in idx]
+    keys = list(idx) if groups is None else list(groups)
+    folds = []
+    for g in dict.fromkeys(keys):
+        test = tuple(i for i in idx if keys[i] == g)
+        folds.append((tuple(i for i in idx if keys[i] != g), test))
+    return folds
 
 
 def check_training(
-    key: str, split: str, labels: Sequence[str], marks: Sequence[str | None]
+    key: str,
+    split: str,
+    labels: Sequence[str],
+    marks: Sequence[str | None],
+    *,
+    groups: Sequence[str] | None = None,
+    healthy_before_onset: bool = False,
 ) -> None:
     """Every class needs training flights in every fold, and healthy must be a class.
 
@@ -109,6 +129,13 @@ def check_training(
         A resolved split.
     labels, marks : sequence
         Each flight's class and ``"train"``/``"test"`` mark.
+    groups : sequence of str, optional
+        Each flight's log file (see :func:`make_folds`): leave-one-out counts logs.
+    healthy_before_onset : bool, default=False
+        The dataset's ``healthy_before_onset``: the part of every faulty log before its
+        fault onset trains as healthy flight, so no log need be labelled healthy, and a
+        fault class may have one log (held out, it is named only by detectors that need
+        no examples of it: the statistical tests name the rotor from the mixer).
 
     Raises
     ------
@@ -118,23 +145,29 @@ def check_training(
         class no test flight (false alarms could not be measured).
     """
     counts: dict[str, dict[str, int]] = {}
-    for label, mark in zip(labels, marks):
+    seen: dict[str, set] = {}
+    for i, (label, mark) in enumerate(zip(labels, marks)):
         c = counts.setdefault(label, {"all": 0, "train": 0, "test": 0})
-        c["all"] += 1
+        seen.setdefault(label, set()).add(i if groups is None else groups[i])
+        c["all"] = len(seen[label])
         if mark in MARKS:
             c[mark] += 1
-    if HEALTHY not in counts:
+    if HEALTHY not in counts and not healthy_before_onset:
         raise ConfigError(
             f"configuration key '{key}' has no {HEALTHY!r} flights (labels found: "
-            f"{_fmt(counts)}); the healthy model needs at least one healthy flight"
+            f"{_fmt(counts)}); the healthy model needs at least one healthy flight. When "
+            "every log has a fault that starts in flight (an onset rule), set "
+            "healthy_before_onset = true: the part before each onset then trains as healthy"
         )
     for label in sorted(counts):
         c = counts[label]
-        if split == "loo" and c["all"] < 2:
+        if split == "loo" and c["all"] < 2 and not healthy_before_onset:
             raise ConfigError(
                 f"configuration key '{key}' class {label!r} has one flight, so "
                 "leave-one-flight-out leaves it no training flight when that flight is "
-                "held out; add a flight of this class or use split = 'assigned'"
+                "held out; add a flight of this class, use split = 'assigned', or (faults "
+                "that start in flight, named by a statistical test) set "
+                "healthy_before_onset = true"
             )
         if split != "loo" and c["train"] < 1:
             raise ConfigError(
