@@ -410,14 +410,14 @@ def _shown(path: str, base: Path, everything: Sequence[str]) -> str:
 
 
 def _pre_onset(raw: Mapping[str, Any], key: str) -> bool:
-    """``healthy_before_onset``: a boolean, and only with an ``onset`` rule."""
+    """``healthy_before_onset``: a boolean, and for logs only with an ``onset`` rule (ready
+    flights carry their onset in ``meta["fault_onset_s"]``)."""
     value = raw.get("healthy_before_onset", False)
     if not isinstance(value, bool):
         raise ConfigError(
-            f"configuration key '{key}.healthy_before_onset' must be true or false, got "
-            f"{value!r}"
+            f"configuration key '{key}.healthy_before_onset' must be true or false, got {value!r}"
         )
-    if value and raw.get("onset") is None:
+    if value and raw.get("onset") is None and "flights" not in raw:
         raise ConfigError(
             f"configuration key '{key}.healthy_before_onset' needs '{key}.onset' (the rule "
             "or time that says where each fault starts); add onset = 'parm:SERVO*_FUNCTION' "
@@ -482,9 +482,7 @@ def _dataset(name: str, raw: Mapping[str, Any], top: Mapping[str, Any], base: Pa
         logs = _logs(raw.get("logs"), f"{key}.logs", base, split, label_rule)
         labels = [lab for spec in logs for lab in spec.file_labels]
         marks = [spec.split for spec in logs for _ in spec.paths]
-        check_training(
-            f"{key}.logs", split, labels, marks, healthy_before_onset=pre_onset
-        )
+        check_training(f"{key}.logs", split, labels, marks, healthy_before_onset=pre_onset)
     else:
         items = raw.get("flights")
         if not isinstance(items, list | tuple) or not items:

@@ -19,6 +19,7 @@ from flightdata import HEALTHY, Flight, Summary
 from flightdata._atomic import atomic_write, atomic_write_set, check_destination
 
 from ..render.caveats import caveats
+from ..render.comparison import best_sentence, comparison_frame
 from ..render.document import Document
 from ..render.html import render_html
 from ..render.pdf import render_pdf
@@ -207,8 +208,9 @@ class Assessment:
         return render_pdf(self.document)[0]
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-ready dict: summary, caveats, metrics, confusion matrices, model, config,
-        versions, timing."""
+        """A JSON-ready dict: summary, caveats, metrics, the side-by-side table of each
+        dataset (``comparison``: rows and the best-detector sentence), confusion matrices,
+        model, config, versions, timing."""
         runs = {}
         for ds in self.datasets:
             for r in ds.runs:
@@ -219,6 +221,13 @@ class Assessment:
                     "confusion": _jsonable(r.confusion.to_dict(orient="index")),
                 }
         models = {ds.name: _jsonable(ds.model.to_dict()) for ds in self.datasets}
+        comparison = {}
+        for ds in self.datasets:
+            frame = comparison_frame(ds)
+            comparison[ds.name] = {
+                "rows": _jsonable(frame.to_dict(orient="records")),
+                "best": best_sentence(ds, frame),
+            }
         return {
             "schema": "multirotor-fdi.assessment/1",
             "title": self.config.title,
@@ -228,6 +237,7 @@ class Assessment:
                 for c in caveats(self)
             ],
             "metrics": _jsonable(self.metrics.to_dict(orient="records")),
+            "comparison": comparison,
             "runs": runs,
             "models": models,
             "unavailable": [list(u) for u in self.unavailable],

@@ -13,7 +13,6 @@ import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import pandas as pd
 
 from detect.metrics import PairedTest, paired_comparison
@@ -206,7 +205,9 @@ def display_headline(results: Sequence[Any]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def summary_lines(assessment: Any, *, with_caveats: bool = True) -> list[str]:
+def summary_lines(
+    assessment: Any, *, with_caveats: bool = True, with_tables: bool = True
+) -> list[str]:
     """The verdict, one statement per line; reproducible (no times, no paths).
 
     Parameters
@@ -216,6 +217,10 @@ def summary_lines(assessment: Any, *, with_caveats: bool = True) -> list[str]:
     with_caveats : bool, default=True
         End with the caveats computed from the data (:func:`.caveats.caveats`); the
         report's summary section leaves them to its own Caveats section.
+    with_tables : bool, default=True
+        Include each dataset's side-by-side table as text
+        (:func:`.comparison.comparison_lines`); without it only its closing sentence
+        (the report's summary section shows the table itself).
     """
     lines = [f"{assessment.config.title} (seed {assessment.config.seed})"]
     for ds in assessment.datasets:
@@ -245,18 +250,10 @@ def summary_lines(assessment: Any, *, with_caveats: bool = True) -> list[str]:
                 f"{flights_rate(m, 'flight_false_alarm')}, faulty flights detected "
                 f"{flights_rate(m, 'flight_detected')}."
             )
-        if ok:
+        if ok:  # the side-by-side table (text) ends with the best-detector sentence
+            from .comparison import best_sentence, comparison_lines
 
-            def score(r: Any) -> float:
-                return r.metrics.get(score_key(r.metrics), math.nan)
-
-            best = max(ok, key=lambda r: (np.nan_to_num(score(r), nan=-1.0), r.name))
-            base = [r for r in ok if r.type == "window_stats"]
-            verdict = f"  Best: {best.name} ({score(best):.1f} %)"
-            if base and base[0] is not best:
-                b = base[0]
-                verdict += f"; baseline {b.name} {score(b):.1f} %: " + baseline_verdict(best, b)[0]
-            lines.append(verdict + ".")
+            lines.extend(comparison_lines(ds) if with_tables else ["  " + best_sentence(ds)])
         bad = [r for r in ds.runs if not r.ok]
         for r in bad:
             lines.append(f"  {r.name}: {r.status}: {r.reason}")

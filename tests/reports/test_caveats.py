@@ -180,7 +180,7 @@ def test_clearly_beaten_only_when_the_paired_test_rejects():
         "p = 0.002 <= 0.05)"
     )
     lines = summary_lines(_assessment(fl, [best, base]))
-    assert any("baseline window_stats 90.0 %: clearly beaten" in ln for ln in lines)
+    assert any("baseline window_stats accuracy 90.0 %: clearly beaten" in ln for ln in lines)
     assert lines[-2] == "Caveats:" and "sessions of the flights are not known" in lines[-1]
 
 

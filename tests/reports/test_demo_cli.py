@@ -83,13 +83,3 @@ def test_assess_command_bad_config_one_line_exit_2_no_report(tmp_path, capsys):
 def test_example_quick_config_validates():
     cfg = load_config(ROOT / "docs" / "examples" / "assess_quick.toml")
     assert cfg.datasets
-
-
-@pytest.mark.realdata
-def test_example_real_config_validates(shared_data):
-    cfg = load_config(ROOT / "docs" / "examples" / "assess_real.toml")
-    (ds,) = cfg.datasets
-    assert ds.split == "loo"
-    labels = sorted(s.label for s in ds.logs)
-    assert "healthy" in labels
-    assert sum(len(s.paths) for s in ds.logs) == 10  # the hover flights of the developer set

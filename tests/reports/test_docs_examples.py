@@ -65,3 +65,57 @@ chi2 = {}
         "cut_1.csv",
         "cut_2.csv",
     ]
+
+
+#: Each shipped real-data configuration: dataset -> (logs, classes, airborne, detectors
+#: that must be in it), the data README's counts.
+_NEW = {"motor_balance", "window_features", "tsnn_improved"}
+_SHIPPED = {
+    "assess_real.toml": {
+        "hover": (10, {"healthy", "cut"}, True, _NEW),
+        "hover_severity": (10, {"healthy", "cut05mm", "cut10mm", "cut20mm", "cut25mm"}, True,
+                           {"motor_balance", "window_features"}),
+    },
+    "assess_straight.toml": {
+        "straight": (10, {"healthy", "cut"}, True, _NEW),
+    },
+    "assess_crazypad.toml": {
+        "crazypad": (24, {"healthy", "fault"}, "all", {"motor_balance", "window_features"}),
+        "crazypad_condition": (24, {"healthy", "cut_m3_1mm", "cut_m3_2mm", "cut_m3_3mm",
+                                    "tape_m3", "weight_w1_m3"}, "all",
+                               {"motor_balance", "window_features"}),
+    },
+    "assess_sitl.toml": {
+        "quad_plus": (10, {"rotor1", "rotor2", "rotor3", "rotor4"}, True, {"motor_balance"}),
+        "hexa_plus": (6, {f"rotor{k}" for k in range(1, 7)}, True, {"motor_balance"}),
+    },
+}  # fmt: skip
+
+
+@pytest.mark.realdata
+@pytest.mark.parametrize("name", sorted(_SHIPPED))
+def test_shipped_real_configs_validate(name, shared_data, monkeypatch):
+    """Each shipped config loads with the data folder of FDI_SHARED_DATA: every dataset
+    leave-one-out, the README's log count and classes, baseline always present."""
+    monkeypatch.setenv("FDI_SHARED_DATA", str(shared_data))
+    cfg = load_config(ROOT / "docs" / "examples" / name)
+    want = _SHIPPED[name]
+    assert [ds.name for ds in cfg.datasets] == list(want)
+    for ds in cfg.datasets:
+        n_logs, classes, airborne, detectors = want[ds.name]
+        assert ds.split == "loo" and ds.group == "log"
+        assert sum(len(s.paths) for s in ds.logs) == n_logs
+        assert {lab for s in ds.logs for lab in s.file_labels} == classes
+        assert ds.airborne == airborne
+        names = {d.type for d in ds.detectors}
+        assert detectors <= names and "window_stats" in names
+    if name == "assess_sitl.toml":
+        assert all(ds.healthy_before_onset and ds.onset for ds in cfg.datasets)
+    if name == "assess_crazypad.toml":  # every log entry names its aircraft and session
+        assert all(s.aircraft == s.session for ds in cfg.datasets for s in ds.logs)
+
+
+def test_every_shipped_example_states_its_measured_time():
+    for path in sorted((ROOT / "docs" / "examples").glob("assess_*.toml")):
+        head = path.read_text(encoding="utf-8")[:2500]
+        assert re.search(r"Measured: [0-9.]+ (s|min)", head), path.name
