@@ -33,8 +33,6 @@ from flightdata import (
     ConfigError,
     FDIError,
     Flight,
-    FlightDataError,
-    read_log,
     scenarios,
 )
 from flightdata._threads import resolve_jobs, thread_limits, threads
@@ -44,6 +42,7 @@ from ..render.sections import build_document
 from ..render.summary import headline_table
 from .config import load_config
 from .healthy import HealthyModel, identify
+from .loading import before_onset, fold_groups, load_flights, single_log_classes
 from .progress import Clock, Progress
 from .results import Assessment, DatasetResult, DetectorRun
 from .specs import AssessConfig, DatasetSpec, DetectorSpec
@@ -133,88 +132,6 @@ def _check_options(ds: DatasetSpec) -> None:
         )
 
 
-# ---------------------------------------------------------------------- data
-def _load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
-    if ds.source == "scenario":
-        flights = list(scenarios.get(ds.scenario)(seed=seed, **dict(ds.options)))
-    elif ds.source == "flights":
-        flights = list(ds.flights)
-    else:
-        flights = []
-        for spec in ds.logs:
-            for path, shown, label in zip(spec.paths, spec.shown, spec.file_labels):
-                f = read_log(path, label=label)
-                meta = dict(f.meta)
-                meta["name"] = shown
-                meta["source"] = shown
-                meta["log"] = shown
-                if spec.split:
-                    meta["split"] = spec.split
-                if spec.session is not None:
-                    meta["session"] = spec.session
-                if spec.aircraft is not None:
-                    meta["aircraft"] = spec.aircraft
-                flights.append(f.replace(meta=meta, label=label))
-    out = []
-    for f in flights:
-        if ds.onset is not None and f.label not in (None, HEALTHY):
-            try:  # truth only; the label stays
-                f = f.with_onset(ds.onset, label=None)
-            except FlightDataError as exc:
-                raise ConfigError(f"configuration key 'datasets.{ds.name}.onset': {exc}") from None
-        if ds.y or ds.u:
-            f = f.select(y=list(ds.y) if ds.y else None, u=list(ds.u) if ds.u else None)
-        if ds.normalise_inputs:
-            f = f.normalised()
-        if ds.resample_hz:
-            f = f.resample(ds.resample_hz)
-        elif not f.is_uniform:
-            raise ConfigError(
-                f"flight {f.name!r} of dataset {ds.name!r} is not uniformly sampled; set "
-                f"'datasets.{ds.name}.resample_hz' (e.g. 10.0)"
-            )
-        if ds.source == "logs" and ds.airborne == "all":
-            for k, seg in enumerate(f.airborne_segments()):
-                out.append(seg.replace(meta={**seg.meta, "name": f"{f.name}#{k}"}))
-            continue
-        if ds.source == "logs" and ds.airborne:
-            f = f.airborne()
-        out.append(f)
-    return out
-
-
-def _groups(ds: DatasetSpec, flights: Sequence[Flight]) -> list[str] | None:
-    """Each flight's fold group: its log file (``group = "log"``), or None (each flight
-    its own fold)."""
-    if ds.group != "log":
-        return None
-    return [str(f.meta.get("log", f.name)) for f in flights]
-
-
-def _before_onset(faulty: Sequence[Flight]) -> list[Flight]:
-    """The healthy part of each faulty flight: its samples up to the fault onset (truth;
-    ``healthy_before_onset``), as a healthy flight named ``<flight>#before-onset``."""
-    out = []
-    for f in faulty:
-        onset = f.meta.get("fault_onset_s")
-        if onset is None or float(onset) <= f.t[0]:
-            continue
-        meta = {k: v for k, v in f.meta.items() if not k.startswith("fault_")}
-        meta["name"] = f"{f.name}#before-onset"
-        out.append(f.slice_time(None, float(onset)).replace(label=HEALTHY, meta=meta))
-    return out
-
-
-def _single_log_classes(flights: Sequence[Flight], groups: Sequence[str] | None) -> list[str]:
-    """Fault classes with one log: held out, no detector trains on an example of them."""
-    keys = groups if groups is not None else [f.name for f in flights]
-    logs: dict[str, set] = {}
-    for f, g in zip(flights, keys):
-        if f.label not in (None, HEALTHY):
-            logs.setdefault(str(f.label), set()).add(g)
-    return sorted(c for c, g in logs.items() if len(g) == 1)
-
-
 # ---------------------------------------------------------------------- detectors
 def _geometry(spec: DetectorSpec, ds: DatasetSpec) -> tuple[float, float]:
     """The windows a detector decides: its own ``window_s``/``step_s`` when the
@@ -272,7 +189,7 @@ def _fold(task: _Task) -> _FoldOut:
     healthy = [f for f in task.train if f.label == HEALTHY]
     faulty = [f for f in task.train if f.label != HEALTHY]
     if task.ds.healthy_before_onset:
-        healthy += _before_onset(faulty)
+        healthy += before_onset(faulty)
     kw = dict(task.params)
     if plan.entry.needs_model and "model_flights" in plan.accepted and "model_flights" not in kw:
         kw["model_flights"] = healthy  # the flights the fold's model was fitted on
@@ -394,10 +311,10 @@ def _prepare(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: Cloc
     notes: list[str] = []
     clock.tick(f"load: {ds.name}", 0, 1)
     with clock.stage(f"load: {ds.name}"):
-        flights = _load_flights(ds, cfg.seed)
+        flights = load_flights(ds, cfg.seed)
         marks = [f.meta.get("split") for f in flights]
         split = resolve_split(ds.split, marks, f"datasets.{ds.name}")
-        groups = _groups(ds, flights)
+        groups = fold_groups(ds, flights)
         check_training(
             f"datasets.{ds.name}",
             split,
@@ -428,7 +345,7 @@ def _prepare(cfg: AssessConfig, ds: DatasetSpec, plans: list[_Plan], clock: Cloc
             "the part of each faulty training flight before its fault onset trains as a "
             "healthy flight (healthy_before_onset; the onset is truth, never a detector input)"
         )
-        single = _single_log_classes(flights, groups) if split == "loo" else []
+        single = single_log_classes(flights, groups) if split == "loo" else []
         if single:
             notes.append(
                 f"class(es) {', '.join(single)} have one log each: when it is held out, no "
