@@ -68,7 +68,8 @@ def class_recall(tl: pd.DataFrame, cls: str, classes: Sequence[str]) -> dict[str
 
     Healthy: the share of healthy windows decided healthy. A fault class: the share of its
     windows given exactly its label; for a detector that only detects (decides ``"fault"``,
-    never a class), the share decided faulty (``detection_only`` True).
+    never a class), the share decided faulty, flagged ``detection_only`` when there are
+    several fault classes (with one, ``"fault"`` is that class).
 
     Returns
     -------
@@ -80,10 +81,12 @@ def class_recall(tl: pd.DataFrame, cls: str, classes: Sequence[str]) -> dict[str
     dec = tl["decision"].astype(str).to_numpy()
     flight = tl["flight"].astype(str).to_numpy()
     sel = truth == cls
-    det_only = cls != HEALTHY and _detection_only(dec, classes)
+    generic = cls != HEALTHY and _detection_only(dec, classes)
+    # with one fault class, "fault" is that class: the recall is exact, not flagged
+    det_only = generic and len([c for c in classes if c != HEALTHY]) > 1
     if cls == HEALTHY:
         ok = dec == HEALTHY
-    elif det_only:
+    elif generic:
         ok = dec != HEALTHY
     else:
         ok = dec == cls

@@ -132,6 +132,12 @@ def test_per_class_recall_is_the_direct_count(severity):
             # exact-class detectors: the same recall as detect.metrics
             if not detects_only and c != "healthy":
                 assert row[f"recall[{c}]"] == pytest.approx(r.metrics[f"recall[{c}]"])
+    # one fault class: "fault" is that class, so its recall is exact and not flagged
+    fl = _flights(["healthy"] * 2 + ["cut05"] * 2)
+    chi2 = _run("chi2", "chi2", fl, lambda f, j: "healthy" if j < 5 else "fault")
+    row = comparison_frame(_ds(fl, [chi2])).iloc[0]
+    assert row["recall[cut05]"] == 75.0 and not row["recall[cut05]_detection"]
+    assert row["recall[cut05]"] == pytest.approx(chi2.metrics["recall[cut05]"])
     shown = display_comparison(severity)
     assert shown["detector"].iloc[0] == "window_stats (baseline)"
     assert shown["recall cut20 %"].iloc[2].endswith("(det.)")
