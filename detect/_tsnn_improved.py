@@ -98,9 +98,17 @@ class TSNNImprovedDetector(TSNNDetector):
     Notes
     -----
     Measured in ``studies/motor_balance_real.py`` (ArduPilot quad, leave-one-log-out,
-    10 s windows stepped 1 s): the errors of single windows sit in runs, at the end of
-    the 5 mm hover flights (the descent) and in the straight leg of the straight-line
-    flights; the 10-window mean removes most of them (see the study's table).
+    10 s windows stepped 1 s, windows right / false alarms): the errors of single windows
+    sit in runs, at the end of the 5 mm hover flights (the descent) and in the straight
+    leg of the straight-line flights; k = 10 takes hover from 96.9 / 0.0 % to
+    98.6 / 0.0 % and straight from 91.5 / 8.5 % to 96.5 / 6.4 % (the same for network
+    seeds 0, 1, 2). A k chosen by nested leave-one-log-out inside the training folds
+    comes out at 15-20 (more delay for a little more accuracy), so 10 is not a
+    held-out optimum.
+
+    Choice: k counts decided windows, so it spans ``k * step`` seconds of the stream
+    the detector is fed; with ``"auto"`` it is computed from the detector's own
+    ``window_s`` and ``step_s`` (decide with the step it was configured with).
 
     Choice: the mean of probabilities rather than a majority vote of window decisions
     (which ignores how sure each window is) or a CUSUM (which needs a drift and a
