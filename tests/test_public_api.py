@@ -119,3 +119,32 @@ def test_reports_names():
     from reports import assess
 
     assert callable(assess)
+
+
+# Modules of another helper's work that are still being split; each line goes when its split
+# lands (STYLE.md: "Aim under 600 lines"). Nothing else may pass the limit.
+_LONG_MODULES_BEING_SPLIT = {
+    "detect/_window_stats.py",  # 647 lines: another helper's detector, being split
+    "reports/assessment/config.py",  # 602 lines: reports/ belongs to other helpers today
+}
+_MAX_MODULE_LINES = 600
+
+
+def test_no_package_module_exceeds_600_lines():
+    """Every module of the five packages, counted line by line, against STYLE.md's limit."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    packages = ("flightdata", "sysid", "classify", "detect", "reports")
+    lines = {
+        p.relative_to(root).as_posix(): len(p.read_text(encoding="utf-8").splitlines())
+        for pkg in packages
+        for p in sorted((root / pkg).rglob("*.py"))
+    }
+    assert len(lines) > 50  # the walk found the packages
+    over = {
+        p: n
+        for p, n in lines.items()
+        if n > _MAX_MODULE_LINES and p not in _LONG_MODULES_BEING_SPLIT
+    }
+    assert over == {}, f"split these modules (under {_MAX_MODULE_LINES} lines each): {over}"

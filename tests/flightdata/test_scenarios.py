@@ -42,7 +42,8 @@ class _Recorder:
 )
 def test_protocol_durations_and_rates(monkeypatch, func, airframe, duration, fs):
     rec = _Recorder()
-    monkeypatch.setattr(scenarios, "simulate_batch", rec)
+    # each protocol's own module (flightdata.sim._mambo, ._hexacopter) calls simulate_batch
+    monkeypatch.setattr(f"flightdata.sim._{func}.simulate_batch", rec)
     getattr(scenarios, func)(seed=0)
     assert rec.args["airframe"] == airframe
     assert rec.args["duration_s"] == duration and rec.args["fs"] == fs
