@@ -125,7 +125,6 @@ def test_reports_names():
 # lands (STYLE.md: "Aim under 600 lines"). Nothing else may pass the limit.
 _LONG_MODULES_BEING_SPLIT = {
     "detect/_window_stats.py",  # 647 lines: another helper's detector, being split
-    "reports/assessment/config.py",  # 602 lines: reports/ belongs to other helpers today
 }
 _MAX_MODULE_LINES = 600
 
