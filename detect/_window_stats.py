@@ -18,9 +18,10 @@ from sklearn.utils.class_weight import compute_sample_weight
 from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
-from ._motor_inputs import InputMap, input_map, motor_commands
+from ._motor_inputs import input_map
 from ._threshold import empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
+from ._window_blocks import WINDOW_FEATURES, window_features, window_stats_features
 
 __all__ = [
     "WINDOW_FEATURES",
@@ -30,100 +31,13 @@ __all__ = [
     "window_stats_features",
 ]
 
-#: Feature blocks :func:`window_features` knows.
-WINDOW_FEATURES = ("level", "mean", "spread", "std", "trim", "u_spread", "vibration")
 _CLASSIFIERS = ("gbt", "logistic", "mlp")
+#: Default blocks of :class:`WindowFeaturesDetector` (see its Notes for the evidence).
+DEFAULT_FEATURES = ("trim", "level", "u_spread")
 _REFERENCES = ("aircraft", "pooled")
 _CALIBRATIONS = ("cross", "train")
 #: Most folds of the cross-fitted calibration.
 _MAX_FOLDS = 5
-
-
-def window_stats_features(windows: Windows) -> np.ndarray:
-    r"""Mean and standard deviation of every output and input channel of each window.
-
-    .. math:: x_w = [\bar y_{w,1}, \dots, \bar u_{w,n},\ s_{y_{w,1}}, \dots, s_{u_{w,n}}]
-
-    Parameters
-    ----------
-    windows : Windows
-        A batch of W windows with m outputs and n inputs.
-
-    Returns
-    -------
-    ndarray of shape (W, 2 (m + n))
-        Means first (outputs then inputs), then standard deviations (``ddof=0``), in the
-        channels' units.
-    """
-    X = np.concatenate([np.asarray(windows.y, float), np.asarray(windows.u, float)], axis=2)
-    return np.concatenate([X.mean(axis=1), X.std(axis=1)], axis=1)
-
-
-def window_features(
-    windows: Windows,
-    features: Sequence[str],
-    scale: InputMap | None = None,
-    *,
-    n_bands: int = 3,
-) -> np.ndarray:
-    r"""Physical window features, block by block in the order given.
-
-    With :math:`c` the motor commands as fractions of the actuator range
-    (:func:`detect._motor_inputs.motor_commands`: Crazyflie commands are mixed into motors
-    first) and :math:`y` the body rates:
-
-    * ``"trim"``: :math:`\bar c_{w,i} - \frac1n \sum_j \bar c_{w,j}` per motor (n values);
-    * ``"level"``: :math:`\frac1n \sum_j \bar c_{w,j}`, the collective command (1);
-    * ``"u_spread"``: :math:`\ln s_{c_i}`, the command activity per motor (n);
-    * ``"spread"``: :math:`\ln s_{y_j}` per output (m);
-    * ``"vibration"``: per output, the log mean periodogram power in ``n_bands`` equal
-      bands of :math:`(0, f_s/2]` (m ``n_bands``). At 10 Hz (ArduPilot) and 100 Hz
-      (CrazyPAD) the rotor frequency lies above Nyquist, so these bands hold aliased
-      broadband vibration, not the 1P line;
-    * ``"mean"``, ``"std"``: the baseline's means and standard deviations of every raw
-      channel (:func:`window_stats_features`).
-
-    Parameters
-    ----------
-    windows : Windows
-        W windows.
-    features : sequence of str
-        Blocks among :data:`WINDOW_FEATURES`.
-    scale : InputMap, optional
-        How the inputs become motor commands on 0..1
-        (:func:`detect._motor_inputs.input_map`; ``None``: the inputs' units).
-    n_bands : int, default=3
-        Bands of ``"vibration"``.
-
-    Returns
-    -------
-    ndarray of shape (W, p)
-    """
-    y = np.asarray(windows.y, dtype=np.float64)
-    need_c = {"trim", "level", "u_spread"} & set(features)
-    c = motor_commands(windows.u, windows.u_names, scale) if need_c else None
-    blocks = []
-    for name in features:
-        if name == "trim":
-            cbar = c.mean(axis=1)
-            blocks.append(cbar - cbar.mean(axis=1, keepdims=True))
-        elif name == "level":
-            blocks.append(c.mean(axis=(1, 2))[:, None])
-        elif name == "u_spread":
-            blocks.append(np.log(c.std(axis=1) + 1e-12))
-        elif name == "spread":
-            blocks.append(np.log(y.std(axis=1) + 1e-12))
-        elif name == "vibration":
-            P = np.abs(np.fft.rfft(y - y.mean(axis=1, keepdims=True), axis=1)) ** 2
-            P = P[:, 1:]  # no DC
-            edges = np.linspace(0, P.shape[1], n_bands + 1).round().astype(int)
-            bands = [P[:, a:b].mean(axis=1) for a, b in zip(edges[:-1], edges[1:]) if b > a]
-            blocks.append(np.log(np.concatenate(bands, axis=1) + 1e-24))
-        elif name == "mean":
-            blocks.append(window_stats_features(windows)[:, : y.shape[2] + windows.u.shape[2]])
-        elif name == "std":
-            blocks.append(window_stats_features(windows)[:, y.shape[2] + windows.u.shape[2] :])
-    return np.concatenate(blocks, axis=1)
 
 
 def _group_of(f: Flight) -> str:
@@ -498,8 +412,9 @@ class WindowFeaturesDetector(_WindowLearner):
     false-alarm rate on healthy flights.
 
     The motor-command trims (each motor's window mean minus the all-motor mean, on the
-    actuator range), the collective command, the command activity and the rate spread
-    (:func:`window_features`) are what a weak or unbalanced rotor changes; they are
+    actuator range), the collective command and the command activity (by default; the rate
+    spread, the rate-increment spread and periodogram bands are vibration blocks to add;
+    :func:`window_features`) are what a weak or unbalanced rotor changes; they are
     standardised and fed to a classifier (a small MLP by default). With ``alpha`` set, a
     window is faulty when
 
@@ -566,6 +481,14 @@ class WindowFeaturesDetector(_WindowLearner):
 
     Notes
     -----
+    Choice: the default blocks are the trims, the collective and the command activity.
+    Adding ``"d_spread"`` (the rate-increment spread, a vibration proxy), leave-one-log-out
+    on ``../shared/data`` (``studies/motor_balance_real.py``): CrazyPAD detection 89.9 ->
+    91.0 % (false alarms 25.0 % both), six conditions 68.8 -> 71.2 %, ArduPilot hover
+    severity 80.6 -> 83.7 %, hover false alarms 15.7 -> 12.0 %, but ArduPilot straight
+    false alarms 18.1 -> 34.0 %; so it is an option, not the default (on these sets every
+    condition is one session, and vibration also tells sessions apart).
+
     Choice: balanced sample weights (protocols have few healthy flights against many
     faulty ones). Choice: ``statistic`` is :math:`s_w` and ``threshold`` is
     :math:`T_\alpha`; ``score`` is the probability of the decided class.
@@ -576,7 +499,7 @@ class WindowFeaturesDetector(_WindowLearner):
         window_s: float = 1.0,
         step_s: float | None = None,
         *,
-        features: Sequence[str] = ("trim", "level", "u_spread"),
+        features: Sequence[str] = DEFAULT_FEATURES,
         classifier: str = "mlp",
         hidden: tuple[int, ...] = (32,),
         l2: float = 1e-3,

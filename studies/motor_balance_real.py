@@ -33,6 +33,7 @@ import numpy as np
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import _lofo as L
+from _per_log import crazypad_physics, hover_physics, per_log_table
 
 from flightdata import HEALTHY
 
@@ -161,6 +162,13 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
     return out
 
 
+def _with_d_spread(window_s: float, step_s: float):
+    """window_features with the rate-increment spread (vibration proxy) added."""
+    p = {"features": ("trim", "level", "u_spread", "d_spread"), "window_s": window_s}
+    p["step_s"] = step_s
+    return {"window_features (+d_spread)": (lambda: L.build("window_features", p, None), False)}
+
+
 #: Detector names to run (``--only``); empty: all.
 ONLY: list[str] = []
 
@@ -176,6 +184,13 @@ def _run_all(flights, makers, window_s, step_s):
         print(f"    {name}: {time.perf_counter() - t0:.0f} s", flush=True)
         runs.append(r)
     return runs
+
+
+def _per_log(runs, title: str, flights, describe) -> None:
+    """The per-log error table of the ``window_features`` run (when it ran)."""
+    for r in runs:
+        if r.name == "window_features" and not r.error:
+            per_log_table(title, r, flights, describe)
 
 
 def _rotor_summary(runs, rotor: int) -> None:
@@ -215,7 +230,7 @@ def _persistence_note(runs) -> None:
 def part_crazypad(quick: bool) -> None:
     t0 = time.perf_counter()
     flights = L.crazypad()
-    makers = _makers(1.0, 1.0, (4, 4, 0), 10, 2, quick)
+    makers = {**_makers(1.0, 1.0, (4, 4, 0), 10, 2, quick), **_with_d_spread(1.0, 1.0)}
     print("CrazyPAD detection (healthy vs any condition), leave-one-log-out:")
     runs = _run_all(L.relabel(flights, "fault"), makers, 1.0, 1.0)
     L.table("CrazyPAD, healthy vs fault, 24 logs (48 segments), 1 s windows", runs)
@@ -224,6 +239,7 @@ def part_crazypad(quick: bool) -> None:
             f"  ... aircraft {a} only", runs, mask_of=lambda r, a=a: [x == a for x in r.aircraft]
         )
     _rotor_summary(runs, 3)
+    _per_log(runs, "CrazyPAD detection", flights, crazypad_physics)
     print("CrazyPAD condition (6 classes), leave-one-log-out:")
     runs = _run_all(flights, makers, 1.0, 1.0)
     L.table("CrazyPAD, six conditions (statistical tests: detection per condition)", runs)
@@ -231,6 +247,17 @@ def part_crazypad(quick: bool) -> None:
         L.table(
             f"  ... aircraft {a} only", runs, mask_of=lambda r, a=a: [x == a for x in r.aircraft]
         )
+    _per_log(runs, "CrazyPAD condition", flights, crazypad_physics)
+    print(
+        "  (R, P, Y: mean cmd_roll/pitch/yaw, per mille of cmd_thrust; m3 = R/2 - P/2 + Y, the"
+        " M3 command offset\n   through the Bitcraze mixer; T: thrust, per mille of 65535;"
+        " inc_*: ln sd of the rate increments,\n   rad/s per sample, the d_spread block. A"
+        " CoG offset moves R and P only; a weak M3 raises R, -P and Y\n   together (R = -P ="
+        " 2 Y). normal/E8_log03 has R = 113 with P and Y like the other healthy E8 logs, a"
+        " pure\n   roll trim; its m3 offset is above that of three E8 fault conditions, so no"
+        " trim feature fitted\n   without it calls it healthy: 12 of 72 healthy windows, 16.7"
+        " % false alarms from that log alone.)"
+    )
     print(f"  [CrazyPAD {time.perf_counter() - t0:.0f} s]")
 
 
@@ -245,8 +272,15 @@ def part_ardupilot(regime: str, quick: bool) -> None:
     if regime == "hover":
         print("ArduPilot hover severity (5 classes), leave-one-flight-out:")
         severity = {k: v for k, v in makers.items() if "nested" not in k}  # detection only
+        severity.update(_with_d_spread(10.0, 1.0))
         runs = _run_all(flights, severity, 10.0, 1.0)
         L.table("ArduPilot hover, severity good/5/10/20/25 mm (statistical: detection)", runs)
+        _per_log(runs, "ArduPilot hover severity", flights, hover_physics)
+        print(
+            "  (C1..C4: motor trims, level: collective, per mille of the RC3 PWM range; max_at:"
+            " the motor with\n   the largest trim; inc_*: ln sd of the rate increments, deg/s"
+            " per sample, the d_spread block.)"
+        )
     print(f"  [ArduPilot {regime} {time.perf_counter() - t0:.0f} s]")
 
 

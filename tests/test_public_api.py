@@ -123,9 +123,7 @@ def test_reports_names():
 
 # Modules of another helper's work that are still being split; each line goes when its split
 # lands (STYLE.md: "Aim under 600 lines"). Nothing else may pass the limit.
-_LONG_MODULES_BEING_SPLIT = {
-    "detect/_window_stats.py",  # 647 lines: another helper's detector, being split
-}
+_LONG_MODULES_BEING_SPLIT: set[str] = set()
 _MAX_MODULE_LINES = 600
 
 
