@@ -90,6 +90,16 @@ def window_features(
     Returns
     -------
     ndarray of shape (W, p)
+
+    Notes
+    -----
+    ``"d_spread"`` is not among the default blocks of :class:`WindowFeaturesDetector`.
+    Adding it, leave-one-log-out on ``../shared/data`` (``studies/motor_balance_real.py``,
+    row ``(+d_spread)``): CrazyPAD detection 89.9 -> 91.0 % (false alarms 25.0 % both),
+    six conditions 68.8 -> 71.2 %, ArduPilot hover severity 80.6 -> 83.7 %, hover false
+    alarms 15.7 -> 12.0 %, but ArduPilot straight false alarms 18.1 -> 34.0 %: on these
+    sets every condition is one session, and vibration tells sessions apart too (the
+    healthy ArduPilot session vibrates more than the cut-propeller ones; data README).
     """
     y = np.asarray(windows.y, dtype=np.float64)
     need_c = {"trim", "level", "u_spread"} & set(features)

@@ -19,17 +19,12 @@ from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
 from ._motor_inputs import input_map
+from ._persistence import moving_mean_scores, persistence_windows
 from ._threshold import empirical_threshold
 from ._validation import check_alpha, check_option, check_positive
-from ._window_blocks import WINDOW_FEATURES, window_features, window_stats_features
+from ._window_blocks import WINDOW_FEATURES, window_features
 
-__all__ = [
-    "WINDOW_FEATURES",
-    "WindowFeaturesDetector",
-    "WindowStatsDetector",
-    "window_features",
-    "window_stats_features",
-]
+__all__ = ["WindowFeaturesDetector", "WindowStatsDetector"]
 
 _CLASSIFIERS = ("gbt", "logistic", "mlp")
 #: Default blocks of :class:`WindowFeaturesDetector` (see its Notes for the evidence).
@@ -64,6 +59,19 @@ class _WindowLearner(Detector):
 
     def _reference_kind(self) -> str:
         return "pooled"
+
+    def _persistence(self, window_s: float) -> int:
+        return 1  # windows a decision averages over: each window alone
+
+    @property
+    def sequential(self) -> bool:  # type: ignore[override]
+        """True when decisions average more than one window (``persist_windows_ > 1``)."""
+        return getattr(self, "persist_windows_", 1) > 1
+
+    def reset(self) -> _WindowLearner:
+        """Forget the earlier windows of the flight (call at the start of each flight)."""
+        self._history: np.ndarray | None = None
+        return self
 
     def _calibration_kind(self) -> str:
         return "train"
@@ -167,6 +175,8 @@ class _WindowLearner(Detector):
         self.pipeline_ = self._train(blocks, self.references_)
         self.class_counts_ = {c: y.count(c) for c in self.classes_}
         self.window_s_ = win
+        self.persist_windows_ = self._persistence(win)
+        self.reset()
         self.window_length_ = int(round(win * ref.fs))
         self.n_features_ = int(blocks[0][0].shape[1])
         self.scale_ = input_map(ref.meta, ref.u_names)
@@ -297,18 +307,19 @@ class _WindowLearner(Detector):
         return P[:, order]
 
     def _check(self, windows: Windows) -> None:
-        if windows.y_names != self.y_names_ or windows.u_names != self.u_names_:
-            if windows.y.shape[2] != len(self.y_names_) or windows.u.shape[2] != len(
-                self.u_names_
-            ):
-                raise DetectionError(
-                    f"{type(self).__name__}: windows have y={windows.y_names}, "
-                    f"u={windows.u_names} but the detector was trained on y={self.y_names_}, "
-                    f"u={self.u_names_}; select the training channels first"
-                )
+        m, n = windows.y.shape[2], windows.u.shape[2]
+        if m != len(self.y_names_) or n != len(self.u_names_):
+            raise DetectionError(
+                f"{type(self).__name__}: windows have y={windows.y_names}, "
+                f"u={windows.u_names} but the detector was trained on y={self.y_names_}, "
+                f"u={self.u_names_}; select the training channels first"
+            )
 
     def _decide_windows(self, windows: Windows) -> list[Decision]:
         P = self.predict_proba(windows)
+        k = getattr(self, "persist_windows_", 1)
+        if k > 1:
+            P, self._history = moving_mean_scores(P, k, getattr(self, "_history", None))
         thr = self.threshold_
         if np.isnan(thr):
             best = np.argmax(P, axis=1)
@@ -321,7 +332,7 @@ class _WindowLearner(Detector):
                 float(1.0 - p[0]),
                 float(thr),
                 score=float(p[b]),
-                extras={"proba": dict(zip(self.classes_, p.tolist()))},
+                extras={"proba": dict(zip(self.classes_, p.tolist())), "persist_windows": k},
             )
             for b, p in zip(best.tolist(), P)
         ]
@@ -332,8 +343,9 @@ class WindowStatsDetector(_WindowLearner):
 
     The baseline every learned detector is judged against (issue 6, item 4): no healthy
     model, no correlation features, just the trim offsets and variance changes that a
-    damaged propeller causes. Features (:func:`window_stats_features`) are standardised
-    on the training windows, then fed to a multinomial logistic regression,
+    damaged propeller causes. Features
+    (:func:`~detect._window_blocks.window_stats_features`) are standardised on the
+    training windows, then fed to a multinomial logistic regression,
 
     .. math:: P(c \mid x) = \frac{\exp(w_c^\top z + b_c)}{\sum_k \exp(w_k^\top z + b_k)},
               \qquad z = (x - \mu) / \sigma
@@ -422,7 +434,10 @@ class WindowFeaturesDetector(_WindowLearner):
 
     :math:`T_\alpha` the ``1 - alpha`` order statistic of :math:`s` on healthy training
     windows (out of fold under ``calibration="cross"``), and its class is the most
-    probable fault; without ``alpha`` the most probable class wins.
+    probable fault; without ``alpha`` the most probable class wins. Both rules read the
+    class probabilities averaged over the last :math:`k` windows of the flight
+    (:func:`detect._persistence.moving_mean_scores`, as :class:`TSNNImprovedDetector`;
+    :math:`\lfloor k/2 \rfloor` windows of delay): a damaged propeller does not heal.
 
     Parameters
     ----------
@@ -457,6 +472,9 @@ class WindowFeaturesDetector(_WindowLearner):
         Iterations of the MLP / boosting rounds / solver iterations.
     seed : int, default=0
         Seed of the MLP and boosting initialisation.
+    persist_windows : int or "auto", default=1
+        :math:`k`, windows per decision (1: each alone); ``"auto"``: ``round(window_s /
+        step_s)`` (:func:`detect._persistence.persistence_windows`). Choice: see Notes.
 
     Attributes
     ----------
@@ -468,7 +486,13 @@ class WindowFeaturesDetector(_WindowLearner):
     calibration_statistics_ : ndarray
         Sorted healthy calibration scores.
     healthy_false_alarm_ : float
-        Share of the calibration scores above the threshold.
+        Share of the calibration scores above the threshold (single windows, before the
+        k-window mean).
+    persist_windows_ : int
+        :math:`k` in use.
+    sequential : bool
+        True when :math:`k > 1`: decisions depend on the earlier windows of the flight
+        since :meth:`reset` (``fdi monitor`` and ``fdi assess`` reset at each flight).
     references_ : dict of str to ndarray
         Healthy feature mean per aircraft (``"*"``: over all).
     scale_ : InputMap or None
@@ -481,13 +505,11 @@ class WindowFeaturesDetector(_WindowLearner):
 
     Notes
     -----
-    Choice: the default blocks are the trims, the collective and the command activity.
-    Adding ``"d_spread"`` (the rate-increment spread, a vibration proxy), leave-one-log-out
-    on ``../shared/data`` (``studies/motor_balance_real.py``): CrazyPAD detection 89.9 ->
-    91.0 % (false alarms 25.0 % both), six conditions 68.8 -> 71.2 %, ArduPilot hover
-    severity 80.6 -> 83.7 %, hover false alarms 15.7 -> 12.0 %, but ArduPilot straight
-    false alarms 18.1 -> 34.0 %; so it is an option, not the default (on these sets every
-    condition is one session, and vibration also tells sessions apart).
+    Choice: the default blocks are the trims, the collective and the command activity;
+    why ``"d_spread"`` is not among them: :func:`window_features`, Notes. Choice:
+    ``persist_windows=1``; ``"auto"`` (k = 10) on ArduPilot hover, leave-one-flight-out:
+    detection 91.9 -> 94.9 %, severity 80.6 -> 82.9 % of windows but 100 -> 90 % of
+    flights; straight 86.3 -> 87.5 % (false alarms 18.1 % both).
 
     Choice: balanced sample weights (protocols have few healthy flights against many
     faulty ones). Choice: ``statistic`` is :math:`s_w` and ``threshold`` is
@@ -508,6 +530,7 @@ class WindowFeaturesDetector(_WindowLearner):
         reference: str = "pooled",
         max_iter: int = 500,
         seed: int = 0,
+        persist_windows: int | str = 1,
     ) -> None:
         self.window_s = window_s
         self.step_s = step_s
@@ -520,6 +543,7 @@ class WindowFeaturesDetector(_WindowLearner):
         self.reference = reference
         self.max_iter = max_iter
         self.seed = seed
+        self.persist_windows = persist_windows
 
     def _validate(self) -> None:
         super()._validate()
@@ -565,6 +589,10 @@ class WindowFeaturesDetector(_WindowLearner):
 
     def _reference_kind(self) -> str:
         return str(self.reference)
+
+    def _persistence(self, window_s: float) -> int:
+        step = window_s if self.step_s is None else self.step_s
+        return persistence_windows(self.persist_windows, window_s, step, owner=type(self).__name__)
 
     def _calibration_kind(self) -> str:
         return str(self.calibration)

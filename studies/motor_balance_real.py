@@ -162,11 +162,21 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
     return out
 
 
-def _with_d_spread(window_s: float, step_s: float):
-    """window_features with the rate-increment spread (vibration proxy) added."""
-    p = {"features": ("trim", "level", "u_spread", "d_spread"), "window_s": window_s}
-    p["step_s"] = step_s
-    return {"window_features (+d_spread)": (lambda: L.build("window_features", p, None), False)}
+def _with_d_spread(window_s: float, step_s: float, *, persist: bool = False):
+    """window_features with the rate-increment spread (vibration proxy) added, and (with
+    ``persist``) both with decisions on the mean of the overlapping windows (k = auto)."""
+    w = {"window_s": window_s, "step_s": step_s}
+    p = {"features": ("trim", "level", "u_spread", "d_spread"), **w}
+    out = {"window_features (+d_spread)": (lambda: L.build("window_features", p, None), False)}
+    if persist:
+        k = {"persist_windows": "auto", **w}
+        out["window_features (k=auto)"] = (lambda: L.build("window_features", k, None), False)
+        pk = {**p, "persist_windows": "auto"}
+        out["window_features (+dsp,k=a)"] = (
+            lambda: L.build("window_features", pk, None),
+            False,
+        )
+    return out
 
 
 #: Detector names to run (``--only``); empty: all.
@@ -254,9 +264,9 @@ def part_crazypad(quick: bool) -> None:
         " inc_*: ln sd of the rate increments,\n   rad/s per sample, the d_spread block. A"
         " CoG offset moves R and P only; a weak M3 raises R, -P and Y\n   together (R = -P ="
         " 2 Y). normal/E8_log03 has R = 113 with P and Y like the other healthy E8 logs, a"
-        " pure\n   roll trim; its m3 offset is above that of three E8 fault conditions, so no"
-        " trim feature fitted\n   without it calls it healthy: 12 of 72 healthy windows, 16.7"
-        " % false alarms from that log alone.)"
+        " pure\n   roll trim; its m3 offset is above that of three E8 fault conditions, and"
+        " every window of it\n   is called faulty when it is held out: 12 of 72 healthy"
+        " windows, 16.7 % false alarms from\n   that log alone.)"
     )
     print(f"  [CrazyPAD {time.perf_counter() - t0:.0f} s]")
 
@@ -272,14 +282,15 @@ def part_ardupilot(regime: str, quick: bool) -> None:
     if regime == "hover":
         print("ArduPilot hover severity (5 classes), leave-one-flight-out:")
         severity = {k: v for k, v in makers.items() if "nested" not in k}  # detection only
-        severity.update(_with_d_spread(10.0, 1.0))
+        severity.update(_with_d_spread(10.0, 1.0, persist=True))
         runs = _run_all(flights, severity, 10.0, 1.0)
         L.table("ArduPilot hover, severity good/5/10/20/25 mm (statistical: detection)", runs)
         _per_log(runs, "ArduPilot hover severity", flights, hover_physics)
         print(
             "  (C1..C4: motor trims, level: collective, per mille of the RC3 PWM range; max_at:"
             " the motor with\n   the largest trim; inc_*: ln sd of the rate increments, deg/s"
-            " per sample, the d_spread block.)"
+            " per sample, the d_spread block. Rows: (+d_spread) adds that block;\n   (k=auto)"
+            " decides on the mean probability of the last 10 windows; (+dsp,k=a) both.)"
         )
     print(f"  [ArduPilot {regime} {time.perf_counter() - t0:.0f} s]")
 

@@ -9,7 +9,8 @@ from _detect_helpers import one_blas_thread, simulate_flight  # noqa: F401
 from sklearn.linear_model import LogisticRegression
 from sklearn.preprocessing import StandardScaler
 
-from detect._window_stats import WindowStatsDetector, window_stats_features
+from detect._window_blocks import window_stats_features
+from detect._window_stats import WindowStatsDetector
 from flightdata import DetectionError, Flight
 
 
@@ -105,7 +106,7 @@ def _pwm_flight(seed, *, trim=(0, 0, 0, 0), label="healthy", aircraft="a", T=30.
 
 def test_window_features_match_a_loop():
     from detect._motor_inputs import InputMap
-    from detect._window_stats import window_features
+    from detect._window_blocks import window_features
 
     f = _pwm_flight(1, T=3.0)
     w = f.window_array(1.0)
@@ -161,7 +162,7 @@ def test_mlp_matches_sklearn_on_the_same_features(trim_flights):
 
     from detect import WindowFeaturesDetector
     from detect._motor_inputs import InputMap
-    from detect._window_stats import window_features
+    from detect._window_blocks import window_features
 
     healthy, faulty = trim_flights
     det = WindowFeaturesDetector(1.0, features=("trim", "level"), hidden=(4,), seed=3)
@@ -237,3 +238,34 @@ def test_tsnn_improved_equals_tsnn_on_normalised_inputs():
     np.testing.assert_allclose(
         imp.predict_proba(test.window_array(2.0)), ref.predict_proba(norm(test).window_array(2.0))
     )
+
+
+def test_window_features_decide_on_the_mean_of_the_last_k_windows(trim_flights):
+    from detect import WindowFeaturesDetector
+
+    healthy, faulty = trim_flights
+    kw = dict(features=("trim",), classifier="logistic")
+    det = WindowFeaturesDetector(1.0, persist_windows=3, **kw).fit(healthy, faulty)
+    assert det.persist_windows_ == 3 and det.sequential
+    # a flight healthy for 10 s, then a rotor-1 trim: reference = numpy running mean
+    a, b = _pwm_flight(50, T=10.0), _pwm_flight(51, trim=(15, 0, 0, 0), T=10.0)
+    f = Flight(np.arange(200) / 10.0, np.vstack([a.y, b.y]), np.vstack([a.u, b.u]))
+    w = f.window_array(1.0)
+    P = det.predict_proba(w)
+    ref = np.array([P[max(0, t - 2) : t + 1].mean(axis=0) for t in range(len(P))])
+    batch = det.reset().decide_batch(w)
+    assert [d.label for d in batch] == [det.classes_[i] for i in np.argmax(ref, axis=1)]
+    np.testing.assert_allclose([d.statistic for d in batch], 1 - ref[:, 0], atol=1e-12)
+    # window by window after a reset: the same decisions, bit for bit
+    det.reset()
+    seq = [det.decide_batch(w.batch_of(i))[0] for i in range(len(w))]
+    assert [d.statistic for d in seq] == [d.statistic for d in batch]
+    # the default decides every window alone; "auto": the windows overlapping the newest
+    assert not WindowFeaturesDetector(3.0, 1.0, **kw).fit(healthy, faulty).sequential
+    auto = WindowFeaturesDetector(1.0, persist_windows="auto", **kw).fit(healthy, faulty)
+    assert auto.persist_windows_ == 1 and not auto.sequential
+    auto.set_params(window_s=3.0, step_s=1.0).fit(healthy, faulty)
+    assert auto.persist_windows_ == 3
+    assert not WindowStatsDetector(1.0, 0.5).fit(healthy, faulty).sequential
+    with pytest.raises(DetectionError, match="persist_windows"):
+        WindowFeaturesDetector(persist_windows=0, **kw).fit(healthy, faulty)
