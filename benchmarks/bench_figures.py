@@ -118,13 +118,13 @@ def _baseline_tree(rev: str | None, folder: Path) -> tuple[str, Path]:
     """The source tree of ``rev`` (default: the parent of the commit adding figjobs.py)."""
     if rev is None:
         added = subprocess.run(
-            ["git", "-C", str(ROOT), "rev-list", "-1", "--diff-filter=A", "HEAD", "--",
+            ["git", "-C", str(ROOT), "log", "--diff-filter=A", "--format=%H", "--",
              "reports/render/figjobs.py"],
             capture_output=True, text=True, check=True,
-        ).stdout.strip()  # fmt: skip
+        ).stdout.split()[-1:]  # fmt: skip
         if not added:
             raise SystemExit("figjobs.py is not committed yet: pass --baseline-rev")
-        rev = f"{added}^"
+        rev = f"{added[0]}^"
     sha = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", rev],
                          capture_output=True, text=True, check=True).stdout.strip()  # fmt: skip
     tar = subprocess.run(["git", "-C", str(ROOT), "archive", sha], capture_output=True, check=True)

@@ -62,8 +62,15 @@ def plot_monitoring_timeline(
     stat = timeline["statistic"].to_numpy(dtype=float) if "statistic" in timeline else nan
     thr = timeline["threshold"].to_numpy(dtype=float) if "threshold" in timeline else nan
     dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
-    for i in np.flatnonzero(truth != healthy):
-        ax.axvspan(t[i] - dt, t[i], color="0.88", lw=0)
+    # one shaded span per run of consecutive faulty windows, not one per window
+    idx = np.flatnonzero(truth != healthy)
+    if idx.size:
+        gap = t[idx[1:]] - dt > t[idx[:-1]] + 1e-9 * max(dt, 1.0)
+        breaks = np.flatnonzero(gap | (np.diff(idx) > 1))
+        starts = np.r_[idx[0], idx[breaks + 1]]
+        ends = np.r_[idx[breaks], idx[-1]]
+        for i0, i1 in zip(starts, ends):
+            ax.axvspan(t[i0] - dt, t[i1], color="0.88", lw=0)
     if np.isfinite(stat).any() and np.isfinite(thr).any():
         ax.plot(t, stat, lw=0.8, color="C0", label="statistic")
         ax.plot(t, thr, lw=0.8, color="k", ls="--", label="threshold")
@@ -88,7 +95,7 @@ def plot_monitoring_timeline(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=4)
     if title:
-        ax.set_title(title, fontsize=9, loc="left")
+        ax.set_title(title, fontsize=9, loc="left", y=1.0 if own else None)
     if own:
         fixed_margins(fig, left=0.7, right=0.1, top=0.3, bottom=0.45)
         fixed_margins(fig, left=_left_margin(ax), right=0.1, top=0.3, bottom=0.45)
@@ -144,7 +151,9 @@ def plot_monitoring_timelines(
     fig = new_figure((7.0, top + bottom + k * 1.45 + (k - 1) * gap))
     axes = np.atleast_1d(fig.subplots(k, 1, squeeze=False)[:, 0])
     for a, tl, title, onset in zip(axes, timelines, titles, onsets):
-        plot_monitoring_timeline(tl, a, title=title, healthy=healthy, onset_s=onset)
+        plot_monitoring_timeline(tl, a, healthy=healthy, onset_s=onset)
+        if title:
+            a.set_title(title, fontsize=9, loc="left", y=1.0)  # fixed: no measuring
     for a in axes[:-1]:
         a.set_xlabel("")
     fixed_margins(fig, left=0.7, right=0.1, top=top, bottom=bottom, hspace=gap)

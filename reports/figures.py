@@ -101,7 +101,7 @@ def plot_time_history(
             a.axvline(float(onset) - float(flight.t[0]), color="C3", ls="--", lw=0.9)
     axes[-1].set_xlabel("time since the first sample (s)", fontsize=8)
     label = f" ({flight.label})" if flight.label else ""
-    axes[0].set_title(title or f"{flight.name}{label}", fontsize=9)
+    axes[0].set_title(title or f"{flight.name}{label}", fontsize=9, y=1.0 if own else None)
     if onset is not None:
         axes[0].annotate("fault onset", (float(onset) - float(flight.t[0]), 1.0),
                          xycoords=("data", "axes fraction"), fontsize=6, color="C3",
@@ -156,7 +156,7 @@ def plot_confusion_matrix(
     ax.set_xlabel("decision", fontsize=8)
     ax.set_ylabel("truth", fontsize=8)
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(title, fontsize=9, y=1.0 if own else None)
     if own:
         # class names (7 pt) left and below (turned by 20 degrees), axis labels (8 pt)
         rows_w = text_width(confusion.index, 7)

@@ -153,7 +153,9 @@ def plot_order_selection(selection: Any, ax: Any = None) -> Any:
     ax.set_xlabel("model order na")
     ax.set_ylabel(crit.upper() + (" (ln trace)" if crit == "bic" else ""))
     ax2.set_ylabel("RSS/SSS (%)")
-    ax.set_title(f"VARX order selection (SPP >= {selection.min_spp:g}, hollow: below)")
+    # a fixed title position (y given) spares matplotlib measuring the axes to place it
+    ax.set_title(f"VARX order selection (SPP >= {selection.min_spp:g}, hollow: below)",
+                 y=1.0 if own else None)  # fmt: skip
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")
@@ -215,7 +217,7 @@ def plot_correlation_matrix(result: Any, ax: Any = None, *, which: str = "residu
             a.axhline(b, color="C3", ls="--", lw=0.9)
             a.axhline(-b, color="C3", ls="--", lw=0.9)
             a.axhline(0, color="k", lw=0.5)
-            a.set_title(f"{rows[i]}[t] ~ {cols[j]}[t-k]", fontsize=8)
+            a.set_title(f"{rows[i]}[t] ~ {cols[j]}[t-k]", fontsize=8, y=1.0 if own else None)
             if i == m - 1:
                 a.set_xlabel("lag k (samples)", fontsize=8)
     what = "residual" if which == "residual" else "residual-input"

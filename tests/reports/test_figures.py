@@ -194,6 +194,11 @@ def test_monitoring_timelines_draw_each_flight_as_the_single_timeline_does():
         for a, b in zip(ax.lines, ref.lines):
             np.testing.assert_array_equal(a.get_xydata(), b.get_xydata())
     assert [a.get_title(loc="left") for a in fig.axes] == ["a", "b"]
+    # the faulty windows of b (t_end 11..30, one per second) shaded as one span
+    assert not fig.axes[0].patches
+    (span,) = fig.axes[1].patches
+    x0, x1 = span.get_x(), span.get_x() + span.get_width()
+    assert (x0, x1) == (10.0, 30.0)
     assert fig.axes[0].get_xlabel() == "" and fig.axes[1].get_xlabel()  # x label once
 
 
