@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from sysid._plots import fixed_margins, new_figure, tick_width
+from sysid._plots import fixed_margins, new_figure, tick_width, title_y
 
 __all__ = ["Timeline", "plot_monitoring_timeline", "plot_monitoring_timelines"]
 
@@ -95,7 +95,7 @@ def plot_monitoring_timeline(
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=6, loc="lower right", bbox_to_anchor=(1.0, 1.0), frameon=False, ncol=4)
     if title:
-        ax.set_title(title, fontsize=9, loc="left", y=1.0 if own else None)
+        ax.set_title(title, fontsize=9, loc="left", y=title_y(ax) if own else None)
     if own:
         fixed_margins(fig, left=0.7, right=0.1, top=0.3, bottom=0.45)
         fixed_margins(fig, left=_left_margin(ax), right=0.1, top=0.3, bottom=0.45)
@@ -153,7 +153,7 @@ def plot_monitoring_timelines(
     for a, tl, title, onset in zip(axes, timelines, titles, onsets):
         plot_monitoring_timeline(tl, a, healthy=healthy, onset_s=onset)
         if title:
-            a.set_title(title, fontsize=9, loc="left", y=1.0)  # fixed: no measuring
+            a.set_title(title, fontsize=9, loc="left", y=title_y(a))
     for a in axes[:-1]:
         a.set_xlabel("")
     fixed_margins(fig, left=0.7, right=0.1, top=top, bottom=bottom, hspace=gap)

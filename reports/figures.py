@@ -23,6 +23,7 @@ from sysid._plots import (
     plot_order_selection,
     text_width,
     tick_width,
+    title_y,
 )
 
 __all__ = [
@@ -101,7 +102,8 @@ def plot_time_history(
             a.axvline(float(onset) - float(flight.t[0]), color="C3", ls="--", lw=0.9)
     axes[-1].set_xlabel("time since the first sample (s)", fontsize=8)
     label = f" ({flight.label})" if flight.label else ""
-    axes[0].set_title(title or f"{flight.name}{label}", fontsize=9, y=1.0 if own else None)
+    axes[0].set_title(title or f"{flight.name}{label}", fontsize=9,
+                      y=title_y(axes[0]) if own else None)  # fmt: skip
     if onset is not None:
         axes[0].annotate("fault onset", (float(onset) - float(flight.t[0]), 1.0),
                          xycoords=("data", "axes fraction"), fontsize=6, color="C3",

@@ -18,6 +18,7 @@ __all__ = [
     "plot_order_selection",
     "text_width",
     "tick_width",
+    "title_y",
 ]
 
 
@@ -96,12 +97,40 @@ def text_width(strings: Any, fontsize: float) -> float:
 
 
 def tick_width(axis: Any) -> float:
-    """Width (in) of the widest visible tick label of a matplotlib Axis, as it would be
-    drawn now (locator and formatter applied to the current view limits)."""
-    labels = [t for t in axis.get_ticklabels() if t.get_visible() and t.get_text()]
-    if not labels:
+    """Width (in) of the widest tick label a matplotlib Axis would draw now: its locator
+    and formatter applied to the current view limits, as matplotlib does when drawing,
+    but without creating the tick artists."""
+    import matplotlib as mpl
+
+    lo, hi = sorted(axis.get_view_interval())
+    eps = 1e-9 * max(abs(lo), abs(hi), 1.0)
+    texts = []
+    pairs = [(axis.get_major_locator(), axis.get_major_formatter()),
+             (axis.get_minor_locator(), axis.get_minor_formatter())]  # fmt: skip
+    for locator, formatter in pairs:
+        locs = np.asarray(locator(), dtype=float)
+        labels = formatter.format_ticks(locs) if locs.size else []
+        texts += [t for x, t in zip(locs, labels) if lo - eps <= x <= hi + eps and t]
+    if not texts:
         return 0.0
-    return text_width([t.get_text() for t in labels], labels[0].get_fontsize())
+    size = axis.get_tick_params().get("labelsize")
+    if size is None:
+        size = mpl.rcParams[f"{axis.axis_name}tick.labelsize"]
+    return text_width(texts, mpl.font_manager.FontProperties(size=size).get_size_in_points())
+
+
+def title_y(*axes: Any) -> float | None:
+    """Title position for :meth:`Axes.set_title`: 1.0 (fixed, so matplotlib does not
+    measure the axes to place it), or None (its automatic position) when a y axis shows
+    an offset or scale text such as ``1e6`` at its top, which the automatic position
+    keeps clear of the title."""
+    for ax in axes:
+        fmt = ax.yaxis.get_major_formatter()
+        if hasattr(fmt, "get_offset"):
+            fmt.set_locs(ax.yaxis.get_major_locator()())
+            if fmt.get_offset():
+                return None
+    return 1.0
 
 
 def plot_order_selection(selection: Any, ax: Any = None) -> Any:
@@ -155,7 +184,7 @@ def plot_order_selection(selection: Any, ax: Any = None) -> Any:
     ax2.set_ylabel("RSS/SSS (%)")
     # a fixed title position (y given) spares matplotlib measuring the axes to place it
     ax.set_title(f"VARX order selection (SPP >= {selection.min_spp:g}, hollow: below)",
-                 y=1.0 if own else None)  # fmt: skip
+                 y=title_y(ax, ax2) if own else None)  # fmt: skip
     h1, l1 = ax.get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
     ax.legend(h1 + h2, l1 + l2, fontsize=7, loc="upper right")

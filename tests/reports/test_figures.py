@@ -154,6 +154,7 @@ def _figures() -> dict[str, object]:
     conf = pd.DataFrame([[8, 2, 0], [1, 9, 3], [0, 1, 7]], index=["healthy", "broken15",
                         "broken5"], columns=["healthy", "broken15", "broken5"])  # fmt: skip
     tls = [_timeline("a", 20), _timeline("b", 30, 10), _timeline("c", 12, 4, stat=False)]
+    big = tls[1].assign(statistic=tls[1]["statistic"] * 1e5)  # drawn with a "1e6" scale
     return {
         "time history": figures.plot_time_history(f),
         "confusion": figures.plot_confusion_matrix(conf, title="wavelet_lstm[x+y+z] on d"),
@@ -162,11 +163,12 @@ def _figures() -> dict[str, object]:
             tls, titles=["chi2: a", "chi2: b", "c"], onsets=[None, 10.0, 4.0]
         ),  # fmt: skip
         "timeline": figures.plot_monitoring_timeline(tls[1], title="chi2: b", onset_s=10.0),
+        "scaled timelines": figures.plot_monitoring_timelines([tls[0], big], titles=["a", "b"]),
     }
 
 
 @pytest.mark.parametrize("kind", ["time history", "confusion", "comparison", "timelines",
-                                  "timeline"])  # fmt: skip
+                                  "timeline", "scaled timelines"])  # fmt: skip
 def test_fixed_layouts_keep_every_text_inside_the_figure(kind):
     fig = _figures()[kind]
     assert fig.get_layout_engine() is None  # fixed margins, no constrained layout
@@ -181,6 +183,17 @@ def test_fixed_layouts_keep_every_text_inside_the_figure(kind):
     for i in range(len(boxes)):
         for j in range(i + 1, len(boxes)):
             assert not boxes[i].overlaps(boxes[j]), (kind, i, j)
+    # a y scale text ("1e6") above an axes stays clear of its title
+    scaled = 0
+    for a in fig.axes:
+        off = a.yaxis.get_offset_text()
+        if off.get_visible() and off.get_text():
+            scaled += 1
+            for title in (a.title, a._left_title, a._right_title):
+                if title.get_text():
+                    bb = title.get_window_extent(renderer)
+                    assert not off.get_window_extent(renderer).overlaps(bb), kind
+    assert scaled == (kind == "scaled timelines")
 
 
 def test_monitoring_timelines_draw_each_flight_as_the_single_timeline_does():
