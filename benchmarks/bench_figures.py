@@ -144,8 +144,8 @@ def _demo(tree: Path, out: Path, jobs: int) -> tuple[float, float, str]:
     wall, cpu = time.perf_counter() - t0, _children_cpu() - c0
     if proc.returncode != 0:
         raise SystemExit(f"demo from {tree} failed:\n{proc.stderr[-2000:]}")
-    metrics = "\n".join(ln for ln in proc.stdout.splitlines() if not ln.startswith(
-        ("report:", "pdf:", "json:")))  # fmt: skip
+    # the per-detector metric lines (other text of the summary may change between revisions)
+    metrics = "\n".join(ln for ln in proc.stdout.splitlines() if " windows of " in ln)
     return wall, cpu, metrics
 
 
@@ -198,7 +198,8 @@ def main() -> int:
         print(f"{'whole run':<28s} {'wall s':>8s} {'cpu s':>8s} {'wall/old':>9s}")
         for name, w, c, _m in got:
             print(f"{name:<28s} {w:8.1f} {c:8.1f} {w / got[0][1]:9.2f}")
-        print(f"printed metrics identical to the old demo: {all(m == got[0][3] for *_, m in got)}")
+        same_metrics = all(m == got[0][3] for *_, m in got)
+        print(f"printed detector metrics identical to the old demo: {same_metrics}")
     load1 = os.getloadavg()
     print(f"load average (1 / 5 min) before {load0[0]:.1f} / {load0[1]:.1f}, "
           f"after {load1[0]:.1f} / {load1[1]:.1f}")  # fmt: skip
