@@ -1,5 +1,6 @@
-"""Window statistics into a classifier: the plain baseline (:class:`WindowStatsDetector`)
-and the strong learner on physical window features (:class:`WindowFeaturesDetector`)."""
+"""Window statistics into a classifier: the shared learner and the plain baseline
+(:class:`WindowStatsDetector`); the strong learner on physical window features,
+:class:`WindowFeaturesDetector`, is in :mod:`detect._window_features`."""
 
 from __future__ import annotations
 
@@ -8,9 +9,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from sklearn.ensemble import HistGradientBoostingClassifier
 from sklearn.linear_model import LogisticRegression
-from sklearn.neural_network import MLPClassifier
 from sklearn.pipeline import make_pipeline
 from sklearn.preprocessing import StandardScaler
 from sklearn.utils.class_weight import compute_sample_weight
@@ -19,12 +18,12 @@ from flightdata import HEALTHY, DetectionError, Flight, Windows
 
 from ._base import Decision, Detector, as_windows, check_flights, check_is_fitted
 from ._motor_inputs import input_map
-from ._persistence import moving_mean_scores, persistence_windows
+from ._persistence import moving_mean_scores
 from ._threshold import empirical_threshold
-from ._validation import check_alpha, check_option, check_positive
-from ._window_blocks import WINDOW_FEATURES, window_features
+from ._validation import check_positive
+from ._window_blocks import window_features
 
-__all__ = ["WindowFeaturesDetector", "WindowStatsDetector"]
+__all__ = ["WindowStatsDetector"]
 
 _CLASSIFIERS = ("gbt", "logistic", "mlp")
 #: Default blocks of :class:`WindowFeaturesDetector` (see its Notes for the evidence).
@@ -417,182 +416,3 @@ class WindowStatsDetector(_WindowLearner):
 
     def _weights(self) -> str | None:
         return self.class_weight
-
-
-class WindowFeaturesDetector(_WindowLearner):
-    r"""A non-linear classifier on physical window features, thresholded for a target
-    false-alarm rate on healthy flights.
-
-    The motor-command trims (each motor's window mean minus the all-motor mean, on the
-    actuator range), the collective command and the command activity (by default; the rate
-    spread, the rate-increment spread and periodogram bands are vibration blocks to add;
-    :func:`window_features`) are what a weak or unbalanced rotor changes; they are
-    standardised and fed to a classifier (a small MLP by default). With ``alpha`` set, a
-    window is faulty when
-
-    .. math:: s_w = 1 - P(\mathrm{healthy} \mid x_w) > T_\alpha,
-
-    :math:`T_\alpha` the ``1 - alpha`` order statistic of :math:`s` on healthy training
-    windows (out of fold under ``calibration="cross"``), and its class is the most
-    probable fault; without ``alpha`` the most probable class wins. Both rules read the
-    class probabilities averaged over the last :math:`k` windows of the flight
-    (:func:`detect._persistence.moving_mean_scores`, as :class:`TSNNImprovedDetector`;
-    :math:`\lfloor k/2 \rfloor` windows of delay): a damaged propeller does not heal.
-
-    Parameters
-    ----------
-    window_s : float, default=1.0
-        Window length in seconds.
-    step_s : float, optional
-        Step between training windows in seconds; default ``window_s``.
-    features : sequence of str, default=("trim", "level", "u_spread")
-        Blocks among :data:`WINDOW_FEATURES` (see :func:`window_features`).
-    classifier : {"mlp", "gbt", "logistic"}, default="mlp"
-        ``"mlp"``: :class:`sklearn.neural_network.MLPClassifier` (ReLU, L-BFGS, which
-        suits the few thousand windows of a flight-test campaign); ``"gbt"``:
-        :class:`sklearn.ensemble.HistGradientBoostingClassifier`; ``"logistic"``:
-        multinomial logistic regression (balanced class weights).
-    hidden : tuple of int, default=(32,)
-        Hidden layer sizes of the MLP.
-    l2 : float, default=1e-3
-        L2 penalty (MLP ``alpha``, 1/C of the logistic regression, ``l2_regularization``
-        of the boosted trees).
-    alpha : float or None, default=None
-        Target false-alarm rate per healthy window, in (0, 1); None: the most probable
-        class wins (no threshold).
-    calibration : {"cross", "train"}, default="cross"
-        Where the healthy scores for the threshold come from: out-of-fold predictions with
-        the training flights grouped by log (at most 5 folds), or the training windows
-        themselves (optimistic: a flexible classifier fits them too well).
-    reference : {"pooled", "aircraft"}, default="pooled"
-        ``"aircraft"`` centres every window's features on the healthy mean of its aircraft
-        (``meta["aircraft"]``; :meth:`add_reference` for a new one), so that the classifier
-        sees offsets from the aircraft's own healthy trim rather than absolute trims.
-    max_iter : int, default=500
-        Iterations of the MLP / boosting rounds / solver iterations.
-    seed : int, default=0
-        Seed of the MLP and boosting initialisation.
-    persist_windows : int or "auto", default=1
-        :math:`k`, windows per decision (1: each alone); ``"auto"``: ``round(window_s /
-        step_s)`` (:func:`detect._persistence.persistence_windows`). Choice: see Notes.
-
-    Attributes
-    ----------
-    classes_ : list of str
-    pipeline_ : sklearn.pipeline.Pipeline
-        ``StandardScaler`` + the classifier.
-    threshold_ : float
-        :math:`T_\alpha` (NaN without ``alpha``).
-    calibration_statistics_ : ndarray
-        Sorted healthy calibration scores.
-    healthy_false_alarm_ : float
-        Share of the calibration scores above the threshold (single windows, before the
-        k-window mean).
-    persist_windows_ : int
-        :math:`k` in use.
-    sequential : bool
-        True when :math:`k > 1`: decisions depend on the earlier windows of the flight
-        since :meth:`reset` (``fdi monitor`` and ``fdi assess`` reset at each flight).
-    references_ : dict of str to ndarray
-        Healthy feature mean per aircraft (``"*"``: over all).
-    scale_ : InputMap or None
-        Input map of the first training flight.
-
-    See Also
-    --------
-    WindowStatsDetector : the plain baseline.
-    MotorBalanceDetector : a calibrated test on the same trims, from healthy flights only.
-
-    Notes
-    -----
-    Choice: the default blocks are the trims, the collective and the command activity;
-    why ``"d_spread"`` is not among them: :func:`window_features`, Notes. Choice:
-    ``persist_windows=1``; ``"auto"`` (k = 10) on ArduPilot hover, leave-one-flight-out:
-    detection 91.9 -> 94.9 %, severity 80.6 -> 82.9 % of windows but 100 -> 90 % of
-    flights; straight 86.3 -> 87.5 % (false alarms 18.1 % both).
-
-    Choice: balanced sample weights (protocols have few healthy flights against many
-    faulty ones). Choice: ``statistic`` is :math:`s_w` and ``threshold`` is
-    :math:`T_\alpha`; ``score`` is the probability of the decided class.
-    """
-
-    def __init__(
-        self,
-        window_s: float = 1.0,
-        step_s: float | None = None,
-        *,
-        features: Sequence[str] = DEFAULT_FEATURES,
-        classifier: str = "mlp",
-        hidden: tuple[int, ...] = (32,),
-        l2: float = 1e-3,
-        alpha: float | None = None,
-        calibration: str = "cross",
-        reference: str = "pooled",
-        max_iter: int = 500,
-        seed: int = 0,
-        persist_windows: int | str = 1,
-    ) -> None:
-        self.window_s = window_s
-        self.step_s = step_s
-        self.features = features
-        self.classifier = classifier
-        self.hidden = hidden
-        self.l2 = l2
-        self.alpha = alpha
-        self.calibration = calibration
-        self.reference = reference
-        self.max_iter = max_iter
-        self.seed = seed
-        self.persist_windows = persist_windows
-
-    def _validate(self) -> None:
-        super()._validate()
-        owner = type(self).__name__
-        check_option(self.classifier, "classifier", _CLASSIFIERS, owner=owner)
-        check_option(self.calibration, "calibration", _CALIBRATIONS, owner=owner)
-        check_option(self.reference, "reference", _REFERENCES, owner=owner)
-        check_positive(self.l2, "l2", owner=owner)
-        if self.alpha is not None:
-            check_alpha(self.alpha, owner=owner)
-
-    def _features(self) -> tuple[str, ...]:
-        feats = (self.features,) if isinstance(self.features, str) else tuple(self.features)
-        bad = [f for f in feats if f not in WINDOW_FEATURES]
-        if bad or not feats or len(set(feats)) != len(feats):
-            raise DetectionError(
-                f"parameter 'features' of {type(self).__name__} must be distinct names "
-                f"among {sorted(WINDOW_FEATURES)}, got {list(feats)!r}"
-            )
-        return feats
-
-    def _classifier(self) -> Any:
-        if self.classifier == "mlp":
-            return MLPClassifier(
-                hidden_layer_sizes=tuple(int(h) for h in self.hidden),
-                solver="lbfgs",
-                alpha=float(self.l2),
-                max_iter=int(self.max_iter),
-                random_state=int(self.seed),
-            )
-        if self.classifier == "gbt":
-            return HistGradientBoostingClassifier(
-                max_iter=int(self.max_iter),
-                l2_regularization=float(self.l2),
-                random_state=int(self.seed),
-            )
-        return LogisticRegression(
-            C=1.0 / float(self.l2), max_iter=int(self.max_iter) * 2, class_weight="balanced"
-        )
-
-    def _target_alpha(self) -> float | None:
-        return None if self.alpha is None else float(self.alpha)
-
-    def _reference_kind(self) -> str:
-        return str(self.reference)
-
-    def _persistence(self, window_s: float) -> int:
-        step = window_s if self.step_s is None else self.step_s
-        return persistence_windows(self.persist_windows, window_s, step, owner=type(self).__name__)
-
-    def _calibration_kind(self) -> str:
-        return str(self.calibration)

@@ -32,7 +32,8 @@ from ._sprt import SPRTDetector
 from ._tsnn import TSNNDetector
 from ._tsnn_improved import TSNNImprovedDetector
 from ._wavelet import BPDetector, WaveletLSTMDetector
-from ._window_stats import WindowFeaturesDetector, WindowStatsDetector
+from ._window_features import WindowFeaturesDetector
+from ._window_stats import WindowStatsDetector
 
 __all__ = ["BASELINE", "DETECTORS", "KINDS", "DetectorType", "get"]
 

@@ -144,6 +144,10 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
             lambda: L.build("window_features", {"alpha": 0.03, **w}, None),
             False,
         ),
+        "window_features (inner cv)": (
+            lambda: L.build("window_features", {"select": "inner_cv", **w}, None),
+            False,
+        ),
     }
     if window_s > 2.0:  # few independent 10 s windows per flight: also 2 s windows
         short = {"alpha": 0.03, "window_s": 2.0, "step_s": 2.0}
