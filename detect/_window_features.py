@@ -147,6 +147,16 @@ class WindowFeaturesDetector(_WindowLearner):
     detection 91.9 -> 94.9 %, severity 80.6 -> 82.9 % of windows but 100 -> 90 % of
     flights; straight 86.3 -> 87.5 % (false alarms 18.1 % both).
 
+    Choice: the registry's ``window_features`` passes ``select="inner_cv"`` unless
+    ``features``, ``persist_windows`` or ``candidates`` are given. Leave-one-log-out
+    (``studies/motor_balance_real.py --quick``), fixed default blocks -> inner CV:
+    CrazyPAD detection 89.9 -> 91.3 % (false alarms 25.0 -> 23.6 %), condition 68.8 ->
+    70.5 %; ArduPilot hover detection 91.9 -> 92.5 %, severity 80.6 -> 87.4 %; straight
+    detection 86.3 -> 87.5 % at 18.1 % false alarms both. The inner CV chose
+    ``d_spread`` in 22 of 24 CrazyPAD detection folds and, with k = auto, in all 10
+    hover-severity folds, but ``d_spread`` in only 3 of 10 straight folds (where it
+    doubles the false alarms).
+
     Choice: under ``select="inner_cv"`` the candidates are scored on the most probable
     class (``alpha`` only sets the final threshold), on the pooled out-of-fold windows;
     a class with one training log is always trained on and never validated (an inner

@@ -58,6 +58,12 @@ class DetectorType:
         Whether the class takes the healthy VARX as its first parameter ``model``.
     fixed : Mapping[str, Any]
         Parameters this entry always passes (e.g. the ablation's feature set).
+    defaults : Mapping[str, Any]
+        Parameters this entry passes unless the caller gives any of them or any of
+        ``yields_to`` (e.g. ``window_features`` chooses its blocks by inner
+        cross-validation unless ``features`` are given).
+    yields_to : tuple of str
+        Parameters whose presence drops :attr:`defaults`.
     """
 
     cls: type[Detector]
@@ -65,6 +71,8 @@ class DetectorType:
     description: str
     needs_model: bool
     fixed: Mapping[str, Any] = field(default_factory=dict)
+    defaults: Mapping[str, Any] = field(default_factory=dict)
+    yields_to: tuple[str, ...] = ()
 
     @property
     def class_name(self) -> str:
@@ -87,7 +95,9 @@ class DetectorType:
                 f"parameter {clash[0]!r} is fixed to {self.fixed[clash[0]]!r} by this "
                 f"registry entry ({self.description}); remove it"
             )
-        kw = {**params, **self.fixed}
+        given = set(params)
+        keep = not given & (set(self.defaults) | set(self.yields_to))
+        kw = {**(self.defaults if keep else {}), **params, **self.fixed}
         if self.needs_model:
             return self.cls(model, **kw)
         return self.cls(**kw)
@@ -159,8 +169,11 @@ DETECTORS: dict[str, DetectorType] = {
     "window_features": DetectorType(
         WindowFeaturesDetector,
         "learned",
-        "motor trims, collective and command activity into an MLP",
+        "motor trims, collective, command activity (and, by inner cross-validation over "
+        "the training logs, gyro-increment spread and a k-window mean) into an MLP",
         needs_model=False,
+        defaults={"select": "inner_cv"},
+        yields_to=("features", "persist_windows", "candidates"),
     ),
     "wavelet_lstm": DetectorType(
         WaveletLSTMDetector,

@@ -103,6 +103,8 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
     w = {"window_s": window_s, "step_s": step_s}
     stat = {"alpha": 0.05, "threshold": "empirical", **w}
     tsnn = {"max_lag": L_lag, "hidden": hidden, "n_restarts": 1, **w}
+    # the fixed default blocks (the registry's window_features chooses them by inner CV)
+    fw = {"features": ("trim", "level", "u_spread"), **w}
     out: dict[str, tuple[Any, bool]] = {
         "window_stats (baseline)": (lambda: L.build("window_stats", w, None), False),
         "chi2 (empirical)": (lambda: L.build("chi2", stat, orders), True),
@@ -135,13 +137,13 @@ def _makers(window_s: float, step_s: float, orders, L_lag: int, hidden: int, qui
             ),
             True,
         ),
-        "window_features": (lambda: L.build("window_features", w, None), False),
+        "window_features": (lambda: L.build("window_features", fw, None), False),
         "window_features (acft)": (
-            lambda: L.build("window_features", {"reference": "aircraft", **w}, None),
+            lambda: L.build("window_features", {"reference": "aircraft", **fw}, None),
             False,
         ),
         "window_features (a=.03)": (
-            lambda: L.build("window_features", {"alpha": 0.03, **w}, None),
+            lambda: L.build("window_features", {"alpha": 0.03, **fw}, None),
             False,
         ),
         "window_features (inner cv)": (
@@ -194,8 +196,22 @@ def _run_all(flights, makers, window_s, step_s):
             continue
         t0 = time.perf_counter()
         ws, st = (2.0, 2.0) if "2 s win" in name else (window_s, step_s)
-        r = L.lofo(flights, make, name, window_s=ws, step_s=st, healthy_only=healthy_only)
+        chosen: list[str] = []
+
+        def note(det, train, chosen=chosen):
+            if getattr(det, "select", None) == "inner_cv":
+                sel = det.selected_
+                k = sel["persist_windows"]
+                dsp = "+d_spread" if "d_spread" in sel["features"] else "default"
+                chosen.append(f"{dsp},k={k}" + ("" if det.cv_scores_ else " (fallback)"))
+
+        r = L.lofo(
+            flights, make, name, window_s=ws, step_s=st, healthy_only=healthy_only, prep=note
+        )
         print(f"    {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+        if chosen:
+            counts = ", ".join(f"{c}: {chosen.count(c)}" for c in sorted(set(chosen)))
+            print(f"      chosen per fold: {counts}", flush=True)
         runs.append(r)
     return runs
 
