@@ -401,8 +401,11 @@ def delay_section(assessment: Any, tables: Tables) -> Section:
 
 
 # ---------------------------------------------------------------------- 5. ablation
-def ablation_section(assessment: Any, tables: Tables) -> Section:
-    """TSNN (residual CCF) beside the same network on signal CCF, per dataset."""
+def ablation_section(assessment: Any, tables: Tables) -> Section | None:
+    """TSNN (residual CCF) beside the same network on signal CCF, per dataset.
+
+    None (no section) when no dataset runs ``tsnn`` or ``tsnn_signal``.
+    """
     s = Section("ablation", "Ablation: residual vs signal cross-correlations")
     s.text(
         "The TSNN feeds the network with cross-correlations of the healthy-model "
@@ -446,14 +449,15 @@ def ablation_section(assessment: Any, tables: Tables) -> Section:
             sel,
             paper=ref,
         )
-    if not any_ablation:
-        s.text("Not run: no dataset lists tsnn and tsnn_signal.")
-    return s
+    return s if any_ablation else None
 
 
 # ---------------------------------------------------------------------- 6. wavelet LSTM
-def wavelet_section(assessment: Any, tables: Tables) -> Section:
-    """The wavelet-LSTM axis-fusion study and the BP network, per dataset."""
+def wavelet_section(assessment: Any, tables: Tables) -> Section | None:
+    """The wavelet-LSTM axis-fusion study and the BP network, per dataset.
+
+    None (no section) when no dataset runs ``wavelet_lstm`` or ``bp``.
+    """
     s = Section("wavelet", "Wavelet-packet LSTM: axis fusion and BP comparison")
     s.text(
         "Level-3 wavelet packet decomposition of 1 s gyro windows, standard deviation "
@@ -500,9 +504,7 @@ def wavelet_section(assessment: Any, tables: Tables) -> Section:
             sel,
             paper=ref,
         )
-    if not any_wav:
-        s.text("Not run: no dataset lists wavelet_lstm or bp.")
-    return s
+    return s if any_wav else None
 
 
 # ---------------------------------------------------------------------- 7. configuration
@@ -543,8 +545,9 @@ def config_section(assessment: Any, tables: Tables) -> Section:
     return s
 
 
-#: The sections of a report, in order.
-SECTIONS: tuple[Callable[[Any, Tables], Section], ...] = (
+#: The sections of a report, in order; a section function returning None is left out
+#: (the papers' comparisons appear only when their detectors ran).
+SECTIONS: tuple[Callable[[Any, Tables], Section | None], ...] = (
     summary_section,
     caveats_section,
     data_section,
@@ -571,8 +574,9 @@ def build_document(assessment: Any, *, n_jobs: int = 1) -> tuple[Document, Table
     Returns
     -------
     document : Document
-        Sections: summary, data, healthy model, detectors, ablation, wavelet-LSTM axis
-        fusion and BP comparison, configuration and versions.
+        Sections: summary, caveats, data, healthy model, detectors, detection delay,
+        ablation and wavelet-LSTM axis fusion / BP comparison (only when a dataset runs
+        those detectors), configuration and versions.
     tables : dict of str to DataFrame
         The tables shown, by name (for ``Assessment.tables``).
     """
@@ -581,5 +585,6 @@ def build_document(assessment: Any, *, n_jobs: int = 1) -> tuple[Document, Table
     doc = Document(cfg.title, f"multirotor-fdi assessment of {names}; seed {cfg.seed}")
     tables: Tables = {}
     with figure_batch(n_jobs):
-        doc.sections.extend(section(assessment, tables) for section in SECTIONS)
+        built = (section(assessment, tables) for section in SECTIONS)
+        doc.sections.extend(s for s in built if s is not None)
     return doc.check(), tables

@@ -72,7 +72,7 @@ def test_renders_in_headless_chromium_without_console_errors(report_file, tmp_pa
     assert out.returncode == 0, out.stderr[-2000:]
     dom = out.stdout
     # the browser parsed the whole document: every section and figure is in its DOM
-    for key in ("summary", "data", "model", "detectors", "ablation", "wavelet", "config"):
+    for key in ("summary", "data", "model", "detectors", "config"):
         assert f'id="{key}"' in dom
     assert dom.count("<img") == report_file.read_text(encoding="utf-8").count("<img")
     console = [ln for ln in out.stderr.splitlines() if "CONSOLE" in ln or "Uncaught" in ln]

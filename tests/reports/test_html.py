@@ -16,9 +16,9 @@ from reports.render.document import Document, Section
 from reports.render.figjobs import DPI
 from reports.render.html import render_html
 
-SECTIONS = (
-    "summary", "caveats", "data", "model", "detectors", "delay", "ablation", "wavelet", "config",
-)  # fmt: skip
+#: The sections of the tiny (chi2 + cusum) report: no paper-comparison sections, because
+#: no dataset runs tsnn/tsnn_signal or wavelet_lstm/bp (see test_paper_sections_...).
+SECTIONS = ("summary", "caveats", "data", "model", "detectors", "delay", "config")
 EVIL_CHANNEL = '<script>alert("x")</script>'
 EVIL_FILE = "good_<script>'q\"x"
 
@@ -225,3 +225,16 @@ def test_figures_are_shown_at_their_natural_size(html):
     for m in re.finditer(r'style="width: ([0-9]+)px;" src="data:image/png;base64,([^"]+)"', html):
         w_px, _ = png_size(base64.b64decode(m.group(2)))
         assert int(m.group(1)) == round(w_px * 96 / DPI)
+
+
+def test_paper_sections_appear_only_when_their_detectors_ran():
+    """The ablation section is in the document exactly when tsnn and tsnn_signal ran,
+    and shows both rows; the wavelet section (no wavelet_lstm/bp here) stays out."""
+    from _assess_helpers import tiny_config
+
+    net = {"hidden": 2, "max_lag": 2, "cross_fit": False, "n_restarts": 1, "max_iter": 5}
+    a = assess(tiny_config(0, tsnn=net, tsnn_signal=net))
+    ids = [s.key for s in a.document.sections]
+    assert "ablation" in ids and "wavelet" not in ids
+    assert set(a.tables["ablation/tiny"]["network"]) == {"tsnn", "tsnn_signal"}
+    assert "ablation" not in [s.key for s in tiny_assessment().document.sections]
