@@ -1,4 +1,10 @@
-"""``fdi monitor MODEL.json LOG...``: run a statistical detector window by window over logs.
+"""``fdi monitor MODEL.json LOG...``: run a detector window by window over logs.
+
+MODEL is a healthy VARX (``fdi identify``: a statistical detector is built on it from the
+options) or a saved detector of any kind (``--save-detector``, ``Detector.save``, ``fdi
+assess`` with ``save_detectors``; read with :func:`detect.load_detector`): it is used as
+saved, with its own windows and input normalisation, and the options that would build a
+detector are refused.
 
 Truth comes from the command line, never from the detector: ``--label`` (or ``--label auto``
 / ``--label-from-filename``: ``m3.bin`` -> ``rotor3``) and ``--onset`` (seconds, or a rule
@@ -25,11 +31,14 @@ __all__ = [
     "choices",
     "summary_path",
     "with_truth",
+    "BUILD_OPTIONS",
+    "saved_detector_options",
 ]
 
 HELP = (
-    "Monitor flight logs with a residual test of a saved healthy VARX, one decision per "
-    "window; first alarm, pre-onset alarms and delay per flight."
+    "Monitor flight logs with a residual test of a saved healthy VARX, or with a saved "
+    "detector (learned ones too), one decision per window; first alarm, pre-onset alarms "
+    "and delay per flight."
 )
 EXAMPLE = """\
 fdi monitor healthy.json ../shared/data/ardupilot-quad-props/hover/cut20mm_1.bin --window 2
@@ -37,7 +46,20 @@ fdi monitor healthy.json flight.bin --detector sprt --alpha 0.01 --beta 0.05 --o
 fdi monitor healthy.json flight.bin --calibrate good_1.bin good_2.bin   # empirical threshold
 fdi monitor sitl.json ../shared/data/ardupilot-sitl-motor/hexa-plus/m3.bin --whole \\
     --onset parm:SERVO*_FUNCTION --label auto --out m3.csv   # also writes m3_flights.csv
-fdi monitor healthy.json flight.bin --calibrate good_1.bin --save-detector det.json"""
+fdi monitor healthy.json flight.bin --calibrate good_1.bin --save-detector det.json
+fdi monitor det.json new_1.bin new_2.bin --out new.csv   # a saved detector (TSNN too)"""
+
+#: Options that build a detector from a VARX file, with their defaults (None on the
+#: command line, so a saved detector can refuse what was given).
+BUILD_OPTIONS = {
+    "detector": "chi2",
+    "alpha": 0.05,
+    "beta": 0.05,
+    "k": 2.0,
+    "arl0": 1000.0,
+    "window": 1.0,
+    "step": 1.0,
+}
 
 #: Older spellings ``--detector`` still accepts, and the registry name each stands for.
 ALIASES = {"chi2-mean": "chi2_mean"}
@@ -60,25 +82,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser : argparse.ArgumentParser
         The sub-command's parser.
     """
-    parser.add_argument("model", metavar="MODEL", help="healthy model file (fdi identify)")
+    parser.add_argument(
+        "model",
+        metavar="MODEL",
+        help="healthy model file (fdi identify), or a saved detector (--save-detector, "
+        "Detector.save, fdi assess save_detectors): then used as saved",
+    )
     parser.add_argument("logs", nargs="+", metavar="LOG", help="flight log(s) to monitor")
     parser.add_argument(
         "--detector",
-        default="chi2",
         choices=choices(),
         help="statistical detector of detect.registry (default chi2: normalised "
         "innovations squared per window)",
     )
-    parser.add_argument("--alpha", type=float, default=0.05, help="false-alarm level (0.05)")
-    parser.add_argument("--beta", type=float, default=0.05, help="SPRT missed-fault level")
+    parser.add_argument("--alpha", type=float, help="false-alarm level (0.05)")
+    parser.add_argument("--beta", type=float, help="SPRT missed-fault level (0.05)")
+    parser.add_argument("--k", type=float, help="SPRT/CUSUM covariance inflation under H1 (2.0)")
+    parser.add_argument("--arl0", type=float, help="CUSUM in-control run length, samples (1000)")
     parser.add_argument(
-        "--k", type=float, default=2.0, help="SPRT/CUSUM covariance inflation under H1 (2.0)"
+        "--window", type=float, help="window length, s (1.0; a saved detector's own)"
     )
-    parser.add_argument(
-        "--arl0", type=float, default=1000.0, help="CUSUM in-control run length, samples"
-    )
-    parser.add_argument("--window", type=float, default=1.0, help="window length, s (1.0)")
-    parser.add_argument("--step", type=float, default=1.0, help="window step, s (1.0)")
+    parser.add_argument("--step", type=float, help="window step, s (1.0; a saved detector's own)")
     parser.add_argument(
         "--calibrate",
         nargs="+",
@@ -108,7 +132,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--normalise",
         action="store_true",
-        help="inputs on 0..1 from their actuator ranges (for a model fitted with --normalise)",
+        help="inputs on 0..1 from their actuator ranges (for a model fitted with --normalise; "
+        "a saved detector follows what it was trained on)",
     )
     parser.add_argument(
         "--out",
@@ -263,13 +288,94 @@ def _print_outcome(flight: Any, row: dict[str, Any]) -> None:
         )
 
 
+def _schema(path: str) -> str | None:
+    """The ``schema`` of a JSON file (None when it is not one)."""
+    import json
+
+    try:
+        return json.loads(Path(path).read_text(encoding="utf-8")).get("schema")
+    except (OSError, UnicodeDecodeError, ValueError, AttributeError):
+        return None
+
+
+def _is_saved_detector(path: str) -> bool:
+    """Whether ``path`` is a saved detector (by its schema), not a healthy model."""
+    from detect._persist import _LEARNED, SCHEMA
+
+    return _schema(path) in {SCHEMA, *_LEARNED}
+
+
+def saved_detector_options(det: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """Check the options against a saved detector and return its channels and windows.
+
+    Parameters
+    ----------
+    det : Detector
+        Fitted, from :func:`detect.load_detector`.
+    args : argparse.Namespace
+        Parsed ``fdi monitor`` options.
+
+    Returns
+    -------
+    dict
+        :func:`detect._persist.detector_channels` of ``det`` and ``normalise`` (whether its
+        healthy model was fitted on normalised inputs; ``--normalise`` or that).
+
+    Raises
+    ------
+    ConfigError
+        An option that builds a detector was given (``--detector``, ``--alpha``, ``--beta``,
+        ``--k``, ``--arl0``, ``--calibrate``, ``--save-detector``), or ``--window`` /
+        ``--step`` differ from the detector's own.
+
+    Notes
+    -----
+    Choice: ``--normalise`` is implied by a detector whose model records normalised inputs;
+    passed for one that does not, the flights are normalised and the detector's own check
+    refuses them (one line), as for a VARX file.
+    """
+    from detect._persist import detector_channels
+    from flightdata import ConfigError
+
+    ch = detector_channels(det)
+    name = type(det).__name__
+    for opt in ("detector", "alpha", "beta", "k", "arl0", "calibrate", "save_detector"):
+        if getattr(args, opt, None) is not None:
+            flag = "--" + opt.replace("_", "-")
+            raise ConfigError(
+                f"{flag} builds a detector, but MODEL {args.model!r} is a saved {name}: "
+                f"drop {flag} (it decides as saved) or pass a healthy VARX file"
+            )
+    for opt, key in (("window", "window_s"), ("step", "step_s")):
+        given = getattr(args, opt, None)
+        if given is not None and abs(given - ch[key]) > 1e-9 * max(1.0, ch[key]):
+            raise ConfigError(
+                f"--{opt} {given:g} differs from the saved {name}'s {key}={ch[key]:g} s: "
+                f"drop --{opt} (a saved detector decides on its own windows)"
+            )
+    model = getattr(det, "model_", None)
+    rec = getattr(model, "fitted_on_", None) or {}
+    ch["normalise"] = bool(args.normalise or rec.get("inputs_normalised"))
+    return ch
+
+
+def _select(flight: Any, y_names: list[str], u_names: list[str]) -> Any:
+    """Select the given channels from the flight when it has them by name."""
+    names = set(flight.y_names) | set(flight.u_names)
+    if set(y_names) | set(u_names) <= names and (
+        flight.y_names != y_names or flight.u_names != u_names
+    ):
+        return flight.select(y=y_names, u=u_names)
+    return flight
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``fdi monitor``; returns 0 when the logs were monitored."""
     import math
 
     import pandas as pd
 
-    from detect import flight_summary, monitor
+    from detect import flight_summary, load_detector, monitor
     from detect.metrics import evaluate
     from flightdata import ConfigError
     from sysid import VARX
@@ -279,35 +385,56 @@ def run(args: argparse.Namespace) -> int:
         raise ConfigError(
             f"--label-from-filename and --label {args.label!r} disagree; pass one of them"
         )
-    model = VARX.load(args.model)
-    fs = None if math.isnan(model.fs_) else model.fs_
-    flights = _read(args.logs, args, fs, True)
-    flights = [
-        with_truth(_match_channels(f, model), p, label, args.onset)
-        for f, p in zip(flights, args.logs)
-    ]
     calib = []
-    if args.calibrate:
-        calib = [
-            _match_channels(f, model).replace(label="healthy")
-            for f in _read(args.calibrate, args, fs or flights[0].fs, False)
+    if _is_saved_detector(args.model):
+        det = load_detector(args.model)
+        ch = saved_detector_options(det, args)
+        args.normalise = ch["normalise"]
+        window, step = ch["window_s"], ch["step_s"]
+        fs = ch["fs"] if math.isfinite(ch["fs"]) else None
+        flights = _read(args.logs, args, fs, True)
+        flights = [
+            with_truth(_select(f, ch["y_names"], ch["u_names"]), p, label, args.onset)
+            for f, p in zip(flights, args.logs)
         ]
-    det = build_detector(args.detector, model, args, empirical=bool(calib)).fit(calib)
-    if args.save_detector:
-        print(f"saved detector {det.save(args.save_detector)}")
+    else:
+        for opt, default in BUILD_OPTIONS.items():
+            if getattr(args, opt, None) is None:
+                setattr(args, opt, default)
+        window, step = args.window, args.step
+        model = VARX.load(args.model)
+        fs = None if math.isnan(model.fs_) else model.fs_
+        flights = _read(args.logs, args, fs, True)
+        flights = [
+            with_truth(_match_channels(f, model), p, label, args.onset)
+            for f, p in zip(flights, args.logs)
+        ]
+        if args.calibrate:
+            calib = [
+                _match_channels(f, model).replace(label="healthy")
+                for f in _read(args.calibrate, args, fs or flights[0].fs, False)
+            ]
+        det = build_detector(args.detector, model, args, empirical=bool(calib)).fit(calib)
+        if args.save_detector:
+            print(f"saved detector {det.save(args.save_detector)}")
     timelines = []
     for flight in flights:
-        tl = monitor(det, flight, window_s=args.window, step_s=args.step)
+        tl = monitor(det, flight, window_s=window, step_s=step)
         timelines.append(tl)
         n = len(tl)
         k = int((tl.decision != "healthy").sum())
-        kind = det.threshold_kind_
-        print(f"{flight.name}: {n} windows of {args.window:g} s every {args.step:g} s, {det!r}")
-        print(f"  threshold   {kind}" + (f" from {len(calib)} healthy log(s)" if calib else ""))
+        kind = getattr(det, "threshold_kind_", None)
+        print(f"{flight.name}: {n} windows of {window:g} s every {step:g} s, {det!r}")
+        if kind is not None:
+            source = f" from {len(calib)} healthy log(s)" if calib else ""
+            print(f"  threshold   {kind}{source}")
+        else:
+            print(f"  detector    saved {type(det).__name__} from {args.model}")
         print(f"  fault       {k} of {n} windows ({100.0 * k / n:.1f} %)")
         if k:
             first = tl[tl.decision != "healthy"].iloc[0]
-            print(f"  first alarm window {first.t_start:.3f}..{first.t_end:.3f} s")
+            said = "" if first.decision == "fault" else f" ({first.decision})"
+            print(f"  first alarm window {first.t_start:.3f}..{first.t_end:.3f} s{said}")
         _print_outcome(flight, tl.attrs["flight_summary"])
         print(
             f"  decision    {1e3 * tl.seconds.mean():.4f} ms per window in one batch, "
