@@ -182,7 +182,8 @@ def atomic_write_set(folder: str | Path, files: Mapping[str, bytes]) -> dict[str
     folder : str or Path
         Destination folder (created with its missing parents).
     files : mapping of str to bytes
-        Plain file names and their contents.
+        File names and their contents: plain names, or ``"sub/name"`` for a file in a
+        subfolder one level down (created when missing, removed again on failure).
 
     Returns
     -------
@@ -196,8 +197,13 @@ def atomic_write_set(folder: str | Path, files: Mapping[str, bytes]) -> dict[str
     """
     dest = Path(folder)
     for name in files:
-        if not name or os.path.basename(name) != name or name in (".", ".."):
-            raise ValueError(f"file names of a set must be plain names, got {name!r}")
+        parts = name.split("/") if name else [""]
+        if len(parts) > 2 or any(
+            not part or os.path.basename(part) != part or part in (".", "..") for part in parts
+        ):
+            raise ValueError(
+                f"file names of a set must be plain names or 'sub/name', got {name!r}"
+            )
     created = [p for p in reversed(dest.parents) if not p.exists()]
     tmp: Path | None = None
     fresh = False
@@ -207,6 +213,8 @@ def atomic_write_set(folder: str | Path, files: Mapping[str, bytes]) -> dict[str
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
         mode = _default_mode()
         for name, data in files.items():
+            if "/" in name:
+                (tmp / name).parent.mkdir(exist_ok=True)
             with open(tmp / name, "wb") as fh:
                 fh.write(data)
                 fh.flush()
@@ -217,8 +225,12 @@ def atomic_write_set(folder: str | Path, files: Mapping[str, bytes]) -> dict[str
             os.rename(tmp, dest)
         else:
             for name in files:
+                sub = (dest / name).parent
+                if sub != dest and not sub.exists():
+                    sub.mkdir()
+                    created.append(sub)  # removed again by _undo (when empty)
                 if (dest / name).exists():
-                    os.replace(dest / name, tmp / f".old.{name}")
+                    os.replace(dest / name, _old(tmp, name))
                 os.replace(tmp / name, dest / name)
     except BaseException:
         with _signals_deferred():
@@ -229,6 +241,11 @@ def atomic_write_set(folder: str | Path, files: Mapping[str, bytes]) -> dict[str
             with _signals_deferred():
                 shutil.rmtree(tmp, ignore_errors=True)
     return {name: dest / name for name in files}
+
+
+def _old(tmp: Path, name: str) -> Path:
+    """Where a replaced file waits while a set is moved into place."""
+    return tmp / (".old." + name.replace("/", "%"))
 
 
 def _dir_mode() -> int:
@@ -245,7 +262,7 @@ def _undo(dest: Path, tmp: Path | None, files, fresh: bool, created: list[Path])
                 shutil.rmtree(dest, ignore_errors=True)
         else:
             for name in files:
-                new, old = tmp / name, tmp / f".old.{name}"
+                new, old = tmp / name, _old(tmp, name)
                 if not new.exists() and (dest / name).exists():
                     os.replace(dest / name, new)  # a moved file goes back
                 if old.exists():

@@ -131,8 +131,56 @@ def test_signal_during_the_undo_is_delivered_after_it(tmp_path, monkeypatch):
 
 
 def test_set_names_must_be_plain(tmp_path):
-    with pytest.raises(ValueError, match="plain names"):
-        atomic_write_set(tmp_path, {"../x": b""})
+    for bad in ("../x", "a/b/c", "/x", "a/", "a/.."):
+        with pytest.raises(ValueError, match="plain names or 'sub/name'"):
+            atomic_write_set(tmp_path, {bad: b""})
+
+
+_SUB = {**_SET, "detectors/d.json": b"{}", "detectors/d.npz": b"npz"}
+
+
+def test_set_with_a_subfolder_new_and_existing(tmp_path):
+    """'sub/name' files land in the subfolder, in a new folder and in an existing one."""
+    for out in (tmp_path / "new", tmp_path / "old"):
+        if out.name == "old":
+            out.mkdir()
+            (out / "report.html").write_bytes(b"old")
+        paths = atomic_write_set(out, _SUB)
+        assert {n: p.read_bytes() for n, p in paths.items()} == _SUB
+        assert paths["detectors/d.npz"] == out / "detectors" / "d.npz"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["new", "old"]
+
+
+@pytest.mark.parametrize("fail_at", [1, 3, 5, 6])
+def test_set_with_a_subfolder_interrupted_leaves_the_old_files(tmp_path, monkeypatch, fail_at):
+    """The subfolder the set created goes again; a file it replaced in an existing
+    subfolder comes back."""
+    import flightdata._atomic as atomic
+
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "report.html").write_bytes(b"old")
+    real, calls = os.replace, []
+
+    def cut(src, dst):
+        calls.append(dst)
+        real(src, dst)
+        if len(calls) == fail_at:
+            raise OSError("disk full")
+
+    monkeypatch.setattr(atomic.os, "replace", cut)
+    with pytest.raises(OSError):
+        atomic_write_set(out, _SUB)
+    assert [(p.name, p.read_bytes()) for p in out.iterdir()] == [("report.html", b"old")]
+    (out / "detectors").mkdir()
+    (out / "detectors" / "d.json").write_bytes(b"old d")
+    calls.clear()
+    with pytest.raises(OSError):
+        atomic_write_set(out, _SUB)
+    monkeypatch.setattr(atomic.os, "replace", real)
+    assert (out / "detectors" / "d.json").read_bytes() == b"old d"
+    assert sorted(p.name for p in (out / "detectors").iterdir()) == ["d.json"]
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
 
 
 def test_destination_checks(tmp_path):
