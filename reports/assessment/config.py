@@ -70,7 +70,7 @@ __all__ = ["expand_vars", "load_config"]
 _CRITERIA = ("aic", "bic", "bic_det")
 _SOURCES = ("flights", "logs", "scenario")
 _TOP_KEYS = ("datasets", "detectors", "model", "n_jobs", "report", "seed", "title", "windows")
-_REPORT_KEYS = ("figures", "max_timelines", "min_healthy_flights")
+_REPORT_KEYS = ("figures", "max_timelines", "min_healthy_flights", "save_detectors")
 _DATASET_KEYS = (
     "airborne",
     "detectors",
@@ -407,6 +407,11 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
         raise ConfigError(
             f"configuration key 'report.figures' must be true or false, got {figures!r}"
         )
+    save = report.get("save_detectors", False)
+    if not isinstance(save, bool):
+        raise ConfigError(
+            f"configuration key 'report.save_detectors' must be true or false, got {save!r}"
+        )
     max_tl = _int(report.get("max_timelines", 3), "report.max_timelines", minimum=0)
     min_hf = _int(report.get("min_healthy_flights", 3), "report.min_healthy_flights", minimum=1)
     n_jobs = raw.get("n_jobs", 1)
@@ -420,4 +425,5 @@ def load_config(config: str | Path | Mapping[str, Any] | AssessConfig) -> Assess
         max_timelines=max_tl,
         min_healthy_flights=min_hf,
         n_jobs=n_jobs,
+        save_detectors=save,
     )

@@ -145,6 +145,9 @@ class Assessment:
     clock : Clock, optional
         The run's clock; :meth:`write` times itself on it, so the report's timing table
         includes the writing.
+    saved_detectors : tuple of SavedDetector
+        With ``report.save_detectors``: each detector fitted on all flights of its
+        dataset (:mod:`.saving`), or why it was not saved; :meth:`write` writes them.
     """
 
     config: AssessConfig
@@ -156,6 +159,7 @@ class Assessment:
     timing: Mapping[str, float]
     unavailable: tuple[tuple[str, str], ...] = ()
     clock: Any = field(default=None, repr=False, compare=False)
+    saved_detectors: tuple[Any, ...] = ()
 
     def __repr__(self) -> str:
         runs = sum(len(ds.runs) for ds in self.datasets)
@@ -197,7 +201,13 @@ class Assessment:
     def summary(self) -> Summary:
         """A plain-text verdict: identical for identical configuration and seed (a
         :class:`flightdata.Summary`: prints as text, renders in a notebook)."""
-        return Summary("\n".join(summary_lines(self)), self.config.title)
+        lines = summary_lines(self)
+        if self.config.save_detectors:
+            lines = [*lines, "", "Detectors fitted on all flights (report.save_detectors):"]
+            for d in self.saved_detectors:
+                said = d.file if d.file else f"not saved: {d.reason}"
+                lines.append(f"  {d.dataset}/{d.detector}: {said}")
+        return Summary("\n".join(lines), self.config.title)
 
     def render_html(self) -> str:
         """The HTML report as a string."""
@@ -244,6 +254,11 @@ class Assessment:
             "config": _jsonable(self.config.describe()),
             "versions": dict(self.versions),
             "timing_s (not reproducible)": _jsonable(dict(self.timing)),
+            **(
+                {"saved_detectors": [d.to_dict() for d in self.saved_detectors]}
+                if self.config.save_detectors
+                else {}
+            ),
         }
 
     def to_html(self, path: str | Path) -> Path:
@@ -274,6 +289,9 @@ class Assessment:
         an interruption (SIGINT, SIGTERM) none of them is there, and earlier report
         files of the same name are as they were.
 
+        With ``report.save_detectors`` the saved detectors' files
+        (``detectors/<dataset>-<detector>.json`` and their ``.npz``) are part of the set.
+
         Returns
         -------
         dict
@@ -291,6 +309,8 @@ class Assessment:
         else:
             html, pdf, js = self._rendered()
         files = {f"{stem}.html": html, f"{stem}.pdf": pdf, f"{stem}.json": js}
+        for saved in self.saved_detectors:
+            files.update(saved.files)  # detectors/<dataset>-<detector>.json, .npz, parts
         written = atomic_write_set(out_dir, files)
         return {ext: written[f"{stem}.{ext}"] for ext in ("html", "pdf", "json")}
 

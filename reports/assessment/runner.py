@@ -45,6 +45,7 @@ from .healthy import HealthyModel, identify
 from .loading import before_onset, fold_groups, load_flights, single_log_classes
 from .progress import Clock, Progress
 from .results import Assessment, DatasetResult, DetectorRun
+from .saving import SavedDetector, save_detectors
 from .specs import AssessConfig, DatasetSpec, DetectorSpec
 from .splits import Fold, check_training, make_folds, resolve_split
 
@@ -178,6 +179,24 @@ class _FoldOut:
     error: str | None = None
 
 
+def _fit(
+    plan: _Plan, ds: DatasetSpec, params: Mapping[str, Any], model: Any, train: Sequence[Flight]
+) -> Any:
+    """Build a detector and fit it on training flights (a fold's, or all of a dataset's
+    for ``report.save_detectors``): healthy ones (and, with ``healthy_before_onset``, the
+    faulty ones' parts before the onset) and faulty ones."""
+    healthy = [f for f in train if f.label == HEALTHY]
+    faulty = [f for f in train if f.label != HEALTHY]
+    if ds.healthy_before_onset:
+        healthy += before_onset(faulty)
+    kw = dict(params)
+    if plan.entry.needs_model and "model_flights" in plan.accepted and "model_flights" not in kw:
+        kw["model_flights"] = healthy  # the flights the model was fitted on
+    det = plan.entry.build(model, **kw)
+    det.fit(healthy, faulty)
+    return det
+
+
 def _fold(task: _Task) -> _FoldOut:
     """Fit one fold's detector and monitor its test flights.
 
@@ -186,20 +205,12 @@ def _fold(task: _Task) -> _FoldOut:
     """
     t_start = time.perf_counter()
     plan = task.plan
-    healthy = [f for f in task.train if f.label == HEALTHY]
-    faulty = [f for f in task.train if f.label != HEALTHY]
-    if task.ds.healthy_before_onset:
-        healthy += before_onset(faulty)
-    kw = dict(task.params)
-    if plan.entry.needs_model and "model_flights" in plan.accepted and "model_flights" not in kw:
-        kw["model_flights"] = healthy  # the flights the fold's model was fitted on
     frames = []
     try:
         with warnings.catch_warnings(record=True) as record:
             warnings.simplefilter("always")
-            det = plan.entry.build(task.model, **kw)
             t0 = time.perf_counter()
-            det.fit(healthy, faulty)
+            det = _fit(plan, task.ds, task.params, task.model, task.train)
             fit_s = time.perf_counter() - t0
             for f in task.test:
                 tl = _timeline(det, f, _geometry(plan.spec, task.ds))
@@ -397,8 +408,9 @@ def _ticked(tasks: list[_Task], stream, clock: Clock) -> list[_FoldOut]:
 
 def _run_datasets(
     cfg: AssessConfig, plans, clock: Clock, n_jobs: int
-) -> tuple[DatasetResult, ...]:
-    """Prepare every dataset, then run every fold of every detector, then collect."""
+) -> tuple[tuple[DatasetResult, ...], tuple[SavedDetector, ...]]:
+    """Prepare every dataset, then run every fold of every detector, then collect; then,
+    with ``report.save_detectors``, fit the saveable detectors on all flights."""
     prepared = [(ds, _prepare(cfg, ds, resolved, clock)) for ds, resolved in plans]
     runs: list[tuple[dict[str, Any], Sequence[Flight]]] = []
     tasks: list[_Task] = []
@@ -429,7 +441,13 @@ def _run_datasets(
         results.append(
             DatasetResult(ds, tuple(flights), tuple(folds), model, ds_runs, tuple(notes))
         )
-    return tuple(results)
+    saved = ()
+    if cfg.save_detectors:
+        clock.tick("save: detectors fitted on all flights", 0, 1)
+        with clock.stage("save: detectors fitted on all flights"):
+            saved = save_detectors(prepared, tuple(results), _fit)
+        clock.tick("save: detectors fitted on all flights", 1, 1)
+    return tuple(results), saved
 
 
 def assess(
@@ -489,16 +507,20 @@ def assess(
     # stages announced up front: load + identify per dataset, one per detector run
     # (axis-study variants included), one for the report's figures and tables
     clock.plan(
-        sum(2 + sum(1 + len(_axis_variants(p)) for p in resolved) for _ds, resolved in plans) + 1
+        sum(2 + sum(1 + len(_axis_variants(p)) for p in resolved) for _ds, resolved in plans)
+        + 1
+        + int(cfg.save_detectors)
     )
     learned = any(p.entry.kind == "learned" for _ds, resolved in plans for p in resolved)
     with thread_limits(torch=learned):
         jobs = resolve_jobs(cfg.n_jobs if n_jobs is None else n_jobs)
-        results = _run_datasets(cfg, plans, clock, jobs)
-        return _assessment(cfg, results, clock, jobs)
+        results, saved = _run_datasets(cfg, plans, clock, jobs)
+        return _assessment(cfg, results, clock, jobs, saved)
 
 
-def _assessment(cfg: AssessConfig, results, clock: Clock, n_jobs: int = 1) -> Assessment:
+def _assessment(
+    cfg: AssessConfig, results, clock: Clock, n_jobs: int = 1, saved: tuple = ()
+) -> Assessment:
     clock.tick("report: figures and tables", 0, 1)
     with clock.stage("report: figures and tables"):
         metrics = headline_table(results, reproducible=True)
@@ -513,5 +535,14 @@ def _assessment(cfg: AssessConfig, results, clock: Clock, n_jobs: int = 1) -> As
         document, tables = build_document(partial, n_jobs=n_jobs)  # figures over n_jobs
     clock.tick("report: figures and tables", 1, 1)
     return Assessment(
-        cfg, results, metrics, tables, document, versions, clock.seconds, unavailable, clock
+        cfg,
+        results,
+        metrics,
+        tables,
+        document,
+        versions,
+        clock.seconds,
+        unavailable,
+        clock,
+        saved_detectors=saved,
     )

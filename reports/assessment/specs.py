@@ -226,6 +226,10 @@ class AssessConfig:
     min_healthy_flights : int
         ``report.min_healthy_flights``: healthy test flights below which the report
         flags the false-alarm rates as resting on too few flights (default 3).
+    save_detectors : bool
+        ``report.save_detectors``: after the evaluation, fit each saveable detector on all
+        flights of its dataset and write ``detectors/<dataset>-<detector>.json`` with the
+        report (default False).
     n_jobs : int
         ``n_jobs``: worker processes for the detectors' folds (1: none, the default;
         -1: one per core). The numbers do not depend on it, so the report does not show
@@ -240,6 +244,7 @@ class AssessConfig:
     max_timelines: int = 3
     min_healthy_flights: int = 3
     n_jobs: int = 1
+    save_detectors: bool = False
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description (no absolute paths, no clock times)."""
@@ -251,6 +256,7 @@ class AssessConfig:
                 "figures": self.figures,
                 "max_timelines": self.max_timelines,
                 "min_healthy_flights": self.min_healthy_flights,
+                **({"save_detectors": True} if self.save_detectors else {}),
             },
             "datasets": {d.name: d.describe() for d in self.datasets},
         }
