@@ -31,6 +31,7 @@ __all__ = [
     "best_sentence",
     "comparison_frame",
     "comparison_lines",
+    "comparison_note",
     "display_comparison",
     "named_flights",
     "naming_verdict",
@@ -285,6 +286,28 @@ def best_sentence(ds: Any, frame: pd.DataFrame | None = None) -> str:
             b_what = ""
         text += f"; baseline {b['detector']} {b_what}{key} {_score(b, key):.1f} %: {verdict}"
     return text + "."
+
+
+def comparison_note(ds: Any, frame: pd.DataFrame | None = None) -> str:
+    """The note under the side-by-side table: how to read it, then :func:`best_sentence`.
+
+    The "rotor named" column is explained only when the table has it (a detector named
+    a rotor on this dataset).
+    """
+    frame = comparison_frame(ds) if frame is None else frame
+    naming = bool(len(frame)) and bool(frame["rotor_named_n"].notna().any())
+    note = (
+        "Rates in % of test windows with 95 % intervals that count flights as the unit. "
+        "Recall of a class: the share of its windows given exactly its label (healthy: "
+        "decided healthy); '(det.)' marks a detector that only detects, whose recall is "
+        "the share of the class's windows decided faulty. "
+    )
+    if naming:
+        note += (
+            f"Rotor named: faulty logs whose failed rotor the decision standing "
+            f"{NAMING_WITHIN_S:g} s after the onset names. "
+        )
+    return note + best_sentence(ds, frame)
 
 
 def comparison_lines(ds: Any, frame: pd.DataFrame | None = None) -> list[str]:

@@ -23,7 +23,7 @@ from detect import registry
 
 from .. import figures
 from .caveats import caveats_section
-from .comparison import NAMING_WITHIN_S, best_sentence, comparison_frame, display_comparison
+from .comparison import comparison_frame, comparison_note, display_comparison
 from .document import Document, Section, Timing
 from .figjobs import DPI, FigureJob, current_batch, figure_batch, to_png
 from .paper import paper_figure
@@ -104,12 +104,7 @@ def summary_section(assessment: Any, tables: Tables) -> Section:
         s.table(
             display_comparison(ds, frame),
             f"Side by side on {ds.name}: every detector on the same test windows",
-            note="Rates in % of test windows with 95 % intervals that count flights as the "
-            "unit. Recall of a class: the share of its windows given exactly its label "
-            "(healthy: decided healthy); '(det.)' marks a detector that only detects, whose "
-            "recall is the share of the class's windows decided faulty. Rotor named: "
-            f"faulty logs whose failed rotor the decision standing {NAMING_WITHIN_S:g} s "
-            "after the onset names. " + best_sentence(ds, frame),
+            note=comparison_note(ds, frame),
         )
         rows = assessment.metrics[assessment.metrics["dataset"] == ds.name]
         _figure(

@@ -24,6 +24,7 @@ from reports.render.comparison import (
     best_sentence,
     comparison_frame,
     comparison_lines,
+    comparison_note,
     display_comparison,
     rotor_naming,
 )
@@ -265,3 +266,14 @@ def test_the_report_carries_the_table_in_every_form():
     html = a.render_html()
     assert f"Side by side on {ds.name}" in html and js["best"] in html
     assert "Side by side on tiny" in str(a.summary())
+
+
+def test_the_note_explains_the_rotor_column_only_when_the_table_has_it():
+    fl = _flights(["rotor1", "rotor2"], onset=1.0)
+    named = _run("motor_balance", "motor_balance", fl, lambda f, j: f.label, m=30)
+    detect_only = _run("chi2", "chi2", fl, lambda f, j: "fault", m=30)
+    with_rotor, without = _ds(fl, [named]), _ds(fl, [detect_only])
+    assert "Rotor named:" in comparison_note(with_rotor)
+    assert "Rotor named:" not in comparison_note(without)
+    for ds in (with_rotor, without):
+        assert comparison_note(ds).endswith(best_sentence(ds))
