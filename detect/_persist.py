@@ -178,30 +178,23 @@ def _decode(doc: Any, arrays: dict[str, np.ndarray], mf: Any, where: str) -> Any
     raise mf.error(f"state field {where!r} has the unknown type {kind!r}")
 
 
+#: The window chi-square tests (chi2, and Kalman innovations: the same statistic).
+_WINDOW_TEST = _Layout(
+    {
+        **_RESIDUAL,
+        "window_length_": Int(0),
+        "df_": Int(0),
+        "threshold_": Real(finite=False),
+        "healthy_false_alarm_": Real(finite=False),
+    },
+    lambda det: {"calibration_statistics_": (None,)},
+    _restore_model,
+)
+
 #: The statistical detectors that can be saved, and what of each is stored.
 SAVABLE: dict[type, _Layout] = {
-    ChiSquareDetector: _Layout(
-        {
-            **_RESIDUAL,
-            "window_length_": Int(0),
-            "df_": Int(0),
-            "threshold_": Real(finite=False),
-            "healthy_false_alarm_": Real(finite=False),
-        },
-        lambda det: {"calibration_statistics_": (None,)},
-        _restore_model,
-    ),
-    KalmanInnovationDetector: _Layout(
-        {
-            **_RESIDUAL,
-            "window_length_": Int(0),
-            "df_": Int(0),
-            "threshold_": Real(finite=False),
-            "healthy_false_alarm_": Real(finite=False),
-        },
-        lambda det: {"calibration_statistics_": (None,)},
-        _restore_model,
-    ),
+    ChiSquareDetector: _WINDOW_TEST,
+    KalmanInnovationDetector: _WINDOW_TEST,
     SPRTDetector: _Layout(
         {**_RESIDUAL, "threshold_": Real(), "lower_threshold_": Real()},
         _sequential_arrays,

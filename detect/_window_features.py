@@ -24,7 +24,6 @@ from ._window_stats import (
     _CLASSIFIERS,
     _REFERENCES,
     DEFAULT_FEATURES,
-    _group_of,
     _WindowLearner,
 )
 
@@ -252,7 +251,7 @@ class WindowFeaturesDetector(_WindowLearner):
         wins = [(f, w) for f, w in wins if len(w)]
         labels = [[HEALTHY if lab is None else lab for lab in w.labels] for _, w in wins]
         folds, self.cv_note_ = grouped_folds(
-            [_group_of(f) for f, _ in wins], labels, int(self.inner_folds), int(self.seed)
+            [f.log for f, _ in wins], labels, int(self.inner_folds), int(self.seed)
         )
         cands = self._candidates()
         self.reference_ = self._reference_kind()

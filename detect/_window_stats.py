@@ -34,13 +34,6 @@ _CALIBRATIONS = ("cross", "train")
 _MAX_FOLDS = 5
 
 
-def _group_of(f: Flight) -> str:
-    """Calibration fold of a flight: its log file (airborne segments of one log stay
-    together), else its name."""
-    src = f.meta.get("source")
-    return str(src) if src and f.meta.get("format") != "simulated" else f.name
-
-
 class _WindowLearner(Detector):
     """Shared fit/decide of the window-statistics learners (see the two subclasses)."""
 
@@ -159,7 +152,7 @@ class _WindowLearner(Detector):
                 X = self._raw(w, input_map(f.meta, f.u_names))
                 labels = [HEALTHY if lab is None else lab for lab in w.labels]
                 blocks.append((X, labels, self._aircraft(f.meta)))
-                groups.append(_group_of(f))
+                groups.append(f.log)
         if not blocks:
             raise DetectionError(f"{owner}: no flight holds a full window of {win} s")
         y = [lab for _, labels, _ in blocks for lab in labels]

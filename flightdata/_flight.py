@@ -197,6 +197,16 @@ class Flight:
         return str(self.meta.get("name") or self.meta.get("source") or "flight")
 
     @property
+    def log(self) -> str:
+        """The log file the flight comes from, shared by the airborne segments of one log:
+        the unit a leave-one-log-out fold holds out. ``meta['log']`` when set, else the
+        source file (``meta['source']``), else (simulated or built flights) :attr:`name`."""
+        if self.meta.get("log"):
+            return str(self.meta["log"])
+        src = self.meta.get("source")
+        return str(src) if src and self.meta.get("format") != "simulated" else self.name
+
+    @property
     def is_uniform(self) -> bool:
         """True when every sample interval is within 25 % of ``1 / fs``."""
         return _resample.is_uniform(self.t, self.fs)

@@ -148,7 +148,7 @@ def lofo(
     *,
     window_s: float,
     step_s: float,
-    group: Callable[[Flight], str] = lambda f: f.meta.get("log", f.name),
+    group: Callable[[Flight], str] = lambda f: f.log,
     healthy_only: bool = False,
     prep: Callable[[Sequence[Flight], Sequence[Flight]], None] | None = None,
 ) -> Run:

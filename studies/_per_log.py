@@ -72,7 +72,7 @@ def per_log_table(
     flights: Sequence[Flight],
     describe: Callable[[Sequence[Flight]], dict[str, float]],
     *,
-    log_of: Callable[[Flight], str] = lambda f: str(f.meta.get("log", f.name)),
+    log_of: Callable[[Flight], str] = lambda f: f.log,
 ) -> None:
     """Print one row per log: windows, % wrong, what they were called, ``describe``.
 

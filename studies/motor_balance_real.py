@@ -58,10 +58,10 @@ class _NestedK:
         from detect._persistence import moving_mean_scores
 
         flights = [*healthy, *(faulty or [])]
-        logs = sorted({f.meta.get("log", f.name) for f in flights})
+        logs = sorted({f.log for f in flights})
         held = []  # (truth labels, probabilities, classes) of every inner held-out log
         for g in logs:
-            train = [f for f in flights if f.meta.get("log", f.name) != g]
+            train = [f for f in flights if f.log != g]
             h = [f for f in train if f.label == HEALTHY]
             x = [f for f in train if f.label != HEALTHY]
             if not h or not x:
@@ -69,7 +69,7 @@ class _NestedK:
             det = L.build("tsnn_improved", {**self.params, "persist_windows": 1}, self.orders)
             det.fit(h, x)
             for f in flights:
-                if f.meta.get("log", f.name) == g:
+                if f.log == g:
                     w = f.window_array(self.params["window_s"], self.params["step_s"])
                     if len(w):
                         held.append((np.asarray(w.labels), det.predict_proba(w), det.classes_))

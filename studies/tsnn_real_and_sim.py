@@ -307,7 +307,7 @@ def part_ardupilot(quick: bool, severity: bool, regimes: list[str]) -> None:
 
 def part_crazypad(quick: bool) -> None:
     flights = _crazypad()
-    groups = [f.meta["log"] for f in flights]
+    groups = [f.log for f in flights]
     makers = _real_makers(4, 10, 2, 1.0, 1.0 if quick else 0.5, quick)
     det_flights = [f if f.label == HEALTHY else _relabel(f, "fault") for f in flights]
     t0 = time.perf_counter()

@@ -27,7 +27,6 @@ def load_flights(ds: DatasetSpec, seed: int) -> list[Flight]:
                 meta = dict(f.meta)
                 meta["name"] = shown
                 meta["source"] = shown
-                meta["log"] = shown
                 if spec.split:
                     meta["split"] = spec.split
                 if spec.session is not None:
@@ -68,7 +67,7 @@ def fold_groups(ds: DatasetSpec, flights: Sequence[Flight]) -> list[str] | None:
     its own fold)."""
     if ds.group != "log":
         return None
-    return [str(f.meta.get("log", f.name)) for f in flights]
+    return [f.log for f in flights]
 
 
 def before_onset(faulty: Sequence[Flight]) -> list[Flight]:

@@ -303,3 +303,15 @@ def test_airborne_after_select_dropped_the_motor_channels_says_what_to_do():
     assert f.airborne().duration_s == pytest.approx(f.duration_s)
     with pytest.raises(FlightDataError, match=r"motor channels \['C1', 'C2'\].*select\(\)"):
         f.select(u=["thr"]).airborne()
+
+
+def test_log_is_the_file_shared_by_the_segments_of_one_log():
+    """Flight.log, the unit of leave-one-log-out folds (runner and inner CV alike)."""
+    read = _flight(meta={"source": "/data/E8_log00.bin", "name": "E8_log00#1"})
+    assert read.log == "/data/E8_log00.bin"
+    assert read.replace(meta={**read.meta, "log": "crazypad/E8_log00.bin"}).log == (
+        "crazypad/E8_log00.bin"
+    )
+    sim = _flight(meta={"source": "simulate", "format": "simulated", "name": "hexa_03"})
+    assert sim.log == "hexa_03"  # every simulated flight its own group
+    assert _flight(meta={"name": "built"}).log == "built"

@@ -73,7 +73,7 @@ def test_crazypad_segments_of_one_log_are_held_out_together(shared_data):
     )
     a = assess(cfg)
     (ds,) = a.datasets
-    logs = [f.meta["log"] for f in ds.flights]
+    logs = [f.log for f in ds.flights]
     assert len(ds.flights) == 8 and len(set(logs)) == 4  # two airborne segments per log
     assert [f.name.rsplit("#", 1)[1] for f in ds.flights] == ["0", "1"] * 4
     assert all(f.meta["aircraft"] == "cf21_E8" for f in ds.flights)
